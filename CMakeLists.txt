@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.20)
+project(mrfs VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(MRFS_BUILD_TESTS "Build the GoogleTest suites" ON)
+# Third-party data (glTF models, the keyboard focal sweep) lives beside the checkout.
+set(MRFS_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of shared third-party data")
+
+find_package(Vulkan REQUIRED COMPONENTS glslc)
+find_package(Threads REQUIRED)
+find_package(glm CONFIG REQUIRED)
+find_package(OpenEXR 3.1 CONFIG REQUIRED)
+find_package(TinyGLTF 2.7 CONFIG REQUIRED)
+find_package(nlohmann_json 3 CONFIG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+
+include(cmake/mrfs_module.cmake)
+include(cmake/mrfs_shaders.cmake)
+
+add_subdirectory(shaders)
+add_subdirectory(engine/core)
+add_subdirectory(engine/optics)
+add_subdirectory(engine/image)
+add_subdirectory(engine/gpu)
+add_subdirectory(engine/scene)
+add_subdirectory(engine/render)
+add_subdirectory(runtime/rig)
+add_subdirectory(runtime/pipeline)
+add_subdirectory(runtime/app)
+
+if(MRFS_BUILD_TESTS)
+  find_package(GTest 1.12 REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,25 @@
+# Writes HEADER declaring `inline constexpr uint32_t SYMBOL[]` with the words of the SPIR-V file SPV.
+file(READ ${SPV} hex HEX)
+string(LENGTH "${hex}" hex_length)
+math(EXPR word_count "${hex_length} / 8")
+set(words "")
+set(i 0)
+while(i LESS hex_length)
+  # SPIR-V files are little endian: bytes b0 b1 b2 b3 make the word 0xb3b2b1b0.
+  string(SUBSTRING "${hex}" ${i} 2 b0)
+  math(EXPR i1 "${i} + 2")
+  string(SUBSTRING "${hex}" ${i1} 2 b1)
+  math(EXPR i2 "${i} + 4")
+  string(SUBSTRING "${hex}" ${i2} 2 b2)
+  math(EXPR i3 "${i} + 6")
+  string(SUBSTRING "${hex}" ${i3} 2 b3)
+  string(APPEND words "0x${b3}${b2}${b1}${b0}u,")
+  math(EXPR i "${i} + 8")
+  math(EXPR col "(${i} / 8) % 8")
+  if(col EQUAL 0)
+    string(APPEND words "\n")
+  endif()
+endwhile()
+file(WRITE ${HEADER} "// Generated from ${SPV}; do not edit.\n#pragma once\n#include <cstdint>\n#include <span>\n"
+  "namespace mrfs::shaders {\ninline constexpr uint32_t ${SYMBOL}_words[${word_count}] = {\n${words}};\n"
+  "inline constexpr std::span<const uint32_t> ${SYMBOL}{${SYMBOL}_words};\n}  // namespace mrfs::shaders\n")

@@ -1,0 +1,3 @@
+mrfs_module(core
+  SOURCES log.cpp file_io.cpp reflection.cpp
+  DEPS glm::glm)

@@ -1,0 +1,77 @@
+// The Vulkan device the engine computes and renders on: headless (no surface), one queue
+// family with graphics and compute, validation layers on request. Every validation error is
+// counted and logged, so tests can fail on any of them.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <vulkan/vulkan.h>
+
+#include "engine/core/result.h"
+
+namespace mrfs::gpu {
+
+struct ContextOptions {
+  // Enables VK_LAYER_KHRONOS_validation; creation fails if the layer is missing. Defaults to
+  // the environment variable MRFS_VALIDATION=1.
+  bool validation = false;
+  static ContextOptions from_environment();
+};
+
+class Context {
+ public:
+  static core::Result<std::unique_ptr<Context>> create(const ContextOptions& options);
+  ~Context();
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  VkInstance instance() const { return instance_; }
+  VkPhysicalDevice physical_device() const { return physical_device_; }
+  VkDevice device() const { return device_; }
+  VkQueue queue() const { return queue_; }
+  uint32_t queue_family() const { return queue_family_; }
+  const std::string& device_name() const { return device_name_; }
+  double timestamp_period_ns() const { return timestamp_period_ns_; }
+  bool validation_enabled() const { return validation_; }
+
+  // Validation errors reported so far (messages with ERROR severity).
+  uint32_t validation_error_count() const { return validation_errors_.load(); }
+  std::vector<std::string> validation_messages() const;
+
+  // Records commands into a fresh command buffer, submits it and waits on a fence.
+  core::Status submit_and_wait(const std::function<void(VkCommandBuffer)>& record);
+
+  // Index of a memory type allowed by type_bits with all of the properties, or UINT32_MAX.
+  uint32_t find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags properties) const;
+
+ private:
+  Context() = default;
+  static VKAPI_ATTR VkBool32 VKAPI_CALL on_validation_message(
+      VkDebugUtilsMessageSeverityFlagBitsEXT severity, VkDebugUtilsMessageTypeFlagsEXT types,
+      const VkDebugUtilsMessengerCallbackDataEXT* data, void* user);
+
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  VkPhysicalDevice physical_device_ = VK_NULL_HANDLE;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  uint32_t queue_family_ = 0;
+  VkCommandPool command_pool_ = VK_NULL_HANDLE;
+  VkPhysicalDeviceMemoryProperties memory_properties_{};
+  std::string device_name_;
+  double timestamp_period_ns_ = 1.0;
+  bool validation_ = false;
+  std::atomic<uint32_t> validation_errors_{0};
+  mutable std::mutex messages_mutex_;
+  std::vector<std::string> messages_;
+};
+
+// Turns a VkResult into a Status naming the call that failed.
+core::Status check(VkResult result, const char* what);
+
+}  // namespace mrfs::gpu

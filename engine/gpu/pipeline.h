@@ -1,0 +1,116 @@
+// Shader modules from embedded SPIR-V, descriptor set layouts, and compute pipelines.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <vulkan/vulkan.h>
+
+#include "engine/core/result.h"
+#include "engine/gpu/context.h"
+
+namespace mrfs::gpu {
+
+core::Result<VkShaderModule> create_shader_module(Context& ctx, std::span<const uint32_t> spirv);
+
+// One resource bound to a shader: binding i of set 0 is bindings[i].
+struct DescriptorBinding {
+  VkDescriptorType type;
+  VkShaderStageFlags stages;
+};
+
+// A descriptor set layout plus a pool that hands out sets for it (freed all at once).
+class DescriptorAllocator {
+ public:
+  static core::Result<DescriptorAllocator> create(Context& ctx,
+                                                  std::span<const DescriptorBinding> bindings,
+                                                  uint32_t max_sets);
+  DescriptorAllocator() = default;
+  DescriptorAllocator(DescriptorAllocator&& o) noexcept { *this = std::move(o); }
+  DescriptorAllocator& operator=(DescriptorAllocator&& o) noexcept;
+  ~DescriptorAllocator();
+
+  VkDescriptorSetLayout layout() const { return layout_; }
+  core::Result<VkDescriptorSet> allocate();
+  void reset();
+
+ private:
+  void release();
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkDescriptorSetLayout layout_ = VK_NULL_HANDLE;
+  VkDescriptorPool pool_ = VK_NULL_HANDLE;
+};
+
+// Writes the descriptors of a set: storage/sampled images (view + layout), buffers.
+class DescriptorWriter {
+ public:
+  DescriptorWriter& image(uint32_t binding, VkDescriptorType type, VkImageView view,
+                          VkImageLayout layout, VkSampler sampler = VK_NULL_HANDLE);
+  DescriptorWriter& buffer(uint32_t binding, VkDescriptorType type, VkBuffer buffer,
+                           VkDeviceSize size = VK_WHOLE_SIZE);
+  void update(Context& ctx, VkDescriptorSet set);
+
+ private:
+  struct Entry {
+    uint32_t binding;
+    VkDescriptorType type;
+    VkDescriptorImageInfo image;
+    VkDescriptorBufferInfo buffer;
+    bool is_image;
+  };
+  std::vector<Entry> entries_;
+};
+
+class ComputePipeline {
+ public:
+  static core::Result<ComputePipeline> create(Context& ctx, std::span<const uint32_t> spirv,
+                                              std::span<const DescriptorBinding> bindings,
+                                              uint32_t push_constant_bytes, uint32_t max_sets = 16);
+  ComputePipeline() = default;
+  ComputePipeline(ComputePipeline&& o) noexcept { *this = std::move(o); }
+  ComputePipeline& operator=(ComputePipeline&& o) noexcept;
+  ~ComputePipeline();
+
+  VkPipeline handle() const { return pipeline_; }
+  VkPipelineLayout layout() const { return layout_; }
+  DescriptorAllocator& descriptors() { return descriptors_; }
+
+  // Binds the pipeline and set, pushes constants, and dispatches enough groups to cover
+  // width x height with the shader's local size.
+  void dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push_constants,
+                uint32_t push_bytes, uint32_t width, uint32_t height, uint32_t local_x,
+                uint32_t local_y) const;
+
+ private:
+  void release();
+  VkDevice device_ = VK_NULL_HANDLE;
+  DescriptorAllocator descriptors_;
+  VkPipelineLayout layout_ = VK_NULL_HANDLE;
+  VkPipeline pipeline_ = VK_NULL_HANDLE;
+  uint32_t push_constant_bytes_ = 0;
+};
+
+// Timestamp queries for per-pass GPU time.
+class TimestampQueries {
+ public:
+  static core::Result<TimestampQueries> create(Context& ctx, uint32_t count);
+  TimestampQueries() = default;
+  TimestampQueries(TimestampQueries&& o) noexcept { *this = std::move(o); }
+  TimestampQueries& operator=(TimestampQueries&& o) noexcept;
+  ~TimestampQueries();
+
+  void reset(VkCommandBuffer cmd);
+  void write(VkCommandBuffer cmd, uint32_t index, VkPipelineStageFlags2 stage);
+  // Milliseconds between timestamps `from` and `to` (after the work has completed).
+  core::Result<double> elapsed_ms(uint32_t from, uint32_t to) const;
+
+ private:
+  void release();
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueryPool pool_ = VK_NULL_HANDLE;
+  uint32_t count_ = 0;
+  double period_ns_ = 1.0;
+};
+
+}  // namespace mrfs::gpu

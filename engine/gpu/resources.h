@@ -1,0 +1,82 @@
+// Buffers and 2D images, each with its own memory allocation. (One allocation per resource is
+// plenty for the handful of resources a frame uses; a sub-allocator comes when profiles ask.)
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include <vulkan/vulkan.h>
+
+#include "engine/core/result.h"
+#include "engine/gpu/context.h"
+#include "engine/image/image.h"
+
+namespace mrfs::gpu {
+
+// A host-visible, coherent buffer: mapped for its whole life, so uploads are memcpy.
+class Buffer {
+ public:
+  static core::Result<Buffer> create(Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage);
+  Buffer() = default;
+  Buffer(Buffer&& o) noexcept { *this = std::move(o); }
+  Buffer& operator=(Buffer&& o) noexcept;
+  ~Buffer();
+
+  VkBuffer handle() const { return buffer_; }
+  VkDeviceSize size() const { return size_; }
+  void* mapped() const { return mapped_; }
+  void write(const void* data, size_t bytes, size_t offset = 0);
+
+ private:
+  void release();
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkBuffer buffer_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  VkDeviceSize size_ = 0;
+  void* mapped_ = nullptr;
+};
+
+class Image2D {
+ public:
+  static core::Result<Image2D> create(Context& ctx, uint32_t width, uint32_t height,
+                                      VkFormat format, VkImageUsageFlags usage);
+  Image2D() = default;
+  Image2D(Image2D&& o) noexcept { *this = std::move(o); }
+  Image2D& operator=(Image2D&& o) noexcept;
+  ~Image2D();
+
+  VkImage handle() const { return image_; }
+  VkImageView view() const { return view_; }
+  VkFormat format() const { return format_; }
+  VkImageAspectFlags aspect() const { return aspect_; }
+  uint32_t width() const { return width_; }
+  uint32_t height() const { return height_; }
+
+ private:
+  void release();
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkImage image_ = VK_NULL_HANDLE;
+  VkImageView view_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  VkFormat format_ = VK_FORMAT_UNDEFINED;
+  VkImageAspectFlags aspect_ = VK_IMAGE_ASPECT_COLOR_BIT;
+  uint32_t width_ = 0, height_ = 0;
+};
+
+// Float image formats the engine moves between host and device: R32 / RGBA32 float, and
+// RGBA8 (UNORM or SRGB) for textures. The host image must have the format's channel count.
+int channels_of(VkFormat format);
+
+// Copies host pixels into the image and leaves it in final_layout.
+core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
+                    VkImageLayout final_layout);
+
+// Copies the image (currently in `layout`, left in it) back to host pixels.
+core::Result<image::Image> download(Context& ctx, const Image2D& source, VkImageLayout layout);
+
+// A whole-image layout transition with full memory dependencies, for one-off setup work
+// outside the frame graph.
+void transition(VkCommandBuffer cmd, const Image2D& image, VkImageLayout from, VkImageLayout to);
+
+}  // namespace mrfs::gpu

@@ -1,0 +1,186 @@
+#include "engine/image/exr_io.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfDoubleAttribute.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfInputFile.h>
+#include <OpenEXR/ImfInputPart.h>
+#include <OpenEXR/ImfMultiPartInputFile.h>
+#include <OpenEXR/ImfMultiPartOutputFile.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfOutputPart.h>
+#include <OpenEXR/ImfPartType.h>
+#include <OpenEXR/ImfStringAttribute.h>
+
+#include "engine/core/file_io.h"
+
+namespace mrfs::image {
+namespace fs = std::filesystem;
+using core::make_error;
+
+std::vector<std::string> default_channel_names(int channels) {
+  switch (channels) {
+    case 1: return {"Y"};
+    case 2: return {"Y", "A"};
+    case 3: return {"R", "G", "B"};
+    default: return {"R", "G", "B", "A"};
+  }
+}
+
+namespace {
+constexpr const char* focus_attribute = "focus_D";
+
+Imf::Header make_header(const Image& image, const std::vector<std::string>& names,
+                        const ExrAttributes& attributes) {
+  Imf::Header header(image.width, image.height);
+  header.compression() = Imf::ZIP_COMPRESSION;
+  for (const std::string& n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));
+  for (const auto& [key, value] : attributes) header.insert(key, Imf::StringAttribute(value));
+  return header;
+}
+
+Imf::FrameBuffer frame_buffer_for(Image& image, const std::vector<std::string>& names,
+                                  int min_x = 0, int min_y = 0) {
+  Imf::FrameBuffer fb;
+  const size_t x_stride = sizeof(float) * image.channels;
+  const size_t y_stride = x_stride * image.width;
+  for (size_t c = 0; c < names.size(); ++c) {
+    // OpenEXR addresses pixels by data-window coordinates, so offset the base pointer.
+    char* base = reinterpret_cast<char*>(image.pixels.data() + c) -
+                 ptrdiff_t(min_x) * ptrdiff_t(x_stride) - ptrdiff_t(min_y) * ptrdiff_t(y_stride);
+    fb.insert(names[c], Imf::Slice(Imf::FLOAT, base, x_stride, y_stride));
+  }
+  return fb;
+}
+
+std::vector<std::string> ordered_channels(const Imf::ChannelList& list) {
+  std::vector<std::string> names;
+  for (const char* rgba : {"R", "G", "B", "A"})
+    if (list.findChannel(rgba)) names.push_back(rgba);
+  for (auto it = list.begin(); it != list.end(); ++it) {
+    std::string n = it.name();
+    if (std::find(names.begin(), names.end(), n) == names.end()) names.push_back(n);
+  }
+  return names;
+}
+
+core::Result<ExrImage> read_part(const Imf::Header& header,
+                                 const std::function<void(Imf::FrameBuffer&, int, int)>& read,
+                                 const fs::path& path) {
+  const Imath::Box2i dw = header.dataWindow();
+  const long width = long(dw.max.x) - dw.min.x + 1;
+  const long height = long(dw.max.y) - dw.min.y + 1;
+  if (width <= 0 || height <= 0 || width > 65536 || height > 65536)
+    return make_error(path.string() + ": dataWindow has an unusable size");
+  ExrImage out;
+  out.channel_names = ordered_channels(header.channels());
+  if (out.channel_names.empty()) return make_error(path.string() + ": no channels");
+  out.image = Image(int(width), int(height), int(out.channel_names.size()));
+  for (auto it = header.begin(); it != header.end(); ++it)
+    if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute()))
+      out.attributes[it.name()] = s->value();
+  Imf::FrameBuffer fb = frame_buffer_for(out.image, out.channel_names, dw.min.x, dw.min.y);
+  read(fb, dw.min.y, dw.max.y);
+  return out;
+}
+}  // namespace
+
+core::Status write_exr(const fs::path& path, const Image& image,
+                       const std::vector<std::string>& channel_names,
+                       const ExrAttributes& attributes) {
+  const auto names = channel_names.empty() ? default_channel_names(image.channels) : channel_names;
+  if (int(names.size()) != image.channels)
+    return make_error(path.string() + ": channel names do not match the image's channels");
+  return core::write_atomically(path, [&](const fs::path& temp) -> core::Status {
+    try {
+      Imf::OutputFile file(temp.c_str(), make_header(image, names, attributes));
+      Image& pixels = const_cast<Image&>(image);  // OpenEXR's Slice takes char*; only read here
+      file.setFrameBuffer(frame_buffer_for(pixels, names));
+      file.writePixels(image.height);
+    } catch (const std::exception& e) {
+      return make_error(path.string() + ": EXR write failed: " + e.what());
+    }
+    return core::ok_status();
+  });
+}
+
+core::Result<ExrImage> read_exr(const fs::path& path) {
+  if (!fs::is_regular_file(path)) return make_error(path.string() + ": no such EXR file");
+  try {
+    Imf::InputFile file(path.c_str());
+    return read_part(
+        file.header(),
+        [&](Imf::FrameBuffer& fb, int y0, int y1) {
+          file.setFrameBuffer(fb);
+          file.readPixels(y0, y1);
+        },
+        path);
+  } catch (const std::exception& e) {
+    return make_error(path.string() + ": not a readable EXR file: " + e.what());
+  }
+}
+
+core::Status write_exr_stack(const fs::path& path, const FocalStack& stack,
+                             const ExrAttributes& attributes) {
+  if (stack.images.empty() || stack.images.size() != stack.focus_D.size())
+    return make_error(path.string() + ": focal stack needs one focus distance per image");
+  return core::write_atomically(path, [&](const fs::path& temp) -> core::Status {
+    try {
+      std::vector<Imf::Header> headers;
+      for (size_t i = 0; i < stack.size(); ++i) {
+        const Image& img = stack.images[i];
+        Imf::Header h = make_header(img, default_channel_names(img.channels), attributes);
+        char name[32];
+        std::snprintf(name, sizeof name, "focal_%02zu", i);
+        h.setName(name);
+        h.setType(Imf::SCANLINEIMAGE);
+        h.insert(focus_attribute, Imf::DoubleAttribute(stack.focus_D[i]));
+        headers.push_back(h);
+      }
+      Imf::MultiPartOutputFile file(temp.c_str(), headers.data(), int(headers.size()));
+      for (size_t i = 0; i < stack.size(); ++i) {
+        Imf::OutputPart part(file, int(i));
+        Image& pixels = const_cast<Image&>(stack.images[i]);
+        part.setFrameBuffer(frame_buffer_for(pixels, default_channel_names(pixels.channels)));
+        part.writePixels(pixels.height);
+      }
+    } catch (const std::exception& e) {
+      return make_error(path.string() + ": EXR stack write failed: " + e.what());
+    }
+    return core::ok_status();
+  });
+}
+
+core::Result<FocalStack> read_exr_stack(const fs::path& path) {
+  if (!fs::is_regular_file(path)) return make_error(path.string() + ": no such EXR file");
+  try {
+    Imf::MultiPartInputFile file(path.c_str());
+    FocalStack stack;
+    for (int p = 0; p < file.parts(); ++p) {
+      const Imf::Header& header = file.header(p);
+      const auto* focus = header.findTypedAttribute<Imf::DoubleAttribute>(focus_attribute);
+      if (!focus)
+        return make_error(path.string() + ": part " + std::to_string(p) + " has no focus_D");
+      Imf::InputPart part(file, p);
+      auto img = read_part(
+          header,
+          [&](Imf::FrameBuffer& fb, int y0, int y1) {
+            part.setFrameBuffer(fb);
+            part.readPixels(y0, y1);
+          },
+          path);
+      if (!img) return img.error();
+      stack.images.push_back(std::move(img.value().image));
+      stack.focus_D.push_back(focus->value());
+    }
+    return stack;
+  } catch (const std::exception& e) {
+    return make_error(path.string() + ": not a readable multi-part EXR file: " + e.what());
+  }
+}
+
+}  // namespace mrfs::image

@@ -1,0 +1,53 @@
+#include "engine/image/image.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mrfs::image {
+
+namespace {
+// Output pixel centre x maps to source coordinate (x + 0.5) * scale + offset - 0.5.
+Image resample(const Image& src, int width, int height, float sx, float sy, float ox, float oy) {
+  MRFS_ASSERT(!src.empty() && width > 0 && height > 0, "resize of an empty image");
+  Image out(width, height, src.channels);
+  for (int y = 0; y < height; ++y) {
+    const float fy = std::clamp((y + 0.5f) * sy + oy - 0.5f, 0.0f, float(src.height - 1));
+    const int y0 = int(fy);
+    const int y1 = std::min(y0 + 1, src.height - 1);
+    const float ty = fy - y0;
+    for (int x = 0; x < width; ++x) {
+      const float fx = std::clamp((x + 0.5f) * sx + ox - 0.5f, 0.0f, float(src.width - 1));
+      const int x0 = int(fx);
+      const int x1 = std::min(x0 + 1, src.width - 1);
+      const float tx = fx - x0;
+      for (int c = 0; c < src.channels; ++c) {
+        const float top = src.at(x0, y0, c) * (1 - tx) + src.at(x1, y0, c) * tx;
+        const float bottom = src.at(x0, y1, c) * (1 - tx) + src.at(x1, y1, c) * tx;
+        out.at(x, y, c) = top * (1 - ty) + bottom * ty;
+      }
+    }
+  }
+  return out;
+}
+}  // namespace
+
+Image resize_bilinear(const Image& src, int width, int height) {
+  return resample(src, width, height, float(src.width) / width, float(src.height) / height, 0, 0);
+}
+
+Image resize_cover(const Image& src, int width, int height) {
+  const float scale = std::min(float(src.width) / width, float(src.height) / height);
+  return resample(src, width, height, scale, scale, 0.5f * (src.width - scale * width),
+                  0.5f * (src.height - scale * height));
+}
+
+float srgb_to_linear(float v) {
+  return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
+}
+
+float linear_to_srgb(float v) {
+  v = std::clamp(v, 0.0f, 1.0f);
+  return v <= 0.0031308f ? v * 12.92f : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+}
+
+}  // namespace mrfs::image

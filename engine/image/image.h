@@ -1,0 +1,49 @@
+// Float images (linear light, 1-4 channels, row-major, top row first) and focal stacks.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include "engine/core/result.h"
+
+namespace mrfs::image {
+
+struct Image {
+  int width = 0;
+  int height = 0;
+  int channels = 4;
+  std::vector<float> pixels;  // width * height * channels
+
+  Image() = default;
+  Image(int w, int h, int c, float fill = 0.0f)
+      : width(w), height(h), channels(c), pixels(size_t(w) * h * c, fill) {}
+
+  bool empty() const { return pixels.empty(); }
+  size_t index(int x, int y, int c) const { return (size_t(y) * width + x) * channels + c; }
+  float& at(int x, int y, int c) { return pixels[index(x, y, c)]; }
+  float at(int x, int y, int c) const { return pixels[index(x, y, c)]; }
+  bool same_shape(const Image& o) const {
+    return width == o.width && height == o.height && channels == o.channels;
+  }
+};
+
+// F images of one scene, each focused at its own distance (diopters).
+struct FocalStack {
+  std::vector<Image> images;
+  std::vector<double> focus_D;
+
+  size_t size() const { return images.size(); }
+};
+
+// Bilinear resample to a new size (pixel centres aligned, edges clamped).
+Image resize_bilinear(const Image& src, int width, int height);
+
+// Scales src uniformly so it covers width x height and crops the centre (bilinear): a
+// background keeps its aspect ratio when the render has another one.
+Image resize_cover(const Image& src, int width, int height);
+
+// sRGB transfer function, per channel value in [0, 1].
+float srgb_to_linear(float encoded);
+float linear_to_srgb(float linear);
+
+}  // namespace mrfs::image

@@ -1,0 +1,541 @@
+#include "engine/render/renderer.h"
+
+#include <algorithm>
+#include <limits>
+
+#include "engine/image/png_io.h"
+#include "shaders/composite_comp.h"
+#include "shaders/raster_frag.h"
+#include "shaders/raster_vert.h"
+
+namespace mrfs::render {
+using core::make_error;
+using gpu::check;
+
+namespace {
+constexpr VkFormat color_format = VK_FORMAT_R32G32B32A32_SFLOAT;
+constexpr VkFormat linear_depth_format = VK_FORMAT_R32_SFLOAT;
+constexpr VkFormat depth_format = VK_FORMAT_D32_SFLOAT;
+
+struct FrameUniforms {
+  glm::mat4 projection;
+  glm::vec4 light_dir_view;
+};
+
+struct DrawConstants {
+  glm::mat4 model_view;
+  glm::vec4 base_color;
+  glm::vec4 params;  // alpha cutoff, unlit, masked, unused
+};
+
+VkPrimitiveTopology vk_topology(scene::Topology t) {
+  switch (t) {
+    case scene::Topology::points: return VK_PRIMITIVE_TOPOLOGY_POINT_LIST;
+    case scene::Topology::lines: return VK_PRIMITIVE_TOPOLOGY_LINE_LIST;
+    case scene::Topology::triangles: return VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
+  }
+  return VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
+}
+
+image::Image texture_pixels(const scene::Texture& t) {
+  image::Image img(t.width, t.height, 4);
+  for (size_t i = 0; i < t.rgba.size(); ++i) img.pixels[i] = t.rgba[i] / 255.0f;
+  return img;
+}
+}  // namespace
+
+core::Result<std::unique_ptr<Renderer>> Renderer::create(gpu::Context& ctx) {
+  std::unique_ptr<Renderer> r(new Renderer(ctx));
+  if (auto s = r->init(); !s) return s.error();
+  return r;
+}
+
+Renderer::~Renderer() {
+  VkDevice d = ctx_.device();
+  vkDeviceWaitIdle(d);
+  for (auto& [key, p] : raster_pipelines_) vkDestroyPipeline(d, p, nullptr);
+  if (raster_layout_) vkDestroyPipelineLayout(d, raster_layout_, nullptr);
+  if (sampler_) vkDestroySampler(d, sampler_, nullptr);
+}
+
+core::Status Renderer::init() {
+  VkSamplerCreateInfo sampler{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
+  sampler.magFilter = sampler.minFilter = VK_FILTER_LINEAR;
+  sampler.addressModeU = sampler.addressModeV = sampler.addressModeW =
+      VK_SAMPLER_ADDRESS_MODE_REPEAT;
+  sampler.maxLod = 0.0f;
+  if (auto s = check(vkCreateSampler(ctx_.device(), &sampler, nullptr, &sampler_), "vkCreateSampler");
+      !s)
+    return s;
+
+  const gpu::DescriptorBinding frame_binding{
+      VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT};
+  const gpu::DescriptorBinding texture_binding{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+                                               VK_SHADER_STAGE_FRAGMENT_BIT};
+  auto frame = gpu::DescriptorAllocator::create(ctx_, {&frame_binding, 1}, 1);
+  if (!frame) return frame.error();
+  frame_descriptors_ = std::move(frame.value());
+  auto textures = gpu::DescriptorAllocator::create(ctx_, {&texture_binding, 1}, 512);
+  if (!textures) return textures.error();
+  texture_descriptors_ = std::move(textures.value());
+
+  auto uniforms = gpu::Buffer::create(ctx_, sizeof(FrameUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+  if (!uniforms) return uniforms.error();
+  frame_uniforms_ = std::move(uniforms.value());
+  auto set = frame_descriptors_.allocate();
+  if (!set) return set.error();
+  frame_set_ = set.value();
+  gpu::DescriptorWriter()
+      .buffer(0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms_.handle())
+      .update(ctx_, frame_set_);
+
+  VkDescriptorSetLayout set_layouts[2] = {frame_descriptors_.layout(), texture_descriptors_.layout()};
+  VkPushConstantRange push{VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0,
+                           sizeof(DrawConstants)};
+  VkPipelineLayoutCreateInfo layout{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+  layout.setLayoutCount = 2;
+  layout.pSetLayouts = set_layouts;
+  layout.pushConstantRangeCount = 1;
+  layout.pPushConstantRanges = &push;
+  if (auto s = check(vkCreatePipelineLayout(ctx_.device(), &layout, nullptr, &raster_layout_),
+                     "vkCreatePipelineLayout");
+      !s)
+    return s;
+  for (auto topology : {scene::Topology::points, scene::Topology::lines, scene::Topology::triangles})
+    for (auto kind : {DrawKind::phantom, DrawKind::opaque, DrawKind::blend}) {
+      auto p = create_raster_pipeline(topology, kind);
+      if (!p) return p.error();
+      raster_pipelines_[{topology, kind}] = p.value();
+    }
+
+  const gpu::DescriptorBinding composite_bindings[3] = {
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT}};
+  auto composite = gpu::ComputePipeline::create(ctx_, shaders::composite_comp, composite_bindings, 0, 64);
+  if (!composite) return composite.error();
+  composite_ = std::move(composite.value());
+  auto timestamps = gpu::TimestampQueries::create(ctx_, 4);
+  if (!timestamps) return timestamps.error();
+  timestamps_ = std::move(timestamps.value());
+
+  const scene::Texture white{1, 1, {255, 255, 255, 255}};
+  auto w = upload_texture(nullptr, white);
+  if (!w) return w.error();
+  return core::ok_status();
+}
+
+core::Result<VkPipeline> Renderer::create_raster_pipeline(scene::Topology topology, DrawKind kind) {
+  auto vert = gpu::create_shader_module(ctx_, shaders::raster_vert);
+  if (!vert) return vert.error();
+  auto frag = gpu::create_shader_module(ctx_, shaders::raster_frag);
+  if (!frag) {
+    vkDestroyShaderModule(ctx_.device(), vert.value(), nullptr);
+    return frag.error();
+  }
+  VkPipelineShaderStageCreateInfo stages[2] = {{VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO},
+                                               {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO}};
+  stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
+  stages[0].module = vert.value();
+  stages[0].pName = "main";
+  stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
+  stages[1].module = frag.value();
+  stages[1].pName = "main";
+
+  VkVertexInputBindingDescription binding{0, sizeof(scene::Vertex), VK_VERTEX_INPUT_RATE_VERTEX};
+  VkVertexInputAttributeDescription attributes[4] = {
+      {0, 0, VK_FORMAT_R32G32B32_SFLOAT, offsetof(scene::Vertex, position)},
+      {1, 0, VK_FORMAT_R32G32B32_SFLOAT, offsetof(scene::Vertex, normal)},
+      {2, 0, VK_FORMAT_R32G32_SFLOAT, offsetof(scene::Vertex, uv)},
+      {3, 0, VK_FORMAT_R32G32B32A32_SFLOAT, offsetof(scene::Vertex, color)}};
+  VkPipelineVertexInputStateCreateInfo vertex_input{
+      VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
+  vertex_input.vertexBindingDescriptionCount = 1;
+  vertex_input.pVertexBindingDescriptions = &binding;
+  vertex_input.vertexAttributeDescriptionCount = 4;
+  vertex_input.pVertexAttributeDescriptions = attributes;
+  VkPipelineInputAssemblyStateCreateInfo assembly{
+      VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
+  assembly.topology = vk_topology(topology);
+  VkPipelineViewportStateCreateInfo viewport{VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO};
+  viewport.viewportCount = viewport.scissorCount = 1;
+  VkPipelineRasterizationStateCreateInfo raster{
+      VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
+  raster.polygonMode = VK_POLYGON_MODE_FILL;
+  raster.frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE;
+  raster.lineWidth = 1.0f;
+  VkPipelineMultisampleStateCreateInfo multisample{
+      VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
+  multisample.rasterizationSamples = VK_SAMPLE_COUNT_1_BIT;
+  VkPipelineDepthStencilStateCreateInfo depth{
+      VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
+  depth.depthTestEnable = VK_TRUE;
+  depth.depthWriteEnable = kind == DrawKind::blend ? VK_FALSE : VK_TRUE;
+  depth.depthCompareOp = VK_COMPARE_OP_LESS;
+
+  const VkColorComponentFlags all = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT |
+                                    VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
+  VkPipelineColorBlendAttachmentState blend[2] = {};
+  // Colour: phantoms write none; blended surfaces composite premultiplied "over".
+  blend[0].colorWriteMask = kind == DrawKind::phantom ? 0 : all;
+  if (kind == DrawKind::blend) {
+    blend[0].blendEnable = VK_TRUE;
+    blend[0].srcColorBlendFactor = blend[0].srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
+    blend[0].dstColorBlendFactor = blend[0].dstAlphaBlendFactor =
+        VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
+    blend[0].colorBlendOp = blend[0].alphaBlendOp = VK_BLEND_OP_ADD;
+  }
+  // Linear depth follows the depth buffer: written by everything that writes depth.
+  blend[1].colorWriteMask = kind == DrawKind::blend ? 0 : VK_COLOR_COMPONENT_R_BIT;
+  VkPipelineColorBlendStateCreateInfo color_blend{
+      VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
+  color_blend.attachmentCount = 2;
+  color_blend.pAttachments = blend;
+  const VkDynamicState dynamic_states[3] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR,
+                                            VK_DYNAMIC_STATE_CULL_MODE};
+  VkPipelineDynamicStateCreateInfo dynamic{VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO};
+  dynamic.dynamicStateCount = 3;
+  dynamic.pDynamicStates = dynamic_states;
+  const VkFormat color_formats[2] = {color_format, linear_depth_format};
+  VkPipelineRenderingCreateInfo rendering{VK_STRUCTURE_TYPE_PIPELINE_RENDERING_CREATE_INFO};
+  rendering.colorAttachmentCount = 2;
+  rendering.pColorAttachmentFormats = color_formats;
+  rendering.depthAttachmentFormat = depth_format;
+
+  VkGraphicsPipelineCreateInfo info{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
+  info.pNext = &rendering;
+  info.stageCount = 2;
+  info.pStages = stages;
+  info.pVertexInputState = &vertex_input;
+  info.pInputAssemblyState = &assembly;
+  info.pViewportState = &viewport;
+  info.pRasterizationState = &raster;
+  info.pMultisampleState = &multisample;
+  info.pDepthStencilState = &depth;
+  info.pColorBlendState = &color_blend;
+  info.pDynamicState = &dynamic;
+  info.layout = raster_layout_;
+  VkPipeline pipeline = VK_NULL_HANDLE;
+  auto status = check(vkCreateGraphicsPipelines(ctx_.device(), VK_NULL_HANDLE, 1, &info, nullptr,
+                                                &pipeline),
+                      "vkCreateGraphicsPipelines");
+  vkDestroyShaderModule(ctx_.device(), vert.value(), nullptr);
+  vkDestroyShaderModule(ctx_.device(), frag.value(), nullptr);
+  if (!status) return status.error();
+  return pipeline;
+}
+
+core::Result<const Renderer::GpuPrimitive*> Renderer::upload_primitive(const scene::Primitive& p) {
+  auto it = primitives_.find(&p);
+  if (it != primitives_.end()) return &it->second;
+  GpuPrimitive g;
+  g.topology = p.topology;
+  g.index_count = uint32_t(p.indices.size());
+  if (p.vertices.empty() || p.indices.empty()) return &primitives_[&p];  // nothing to draw
+  auto vb = gpu::Buffer::create(ctx_, p.vertices.size() * sizeof(scene::Vertex),
+                                VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+  if (!vb) return vb.error();
+  vb.value().write(p.vertices.data(), p.vertices.size() * sizeof(scene::Vertex));
+  auto ib = gpu::Buffer::create(ctx_, p.indices.size() * sizeof(uint32_t),
+                                VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
+  if (!ib) return ib.error();
+  ib.value().write(p.indices.data(), p.indices.size() * sizeof(uint32_t));
+  g.vertices = std::move(vb.value());
+  g.indices = std::move(ib.value());
+  return &(primitives_[&p] = std::move(g));
+}
+
+core::Result<const Renderer::GpuTexture*> Renderer::upload_texture(const void* key,
+                                                                   const scene::Texture& t) {
+  if (!key && white_) return white_.get();
+  if (key) {
+    auto it = textures_.find(key);
+    if (it != textures_.end()) return &it->second;
+  }
+  GpuTexture g;
+  auto img = gpu::Image2D::create(ctx_, uint32_t(t.width), uint32_t(t.height), VK_FORMAT_R8G8B8A8_SRGB,
+                                  VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+  if (!img) return img.error();
+  g.image = std::move(img.value());
+  if (auto s = gpu::upload(ctx_, g.image, texture_pixels(t), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+      !s)
+    return s.error();
+  auto set = texture_descriptors_.allocate();
+  if (!set) return set.error();
+  g.set = set.value();
+  gpu::DescriptorWriter()
+      .image(0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, g.image.view(),
+             VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, sampler_)
+      .update(ctx_, g.set);
+  if (!key) {
+    white_ = std::make_unique<GpuTexture>(std::move(g));
+    return white_.get();
+  }
+  return &(textures_[key] = std::move(g));
+}
+
+core::Result<const Renderer::GpuTexture*> Renderer::texture_from_file(const std::filesystem::path& path) {
+  const std::string key = path.lexically_normal().string();
+  auto it = file_textures_.find(key);
+  if (it == file_textures_.end()) {
+    auto img = image::read_png(path, image::PngEncoding::raw);
+    if (!img) return img.error();
+    scene::Texture t{img.value().width, img.value().height, {}};
+    t.rgba.resize(size_t(t.width) * t.height * 4, 255);
+    const int c = img.value().channels;
+    for (size_t i = 0; i < size_t(t.width) * t.height; ++i)
+      for (int k = 0; k < 4; ++k) {
+        const int src = c >= 3 ? std::min(k, c - 1) : (k < 3 ? 0 : (c == 2 ? 1 : -1));
+        if (k == 3 && c != 2 && c != 4) continue;
+        t.rgba[i * 4 + k] = uint8_t(std::lround(img.value().pixels[i * c + src] * 255.0f));
+      }
+    it = file_textures_.emplace(key, std::move(t)).first;
+  }
+  return upload_texture(&it->second, it->second);
+}
+
+core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& scene,
+                                                                  scene::AssetCache& assets,
+                                                                  const ViewCamera& camera) {
+  std::vector<Draw> draws;
+  std::optional<core::Error> failure;
+  scene.registry.view<scene::Mesh>().each([&](core::Entity e, scene::Mesh& mesh) {
+    if (failure) return;
+    const auto* phantom = scene.registry.try_get<scene::PhantomOccluder>(e);
+    const auto* content = scene.registry.try_get<scene::VirtualContent>(e);
+    const bool is_phantom = phantom && phantom->enabled;
+    if (!is_phantom && !(content && content->visible)) return;
+    auto resolved = assets.resolve(scene, mesh);
+    if (!resolved) {
+      failure = resolved.error();
+      return;
+    }
+    const glm::mat4 model_view = camera.view * scene::world_matrix(scene.registry, e);
+    const auto* override_material = scene.registry.try_get<scene::Material>(e);
+    for (const scene::Primitive& p : resolved.value().mesh->primitives) {
+      auto gp = upload_primitive(p);
+      if (!gp) {
+        failure = gp.error();
+        return;
+      }
+      if (gp.value()->index_count == 0) continue;
+      scene::MaterialData m = p.material;
+      const GpuTexture* texture = white_.get();
+      if (override_material) {
+        m.base_color = override_material->base_color;
+        m.alpha_mode = override_material->alpha_mode;
+        m.alpha_cutoff = override_material->alpha_cutoff;
+        if (!override_material->base_color_texture.empty()) {
+          auto t = texture_from_file(scene.resolve(override_material->base_color_texture));
+          if (!t) {
+            failure = core::make_error("Material.base_color_texture: " + t.error().message);
+            return;
+          }
+          texture = t.value();
+          m.texture = -1;
+        }
+      }
+      if (m.texture >= 0) {
+        const auto& textures = *resolved.value().textures;
+        auto t = upload_texture(&textures[size_t(m.texture)], textures[size_t(m.texture)]);
+        if (!t) {
+          failure = t.error();
+          return;
+        }
+        texture = t.value();
+      }
+      DrawKind kind = is_phantom ? DrawKind::phantom
+                                 : (m.alpha_mode == scene::AlphaMode::blend ? DrawKind::blend
+                                                                             : DrawKind::opaque);
+      draws.push_back({gp.value(), texture, model_view, m.base_color, m.alpha_cutoff,
+                       m.alpha_mode == scene::AlphaMode::mask, m.double_sided, kind,
+                       -model_view[3].z});
+    }
+  });
+  if (failure) return *failure;
+  // Phantoms first so virtual content behind them fails the depth test; blended surfaces
+  // last, far to near.
+  std::stable_sort(draws.begin(), draws.end(), [](const Draw& a, const Draw& b) {
+    if (a.kind != b.kind) return int(a.kind) < int(b.kind);
+    return a.kind == DrawKind::blend && a.view_depth > b.view_depth;
+  });
+  return draws;
+}
+
+core::Result<Renderer::Targets*> Renderer::targets_for(int width, int height) {
+  auto key = std::make_pair(width, height);
+  auto it = targets_.find(key);
+  if (it != targets_.end()) return &it->second;
+  Targets t;
+  const auto w = uint32_t(width), h = uint32_t(height);
+  const VkImageUsageFlags readback = VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  auto color = gpu::Image2D::create(ctx_, w, h, color_format,
+                                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT | readback);
+  auto linear = gpu::Image2D::create(ctx_, w, h, linear_depth_format,
+                                     VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | readback);
+  auto depth = gpu::Image2D::create(ctx_, w, h, depth_format, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT);
+  auto background = gpu::Image2D::create(ctx_, w, h, color_format,
+                                         VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+  auto composite = gpu::Image2D::create(ctx_, w, h, color_format, VK_IMAGE_USAGE_STORAGE_BIT | readback);
+  for (auto* r : {&color, &linear, &depth, &background, &composite})
+    if (!*r) return r->error();
+  t.color = std::move(color.value());
+  t.linear_depth = std::move(linear.value());
+  t.depth = std::move(depth.value());
+  t.background = std::move(background.value());
+  t.composite = std::move(composite.value());
+  auto set = composite_.descriptors().allocate();
+  if (!set) return set.error();
+  t.composite_set = set.value();
+  gpu::DescriptorWriter()
+      .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, t.color.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, t.background.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, t.composite.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .update(ctx_, t.composite_set);
+  return &(targets_[key] = std::move(t));
+}
+
+void Renderer::record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCamera& camera,
+                             const std::vector<Draw>& draws) {
+  VkRenderingAttachmentInfo colors[2] = {{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO},
+                                         {VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO}};
+  colors[0].imageView = t.color.view();
+  colors[0].imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
+  colors[0].loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+  colors[0].storeOp = VK_ATTACHMENT_STORE_OP_STORE;
+  colors[0].clearValue.color = {{0.0f, 0.0f, 0.0f, 0.0f}};
+  colors[1] = colors[0];
+  colors[1].imageView = t.linear_depth.view();
+  const float inf = std::numeric_limits<float>::infinity();
+  colors[1].clearValue.color = {{inf, 0.0f, 0.0f, 0.0f}};
+  VkRenderingAttachmentInfo depth{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
+  depth.imageView = t.depth.view();
+  depth.imageLayout = VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+  depth.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+  depth.storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+  depth.clearValue.depthStencil = {1.0f, 0};
+  VkRenderingInfo info{VK_STRUCTURE_TYPE_RENDERING_INFO};
+  info.renderArea = {{0, 0}, {t.color.width(), t.color.height()}};
+  info.layerCount = 1;
+  info.colorAttachmentCount = 2;
+  info.pColorAttachments = colors;
+  info.pDepthAttachment = &depth;
+  vkCmdBeginRendering(cmd, &info);
+  const VkViewport viewport{0, 0, float(camera.width_px), float(camera.height_px), 0, 1};
+  const VkRect2D scissor{{0, 0}, {uint32_t(camera.width_px), uint32_t(camera.height_px)}};
+  vkCmdSetViewport(cmd, 0, 1, &viewport);
+  vkCmdSetScissor(cmd, 0, 1, &scissor);
+  VkPipeline bound = VK_NULL_HANDLE;
+  for (const Draw& d : draws) {
+    VkPipeline p = raster_pipelines_.at({d.primitive->topology, d.kind});
+    if (p != bound) {
+      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, p);
+      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, raster_layout_, 0, 1,
+                              &frame_set_, 0, nullptr);
+      bound = p;
+    }
+    vkCmdSetCullMode(cmd, d.double_sided || d.primitive->topology != scene::Topology::triangles
+                              ? VK_CULL_MODE_NONE
+                              : VK_CULL_MODE_BACK_BIT);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, raster_layout_, 1, 1,
+                            &d.texture->set, 0, nullptr);
+    const DrawConstants c{d.model_view, d.base_color,
+                          glm::vec4(d.alpha_cutoff,
+                                    d.primitive->topology == scene::Topology::triangles ? 0.0f : 1.0f,
+                                    d.masked ? 1.0f : 0.0f, 0.0f)};
+    vkCmdPushConstants(cmd, raster_layout_, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT,
+                       0, sizeof c, &c);
+    const VkDeviceSize offset = 0;
+    const VkBuffer vb = d.primitive->vertices.handle();
+    vkCmdBindVertexBuffers(cmd, 0, 1, &vb, &offset);
+    vkCmdBindIndexBuffer(cmd, d.primitive->indices.handle(), 0, VK_INDEX_TYPE_UINT32);
+    vkCmdDrawIndexed(cmd, d.primitive->index_count, 1, 0, 0, 0);
+  }
+  vkCmdEndRendering(cmd);
+}
+
+core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCache& assets,
+                                            const ViewCamera& camera,
+                                            const image::Image* background) {
+  auto draws = collect_draws(scene, assets, camera);
+  if (!draws) return draws.error();
+  auto targets = targets_for(camera.width_px, camera.height_px);
+  if (!targets) return targets.error();
+  Targets& t = *targets.value();
+  if (background) {
+    image::Image fitted = image::resize_cover(*background, camera.width_px, camera.height_px);
+    if (fitted.channels != 4) {
+      image::Image rgba(fitted.width, fitted.height, 4, 1.0f);
+      for (int y = 0; y < fitted.height; ++y)
+        for (int x = 0; x < fitted.width; ++x)
+          for (int c = 0; c < 3; ++c) rgba.at(x, y, c) = fitted.at(x, y, std::min(c, fitted.channels - 1));
+      fitted = std::move(rgba);
+    }
+    if (auto s = gpu::upload(ctx_, t.background, fitted, VK_IMAGE_LAYOUT_GENERAL); !s) return s.error();
+  }
+  const FrameUniforms uniforms{camera.projection,
+                               glm::vec4(glm::mat3(camera.view) * light.direction_world, light.ambient)};
+  frame_uniforms_.write(&uniforms, sizeof uniforms);
+
+  gpu::FrameGraph graph;
+  const auto color = graph.import_image("color", t.color.handle(), t.color.aspect());
+  const auto linear = graph.import_image("linear_depth", t.linear_depth.handle(), t.linear_depth.aspect());
+  const auto depth = graph.import_image("depth", t.depth.handle(), t.depth.aspect());
+  graph.add_pass("raster",
+                 {{color, gpu::Usage::color_attachment},
+                  {linear, gpu::Usage::color_attachment},
+                  {depth, gpu::Usage::depth_attachment}},
+                 [&](VkCommandBuffer cmd) {
+                   timestamps_.write(cmd, 0, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
+                   record_raster(cmd, t, camera, draws.value());
+                   timestamps_.write(cmd, 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
+                 });
+  std::optional<gpu::ResourceId> composite;
+  if (background) {
+    const auto bg = graph.import_image("background", t.background.handle(), t.background.aspect(),
+                                       VK_IMAGE_LAYOUT_GENERAL);
+    composite = graph.import_image("composite", t.composite.handle(), t.composite.aspect());
+    graph.add_pass("composite",
+                   {{color, gpu::Usage::compute_read},
+                    {bg, gpu::Usage::compute_read},
+                    {*composite, gpu::Usage::compute_write}},
+                   [&](VkCommandBuffer cmd) {
+                     timestamps_.write(cmd, 2, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
+                     composite_.dispatch(cmd, t.composite_set, nullptr, 0, t.composite.width(),
+                                         t.composite.height(), 8, 8);
+                     timestamps_.write(cmd, 3, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
+                   });
+    graph.mark_output(*composite, gpu::Usage::transfer_src);
+  }
+  graph.mark_output(color, gpu::Usage::transfer_src);
+  graph.mark_output(linear, gpu::Usage::transfer_src);
+  if (auto s = graph.compile(); !s) return s.error();
+  if (auto s = ctx_.submit_and_wait([&](VkCommandBuffer cmd) {
+        timestamps_.reset(cmd);
+        graph.execute(cmd);
+      });
+      !s)
+    return s.error();
+
+  RenderedView out;
+  auto raster_ms = timestamps_.elapsed_ms(0, 1);
+  if (!raster_ms) return raster_ms.error();
+  out.raster_gpu_ms = raster_ms.value();
+  auto c = gpu::download(ctx_, t.color, graph.final_layout(color));
+  if (!c) return c.error();
+  out.color = std::move(c.value());
+  auto d = gpu::download(ctx_, t.linear_depth, graph.final_layout(linear));
+  if (!d) return d.error();
+  out.depth = std::move(d.value());
+  if (composite) {
+    auto ms = timestamps_.elapsed_ms(2, 3);
+    if (!ms) return ms.error();
+    out.composite_gpu_ms = ms.value();
+    auto k = gpu::download(ctx_, t.composite, graph.final_layout(*composite));
+    if (!k) return k.error();
+    out.composite = std::move(k.value());
+  }
+  return out;
+}
+
+}  // namespace mrfs::render

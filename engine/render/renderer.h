@@ -1,0 +1,105 @@
+// The first render path: rasterizes a scene's virtual content for a rig camera into colour
+// (premultiplied RGBA), alpha and linear depth, with phantom occluders writing depth only, and
+// optionally composites the result over a captured background frame (compute pass). Passes are
+// scheduled through the frame graph; their GPU times come from timestamp queries.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <vector>
+
+#include "engine/core/result.h"
+#include "engine/gpu/context.h"
+#include "engine/gpu/frame_graph.h"
+#include "engine/gpu/pipeline.h"
+#include "engine/gpu/resources.h"
+#include "engine/image/image.h"
+#include "engine/render/view.h"
+#include "engine/scene/assets.h"
+#include "engine/scene/scene.h"
+
+namespace mrfs::render {
+
+struct RenderedView {
+  image::Image color;      // premultiplied RGBA, linear light; alpha 0 where nothing virtual
+  image::Image depth;      // 1 channel, metres along the view axis; +inf where nothing drawn
+  image::Image composite;  // RGBA over the background (alpha 1); empty without a background
+  double raster_gpu_ms = 0;
+  double composite_gpu_ms = 0;
+};
+
+struct Light {
+  glm::vec3 direction_world{-0.35f, -1.0f, -0.55f};  // the direction the light travels
+  float ambient = 0.35f;
+};
+
+class Renderer {
+ public:
+  static core::Result<std::unique_ptr<Renderer>> create(gpu::Context& ctx);
+  ~Renderer();
+
+  // Renders the view; `background` (any size, linear RGB(A)) is fitted to the view by
+  // cover-cropping, then composited under the render.
+  core::Result<RenderedView> render(scene::Scene& scene, scene::AssetCache& assets,
+                                    const ViewCamera& camera, const image::Image* background);
+
+  Light light;
+
+ private:
+  struct GpuPrimitive {
+    gpu::Buffer vertices;
+    gpu::Buffer indices;
+    uint32_t index_count = 0;
+    scene::Topology topology = scene::Topology::triangles;
+  };
+  struct GpuTexture {
+    gpu::Image2D image;
+    VkDescriptorSet set = VK_NULL_HANDLE;
+  };
+  enum class DrawKind { phantom, opaque, blend };
+  struct Draw {
+    const GpuPrimitive* primitive;
+    const GpuTexture* texture;
+    glm::mat4 model_view;
+    glm::vec4 base_color;
+    float alpha_cutoff;
+    bool masked;
+    bool double_sided;
+    DrawKind kind;
+    float view_depth;  // for sorting blended draws back to front
+  };
+  struct Targets {
+    gpu::Image2D color, linear_depth, depth, background, composite;
+    VkDescriptorSet composite_set = VK_NULL_HANDLE;
+  };
+
+  explicit Renderer(gpu::Context& ctx) : ctx_(ctx) {}
+  core::Status init();
+  core::Result<VkPipeline> create_raster_pipeline(scene::Topology topology, DrawKind kind);
+  core::Result<const GpuPrimitive*> upload_primitive(const scene::Primitive& p);
+  core::Result<const GpuTexture*> upload_texture(const void* key, const scene::Texture& t);
+  core::Result<const GpuTexture*> texture_from_file(const std::filesystem::path& path);
+  core::Result<std::vector<Draw>> collect_draws(scene::Scene& scene, scene::AssetCache& assets,
+                                                const ViewCamera& camera);
+  core::Result<Targets*> targets_for(int width, int height);
+  void record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCamera& camera,
+                     const std::vector<Draw>& draws);
+
+  gpu::Context& ctx_;
+  VkSampler sampler_ = VK_NULL_HANDLE;
+  gpu::DescriptorAllocator frame_descriptors_;
+  gpu::DescriptorAllocator texture_descriptors_;
+  VkDescriptorSet frame_set_ = VK_NULL_HANDLE;
+  gpu::Buffer frame_uniforms_;
+  VkPipelineLayout raster_layout_ = VK_NULL_HANDLE;
+  std::map<std::pair<scene::Topology, DrawKind>, VkPipeline> raster_pipelines_;
+  gpu::ComputePipeline composite_;
+  gpu::TimestampQueries timestamps_;
+  std::map<const void*, GpuPrimitive> primitives_;
+  std::map<const void*, GpuTexture> textures_;
+  std::map<std::string, scene::Texture> file_textures_;
+  std::unique_ptr<GpuTexture> white_;
+  std::map<std::pair<int, int>, Targets> targets_;
+};
+
+}  // namespace mrfs::render

@@ -1,0 +1,35 @@
+#include "engine/render/view.h"
+
+#include <glm/gtc/matrix_transform.hpp>
+
+namespace mrfs::render {
+
+core::Result<ViewCamera> camera_view(scene::Scene& scene, core::Entity camera, int width_px,
+                                     int height_px) {
+  const auto* rig = scene.registry.try_get<scene::RigCamera>(camera);
+  if (!rig) return core::make_error("entity is not a RigCamera");
+  ViewCamera v;
+  v.width_px = width_px > 0 ? width_px : rig->width_px;
+  v.height_px = height_px > 0 ? height_px : rig->height_px;
+  v.near_m = rig->near_m;
+  v.far_m = rig->far_m;
+  if (!(v.far_m > v.near_m)) return core::make_error("RigCamera.far_m must exceed near_m");
+  // Rigid pose only: scale in the camera's transform chain would distort depths.
+  glm::mat4 world = scene::world_matrix(scene.registry, camera);
+  for (int c = 0; c < 3; ++c) world[c] = glm::vec4(glm::normalize(glm::vec3(world[c])), 0.0f);
+  v.view = glm::inverse(world);
+  v.projection = glm::perspectiveRH_ZO(glm::radians(rig->fov_y_deg),
+                                       float(v.width_px) / float(v.height_px), v.near_m, v.far_m);
+  v.projection[1][1] *= -1.0f;  // Vulkan's clip space has y pointing down
+  return v;
+}
+
+core::Entity find_camera(scene::Scene& scene, scene::Eye eye) {
+  core::Entity found = core::null_entity;
+  scene.registry.view<scene::RigCamera>().each([&](core::Entity e, scene::RigCamera& c) {
+    if (c.eye == eye && found.is_null()) found = e;
+  });
+  return found;
+}
+
+}  // namespace mrfs::render

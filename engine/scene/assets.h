@@ -1,0 +1,32 @@
+// Loaded assets, shared by every entity that refers to them: glTF models by resolved path and
+// the built-in shapes. A failed load is remembered too, so it is reported once per path.
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <string>
+
+#include "engine/core/result.h"
+#include "engine/scene/mesh_data.h"
+#include "engine/scene/scene.h"
+
+namespace mrfs::scene {
+
+// The geometry of one Mesh component plus the textures its materials index.
+struct ResolvedMesh {
+  const MeshData* mesh;
+  const std::vector<Texture>* textures;
+};
+
+class AssetCache {
+ public:
+  core::Result<const Model*> model(const std::filesystem::path& path);
+  core::Result<ResolvedMesh> resolve(const Scene& scene, const Mesh& mesh);
+
+ private:
+  std::map<std::string, core::Result<Model>> models_;
+  std::map<std::string, MeshData> builtins_;
+  std::vector<Texture> no_textures_;
+};
+
+}  // namespace mrfs::scene

@@ -1,0 +1,65 @@
+#include "engine/scene/components.h"
+
+namespace mrfs::scene {
+namespace {
+core::TypeRegistry make_types() {
+  using core::Range;
+  core::TypeRegistry types;
+  types.add<Name>("Name").field("value", &Name::value, "display name");
+  types.add<Transform>("Transform")
+      .field("parent", &Transform::parent, "parent entity; null for the world")
+      .field("translation", &Transform::translation, "position in the parent frame, m",
+             Range{-1e4, 1e4})
+      .field("rotation", &Transform::rotation, "orientation as a unit quaternion",
+             Range{-1.0, 1.0})
+      .field("scale", &Transform::scale, "scale per axis", Range{-1e4, 1e4});
+  types.add<Mesh>("Mesh")
+      .field("asset", &Mesh::asset, "glTF/GLB path relative to the scene, or builtin:<shape>")
+      .field("node", &Mesh::node, "glTF node whose mesh is drawn", Range{0, 1e6});
+  types.add<Material>("Material")
+      .field("base_color", &Material::base_color, "linear RGBA factor", Range{0.0, 1.0})
+      .field("base_color_texture", &Material::base_color_texture,
+             "image path relative to the scene; empty for none")
+      .enumeration("alpha_mode", &Material::alpha_mode, "how alpha is used",
+                   {"opaque", "mask", "blend"})
+      .field("alpha_cutoff", &Material::alpha_cutoff, "mask threshold", Range{0.0, 1.0});
+  types.add<VirtualContent>("VirtualContent")
+      .field("visible", &VirtualContent::visible, "drawn when true");
+  types.add<PhantomOccluder>("PhantomOccluder")
+      .field("enabled", &PhantomOccluder::enabled, "writes depth when true");
+  types.add<RigCamera>("RigCamera")
+      .enumeration("eye", &RigCamera::eye, "which eye this camera serves", {"left", "right"})
+      .field("fov_y_deg", &RigCamera::fov_y_deg, "vertical field of view, deg", Range{1, 170})
+      .field("width_px", &RigCamera::width_px, "image width", Range{1, 16384})
+      .field("height_px", &RigCamera::height_px, "image height", Range{1, 16384})
+      .field("aperture_mm", &RigCamera::aperture_mm, "aperture diameter, mm", Range{0, 100})
+      .field("near_m", &RigCamera::near_m, "near clip distance, m", Range{1e-4, 1e3})
+      .field("far_m", &RigCamera::far_m, "far clip distance, m", Range{1e-3, 1e6});
+  types.add<DisplayLayout>("DisplayLayout")
+      .field("panels", &DisplayLayout::panels, "number of additive panels", Range{1, 3})
+      .field("volume_D", &DisplayLayout::volume_D, "depth spanned by the panels, D",
+             Range{0, 4})
+      .field("center_D", &DisplayLayout::center_D, "volume centre, D", Range{0, 10})
+      .field("panel_width_px", &DisplayLayout::panel_width_px, "panel width", Range{1, 16384})
+      .field("panel_height_px", &DisplayLayout::panel_height_px, "panel height", Range{1, 16384})
+      .field("fov_x_deg", &DisplayLayout::fov_x_deg, "horizontal field of view, deg",
+             Range{1, 170})
+      .field("fov_y_deg", &DisplayLayout::fov_y_deg, "vertical field of view, deg",
+             Range{1, 170})
+      .field("processing_width_px", &DisplayLayout::processing_width_px,
+             "resolution the stack is processed at", Range{1, 16384})
+      .field("processing_height_px", &DisplayLayout::processing_height_px,
+             "resolution the stack is processed at", Range{1, 16384});
+  types.add<CaptureBackground>("CaptureBackground")
+      .field("capture", &CaptureBackground::capture, "capture folder relative to the scene")
+      .field("frame", &CaptureBackground::frame, "frame index shown", Range{0, 1e9});
+  return types;
+}
+}  // namespace
+
+const core::TypeRegistry& component_types() {
+  static const core::TypeRegistry types = make_types();
+  return types;
+}
+
+}  // namespace mrfs::scene

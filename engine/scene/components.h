@@ -1,0 +1,95 @@
+// Scene components: plain structs, each registered with its fields in component_types() so
+// that the .mrscene serializer and the editor inspector can walk them.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
+
+#include "engine/core/entity.h"
+#include "engine/core/reflection.h"
+
+namespace mrfs::scene {
+
+struct Name {
+  std::string value;
+};
+
+// Local pose relative to the parent entity (or the world when parent is null), metres.
+struct Transform {
+  core::Entity parent = core::null_entity;
+  glm::vec3 translation{0.0f};
+  glm::quat rotation{1.0f, 0.0f, 0.0f, 0.0f};  // w, x, y, z
+  glm::vec3 scale{1.0f};
+};
+
+// Geometry to draw: `asset` is a glTF/GLB path relative to the scene file and `node` the glTF
+// node whose mesh is drawn; or asset "builtin:box" / "builtin:sphere" / "builtin:plane"
+// (unit size, node ignored).
+struct Mesh {
+  std::string asset;
+  int32_t node = 0;
+};
+
+enum class AlphaMode { opaque, mask, blend };
+
+// Overrides the material of every primitive of the entity's mesh (glTF meshes keep their own
+// materials when the entity has no Material).
+struct Material {
+  glm::vec4 base_color{1.0f};              // linear RGBA factor
+  std::string base_color_texture;          // image path relative to the scene; empty: none
+  AlphaMode alpha_mode = AlphaMode::opaque;
+  float alpha_cutoff = 0.5f;
+};
+
+// Marks geometry as virtual content: rendered in colour, alpha and depth.
+struct VirtualContent {
+  bool visible = true;
+};
+
+// Geometry that stands for a real object: renders depth only, hiding virtual content behind it.
+struct PhantomOccluder {
+  bool enabled = true;
+};
+
+enum class Eye { left, right };
+
+// A camera of the capture rig (looks down its local -Z, +Y up). Its world pose comes from the
+// entity's Transform chain.
+struct RigCamera {
+  Eye eye = Eye::left;
+  float fov_y_deg = 30.0f;       // the prototype's cameras see about 50 x 30 deg
+  int32_t width_px = 1024;       // processing resolution of the paper
+  int32_t height_px = 602;
+  float aperture_mm = 3.3f;      // a 6 mm f/1.8 board lens, as on the prototype
+  float near_m = 0.05f;
+  float far_m = 100.0f;
+};
+
+// The layered display of one eye: N panels spanning volume_D, centred at center_D.
+struct DisplayLayout {
+  int32_t panels = 2;
+  float volume_D = 0.6f;
+  float center_D = 1.5f;
+  int32_t panel_width_px = 1440;
+  int32_t panel_height_px = 1440;
+  float fov_x_deg = 50.0f;
+  float fov_y_deg = 30.0f;
+  int32_t processing_width_px = 1024;
+  int32_t processing_height_px = 602;
+};
+
+// The recorded capture that stands in for the real world when the scene is played back:
+// a capture folder relative to the scene file, and which frame to show.
+struct CaptureBackground {
+  std::string capture;
+  int32_t frame = 0;
+};
+
+// Every reflected component type, in serialization order.
+const core::TypeRegistry& component_types();
+
+}  // namespace mrfs::scene

@@ -1,0 +1,235 @@
+// mrfs: the command line. Each verb parses its own arguments and calls into the modules.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
+#include "engine/core/log.h"
+#include "engine/render/renderer.h"
+#include "engine/scene/gltf_loader.h"
+#include "engine/scene/scene_file.h"
+#include "runtime/pipeline/play.h"
+#include "runtime/rig/capture_folder.h"
+
+namespace fs = std::filesystem;
+using namespace mrfs;
+
+namespace {
+const char* usage = R"(mrfs: video see-through mixed reality with focus cues
+
+usage:
+  mrfs play <scene.mrscene> --out <dir> [--frame N] [--size WxH]
+      Renders each eye's virtual content over a frame of the scene's recorded capture and
+      writes <eye>.png / <eye>.exr (composite, render RGBA, depth Z), <eye>_render.png,
+      <eye>_alpha.png, <eye>_depth.png (16-bit, mm) and play.json into <dir>.
+  mrfs scene import <model.gltf|.glb> --into <scene.mrscene> [--name NAME]
+      Adds the model's node hierarchy to the scene (creating the scene if it does not exist).
+  mrfs capture import <folder of stills> --focus-range <first_D>:<last_D> --out <capture dir>
+                      [--fps F] [--exposure-ms T]
+      Turns a focal sweep of still images into a capture folder (capture.json + EXR frames).
+  mrfs bench raster <scene.mrscene> [--json <file>] [--frames N] [--size WxH]
+      GPU time of the raster pass (timestamp queries), median over N frames, as JSON.
+
+environment: MRFS_VALIDATION=1 enables the Vulkan validation layers.
+)";
+
+// Parses "--key value" pairs after the positional arguments.
+struct Args {
+  std::vector<std::string> positional;
+  std::map<std::string, std::string> options;
+  std::string error;
+};
+
+Args parse(int argc, char** argv, int first) {
+  Args a;
+  for (int i = first; i < argc; ++i) {
+    std::string s = argv[i];
+    if (s.rfind("--", 0) == 0) {
+      if (i + 1 >= argc) {
+        a.error = s + " needs a value";
+        return a;
+      }
+      a.options[s] = argv[++i];
+    } else {
+      a.positional.push_back(s);
+    }
+  }
+  return a;
+}
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "mrfs: %s\n", message.c_str());
+  return 1;
+}
+
+bool parse_size(const std::string& s, int& w, int& h) {
+  return std::sscanf(s.c_str(), "%dx%d", &w, &h) == 2 && w > 0 && h > 0 && w <= 16384 && h <= 16384;
+}
+
+bool parse_number(const std::string& s, double& out) {
+  char* end = nullptr;
+  out = std::strtod(s.c_str(), &end);
+  return end && *end == '\0' && !s.empty();
+}
+
+core::Result<std::unique_ptr<gpu::Context>> make_context() {
+  return gpu::Context::create(gpu::ContextOptions::from_environment());
+}
+
+int cmd_play(const Args& a) {
+  if (a.positional.size() != 1 || !a.options.count("--out")) return fail("usage: mrfs play <scene> --out <dir>");
+  pipeline::PlayOptions o;
+  o.scene = a.positional[0];
+  o.out = a.options.at("--out");
+  if (a.options.count("--frame")) {
+    double f;
+    if (!parse_number(a.options.at("--frame"), f) || f < 0) return fail("--frame: expected a frame index");
+    o.frame = int(f);
+  }
+  if (a.options.count("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
+    return fail("--size: expected WxH");
+  const auto start = std::chrono::steady_clock::now();
+  auto ctx = make_context();
+  if (!ctx) return fail(ctx.error().message);
+  auto result = pipeline::play(*ctx.value(), o);
+  if (!result) return fail(result.error().message);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  for (const auto& eye : result.value().eyes) {
+    std::printf("%s eye (%dx%d, raster %.2f ms GPU, composite %.2f ms GPU):\n",
+                eye.eye == scene::Eye::left ? "left" : "right", eye.width_px, eye.height_px,
+                eye.raster_gpu_ms, eye.composite_gpu_ms);
+    for (const auto& f : eye.files) std::printf("  wrote %s\n", f.string().c_str());
+  }
+  std::printf("summary: %s\nplay took %.2f s on %s\n", result.value().summary.string().c_str(),
+              seconds, ctx.value()->device_name().c_str());
+  if (ctx.value()->validation_error_count() > 0) return fail("Vulkan validation reported errors");
+  return 0;
+}
+
+int cmd_scene_import(const Args& a) {
+  if (a.positional.size() != 1 || !a.options.count("--into"))
+    return fail("usage: mrfs scene import <model> --into <scene.mrscene>");
+  const fs::path model_path = a.positional[0];
+  const fs::path scene_path = a.options.at("--into");
+  auto model = scene::load_gltf(model_path);
+  if (!model) return fail(model.error().message);
+  scene::Scene sc;
+  if (fs::exists(scene_path)) {
+    auto loaded = scene::load_scene(scene_path);
+    if (!loaded) return fail(loaded.error().message);
+    sc = std::move(loaded.value());
+  } else {
+    sc.folder = scene_path.parent_path();
+  }
+  const fs::path scene_folder = fs::absolute(scene_path).parent_path();
+  const std::string asset = fs::relative(fs::absolute(model_path), scene_folder).generic_string();
+  const std::string name = a.options.count("--name") ? a.options.at("--name") : model_path.stem().string();
+  auto root = scene::import_gltf(sc, model.value(), asset, name);
+  if (!root) return fail(root.error().message);
+  if (auto s = scene::save_scene(scene_path, sc); !s) return fail(s.error().message);
+  std::printf("imported %s (%zu nodes, %zu meshes) as \"%s\" into %s\n", model_path.string().c_str(),
+              model.value().nodes.size(), model.value().meshes.size(), name.c_str(),
+              scene_path.string().c_str());
+  return 0;
+}
+
+int cmd_capture_import(const Args& a) {
+  if (a.positional.size() != 1 || !a.options.count("--focus-range") || !a.options.count("--out"))
+    return fail("usage: mrfs capture import <folder> --focus-range <first_D>:<last_D> --out <dir>");
+  rig::ImportOptions o;
+  const std::string range = a.options.at("--focus-range");
+  const auto colon = range.find(':');
+  if (colon == std::string::npos || !parse_number(range.substr(0, colon), o.near_D) ||
+      !parse_number(range.substr(colon + 1), o.far_D))
+    return fail("--focus-range: expected <first_D>:<last_D>, e.g. 4:0.5");
+  if (a.options.count("--fps") && !parse_number(a.options.at("--fps"), o.fps)) return fail("--fps: expected a number");
+  if (a.options.count("--exposure-ms") && !parse_number(a.options.at("--exposure-ms"), o.exposure_ms))
+    return fail("--exposure-ms: expected a number");
+  auto capture = rig::import_stills(a.positional[0], a.options.at("--out"), o);
+  if (!capture) return fail(capture.error().message);
+  std::printf("wrote capture %s: %zu frames %dx%d, focus %.3f..%.3f D\n",
+              a.options.at("--out").c_str(), capture.value().frames.size(), capture.value().width,
+              capture.value().height, o.near_D, o.far_D);
+  return 0;
+}
+
+int cmd_bench_raster(const Args& a) {
+  if (a.positional.size() != 1) return fail("usage: mrfs bench raster <scene> [--json <file>]");
+  int frames = 20, w = 1024, h = 602;
+  if (a.options.count("--frames")) {
+    double f;
+    if (!parse_number(a.options.at("--frames"), f) || f < 1) return fail("--frames: expected a count");
+    frames = int(f);
+  }
+  if (a.options.count("--size") && !parse_size(a.options.at("--size"), w, h)) return fail("--size: expected WxH");
+  auto loaded = scene::load_scene(a.positional[0]);
+  if (!loaded) return fail(loaded.error().message);
+  auto ctx = make_context();
+  if (!ctx) return fail(ctx.error().message);
+  auto renderer = render::Renderer::create(*ctx.value());
+  if (!renderer) return fail(renderer.error().message);
+  scene::AssetCache assets;
+  const core::Entity cam = render::find_camera(loaded.value(), scene::Eye::left);
+  if (cam.is_null()) return fail("the scene has no left RigCamera");
+  auto view = render::camera_view(loaded.value(), cam, w, h);
+  if (!view) return fail(view.error().message);
+  std::vector<double> ms;
+  for (int i = 0; i < frames; ++i) {
+    auto r = renderer.value()->render(loaded.value(), assets, view.value(), nullptr);
+    if (!r) return fail(r.error().message);
+    ms.push_back(r.value().raster_gpu_ms);
+    if ((i + 1) % 5 == 0 || i + 1 == frames) core::log_info("bench raster: frame " + std::to_string(i + 1) + "/" + std::to_string(frames));
+  }
+  std::vector<double> sorted = ms;
+  std::sort(sorted.begin(), sorted.end());
+  nlohmann::ordered_json doc = {{"bench", "raster"},
+                                {"scene", a.positional[0]},
+                                {"device", ctx.value()->device_name()},
+                                {"width_px", w},
+                                {"height_px", h},
+                                {"frames", frames},
+                                {"raster_gpu_ms_median", sorted[sorted.size() / 2]},
+                                {"raster_gpu_ms_min", sorted.front()},
+                                {"raster_gpu_ms_max", sorted.back()},
+                                {"raster_gpu_ms", ms}};
+  const std::string text = doc.dump(2) + "\n";
+  if (a.options.count("--json")) {
+    if (auto s = core::write_text_file_atomically(a.options.at("--json"), text); !s) return fail(s.error().message);
+  }
+  std::fputs(text.c_str(), stdout);
+  return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+    std::fputs(usage, argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string verb = argv[1];
+  const std::string sub = argc > 2 ? argv[2] : "";
+  try {
+    if (verb == "play") {
+      Args a = parse(argc, argv, 2);
+      return a.error.empty() ? cmd_play(a) : fail(a.error);
+    }
+    if ((verb == "scene" || verb == "capture" || verb == "bench") && argc > 2) {
+      Args a = parse(argc, argv, 3);
+      if (!a.error.empty()) return fail(a.error);
+      if (verb == "scene" && sub == "import") return cmd_scene_import(a);
+      if (verb == "capture" && sub == "import") return cmd_capture_import(a);
+      if (verb == "bench" && sub == "raster") return cmd_bench_raster(a);
+    }
+  } catch (const std::exception& e) {
+    return fail(std::string("internal error: ") + e.what());
+  }
+  std::fprintf(stderr, "mrfs: unknown command\n%s", usage);
+  return 2;
+}

@@ -1,0 +1,148 @@
+#include "runtime/pipeline/play.h"
+
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
+#include "engine/core/log.h"
+#include "engine/image/exr_io.h"
+#include "engine/image/png_io.h"
+#include "engine/render/renderer.h"
+#include "engine/scene/scene_file.h"
+#include "runtime/rig/capture_folder.h"
+
+namespace mrfs::pipeline {
+namespace fs = std::filesystem;
+using core::make_error;
+
+namespace {
+const char* eye_name(scene::Eye eye) { return eye == scene::Eye::left ? "left" : "right"; }
+
+// Straight (un-premultiplied) colour with alpha, as PNG viewers expect.
+image::Image straight_alpha(const image::Image& premultiplied) {
+  image::Image out = premultiplied;
+  for (size_t i = 0; i < out.pixels.size(); i += 4) {
+    const float a = out.pixels[i + 3];
+    for (int c = 0; c < 3; ++c) out.pixels[i + c] = a > 0 ? out.pixels[i + c] / a : 0.0f;
+  }
+  return out;
+}
+
+image::Image channel(const image::Image& src, int c) {
+  image::Image out(src.width, src.height, 1);
+  for (int y = 0; y < src.height; ++y)
+    for (int x = 0; x < src.width; ++x) out.at(x, y, 0) = src.at(x, y, c);
+  return out;
+}
+
+// One EXR per eye holding the composite (R, G, B), the render (render.R/G/B/A, premultiplied)
+// and linear depth (Z, metres, +inf where nothing was drawn).
+core::Status write_eye_exr(const fs::path& path, const render::RenderedView& v,
+                           const image::ExrAttributes& attributes) {
+  const bool has_composite = !v.composite.empty();
+  std::vector<std::string> names;
+  if (has_composite) names = {"R", "G", "B"};
+  for (const char* n : {"render.R", "render.G", "render.B", "render.A", "Z"}) names.push_back(n);
+  image::Image all(v.color.width, v.color.height, int(names.size()));
+  for (int y = 0; y < all.height; ++y)
+    for (int x = 0; x < all.width; ++x) {
+      int k = 0;
+      if (has_composite)
+        for (int c = 0; c < 3; ++c) all.at(x, y, k++) = v.composite.at(x, y, c);
+      for (int c = 0; c < 4; ++c) all.at(x, y, k++) = v.color.at(x, y, c);
+      all.at(x, y, k) = v.depth.at(x, y, 0);
+    }
+  return image::write_exr(path, all, names, attributes);
+}
+}  // namespace
+
+core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
+  auto loaded = scene::load_scene(options.scene);
+  if (!loaded) return loaded.error();
+  scene::Scene& sc = loaded.value();
+
+  image::Image background;
+  std::string background_note = "none";
+  core::Entity bg_entity = core::null_entity;
+  sc.registry.view<scene::CaptureBackground>().each(
+      [&](core::Entity e, scene::CaptureBackground&) { if (bg_entity.is_null()) bg_entity = e; });
+  if (!bg_entity.is_null()) {
+    const auto& bg = sc.registry.get<scene::CaptureBackground>(bg_entity);
+    auto capture = rig::load_capture(sc.resolve(bg.capture));
+    if (!capture)
+      return make_error(options.scene.string() + ": CaptureBackground.capture: " +
+                        capture.error().message);
+    const int frame = options.frame >= 0 ? options.frame : bg.frame;
+    if (size_t(frame) >= capture.value().frames.size())
+      return make_error("capture frame " + std::to_string(frame) + " out of range (the capture has " +
+                        std::to_string(capture.value().frames.size()) + " frames)");
+    auto img = rig::read_capture_frame(capture.value(), size_t(frame));
+    if (!img) return img.error();
+    background = std::move(img.value());
+    background_note = capture.value().folder.string() + " frame " + std::to_string(frame) + " (" +
+                      std::to_string(capture.value().frames[size_t(frame)].focus_D) + " D)";
+  }
+
+  auto renderer = render::Renderer::create(ctx);
+  if (!renderer) return renderer.error();
+  scene::AssetCache assets;
+  PlayResult result;
+  nlohmann::ordered_json summary = {{"scene", options.scene.string()},
+                                    {"background", background_note},
+                                    {"device", ctx.device_name()}};
+  for (scene::Eye eye : {scene::Eye::left, scene::Eye::right}) {
+    const core::Entity cam = render::find_camera(sc, eye);
+    if (cam.is_null()) continue;
+    auto view = render::camera_view(sc, cam, options.width_px, options.height_px);
+    if (!view) return view.error();
+    auto rendered = renderer.value()->render(sc, assets, view.value(),
+                                             background.empty() ? nullptr : &background);
+    if (!rendered) return rendered.error();
+    const render::RenderedView& v = rendered.value();
+    EyeOutput out{eye, {}, v.raster_gpu_ms, v.composite_gpu_ms, view.value().width_px,
+                  view.value().height_px};
+    const std::string base = eye_name(eye);
+    auto write = [&](const fs::path& p, core::Status s) -> core::Status {
+      if (s) out.files.push_back(p);
+      return s;
+    };
+    const fs::path dir = options.out;
+    const image::ExrAttributes attributes = {{"mrfs.scene", options.scene.string()},
+                                             {"mrfs.eye", base},
+                                             {"mrfs.background", background_note}};
+    for (auto s : {
+             write(dir / (base + ".exr"), write_eye_exr(dir / (base + ".exr"), v, attributes)),
+             v.composite.empty() ? core::ok_status()
+                                 : write(dir / (base + ".png"),
+                                         image::write_png(dir / (base + ".png"), v.composite,
+                                                          image::PngEncoding::srgb)),
+             write(dir / (base + "_render.png"),
+                   image::write_png(dir / (base + "_render.png"), straight_alpha(v.color),
+                                    image::PngEncoding::srgb)),
+             write(dir / (base + "_alpha.png"),
+                   image::write_png(dir / (base + "_alpha.png"), channel(v.color, 3),
+                                    image::PngEncoding::raw)),
+             write(dir / (base + "_depth.png"),
+                   image::write_png16(dir / (base + "_depth.png"), v.depth, 1000.0f)),
+         })
+      if (!s) return s.error();
+    core::log_info(std::string("play: ") + base + " eye rendered " + std::to_string(out.width_px) +
+                   "x" + std::to_string(out.height_px) + ", raster " +
+                   std::to_string(v.raster_gpu_ms) + " ms GPU");
+    nlohmann::ordered_json files = nlohmann::ordered_json::array();
+    for (const auto& f : out.files) files.push_back(f.string());
+    summary["eyes"].push_back({{"eye", base},
+                               {"width_px", out.width_px},
+                               {"height_px", out.height_px},
+                               {"raster_gpu_ms", v.raster_gpu_ms},
+                               {"composite_gpu_ms", v.composite_gpu_ms},
+                               {"files", files}});
+    result.eyes.push_back(std::move(out));
+  }
+  if (result.eyes.empty()) return make_error(options.scene.string() + ": no RigCamera in the scene");
+  result.summary = options.out / "play.json";
+  if (auto s = core::write_text_file_atomically(result.summary, summary.dump(2) + "\n"); !s)
+    return s.error();
+  return result;
+}
+
+}  // namespace mrfs::pipeline

@@ -1,0 +1,38 @@
+// `mrfs play`: one frame of the MR pipeline as far as it exists today: per eye, the
+// all-in-focus render of the scene's virtual content over a frame of its recorded capture.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "engine/core/result.h"
+#include "engine/gpu/context.h"
+#include "engine/scene/components.h"
+
+namespace mrfs::pipeline {
+
+struct PlayOptions {
+  std::filesystem::path scene;
+  std::filesystem::path out;
+  int frame = -1;     // capture frame shown; -1: the scene's CaptureBackground.frame
+  int width_px = 0;   // 0: each RigCamera's own resolution
+  int height_px = 0;
+};
+
+struct EyeOutput {
+  scene::Eye eye;
+  std::vector<std::filesystem::path> files;
+  double raster_gpu_ms = 0;
+  double composite_gpu_ms = 0;
+  int width_px = 0, height_px = 0;
+};
+
+struct PlayResult {
+  std::vector<EyeOutput> eyes;
+  std::filesystem::path summary;  // play.json
+};
+
+core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options);
+
+}  // namespace mrfs::pipeline

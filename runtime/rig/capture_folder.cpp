@@ -1,0 +1,190 @@
+#include "runtime/rig/capture_folder.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
+#include "engine/core/log.h"
+#include "engine/image/exr_io.h"
+#include "engine/image/png_io.h"
+
+namespace mrfs::rig {
+namespace fs = std::filesystem;
+using core::make_error;
+using json = nlohmann::ordered_json;
+
+namespace {
+constexpr const char* metadata_name = "capture.json";
+
+std::string metadata_text(const Capture& c) {
+  json frames = json::array();
+  for (const CaptureFrame& f : c.frames)
+    frames.push_back({{"file", f.file},
+                      {"sequence", f.sequence},
+                      {"focus_D", f.focus_D},
+                      {"timestamp_ns", f.timestamp_ns},
+                      {"exposure_ms", f.exposure_ms}});
+  json doc = {{"format", "mrfs.capture"}, {"version", capture_format_version},
+              {"width", c.width},         {"height", c.height},
+              {"frames", frames}};
+  return doc.dump(2) + "\n";
+}
+
+bool plain_relative_name(const std::string& name) {
+  const fs::path p(name);
+  if (name.empty() || p.is_absolute()) return false;
+  for (const auto& part : p)
+    if (part == "..") return false;
+  return true;
+}
+
+std::string number_field(const json& j, const char* key, double& out, const std::string& where) {
+  if (!j.contains(key) || !j[key].is_number()) return where + "." + key + ": missing or not a number";
+  out = j[key].get<double>();
+  if (!std::isfinite(out)) return where + "." + key + ": not finite";
+  return {};
+}
+}  // namespace
+
+core::Result<Capture> load_capture(const fs::path& folder) {
+  const fs::path meta = folder / metadata_name;
+  auto text = core::read_text_file(meta);
+  if (!text) return text.error();
+  const std::string src = meta.string();
+  json doc = json::parse(text.value(), nullptr, false);
+  if (doc.is_discarded()) return make_error(src + ": not valid JSON");
+  if (!doc.is_object() || doc.value("format", "") != "mrfs.capture")
+    return make_error(src + ": \"format\" must be \"mrfs.capture\"");
+  if (!doc.contains("version") || !doc["version"].is_number_integer() ||
+      doc["version"].get<int>() < 1 || doc["version"].get<int>() > capture_format_version)
+    return make_error(src + ": unsupported or missing \"version\"");
+  Capture c;
+  c.folder = folder;
+  for (const char* key : {"width", "height"})
+    if (!doc.contains(key) || !doc[key].is_number_integer() || doc[key].get<int64_t>() <= 0 ||
+        doc[key].get<int64_t>() > 65536)
+      return make_error(src + ": \"" + key + "\" missing or not a positive integer");
+  c.width = doc["width"].get<int>();
+  c.height = doc["height"].get<int>();
+  if (!doc.contains("frames") || !doc["frames"].is_array() || doc["frames"].empty())
+    return make_error(src + ": \"frames\" missing, not an array, or empty");
+  for (size_t i = 0; i < doc["frames"].size(); ++i) {
+    const json& f = doc["frames"][i];
+    const std::string where = src + ": frames[" + std::to_string(i) + "]";
+    if (!f.is_object()) return make_error(where + ": not an object");
+    CaptureFrame frame;
+    if (!f.contains("file") || !f["file"].is_string() || !plain_relative_name(f["file"]))
+      return make_error(where + ".file: missing, or not a path inside the capture folder");
+    frame.file = f["file"].get<std::string>();
+    if (!fs::is_regular_file(folder / frame.file))
+      return make_error(where + ".file: " + (folder / frame.file).string() + " does not exist");
+    double timestamp = 0, sequence = 0;
+    for (auto [key, out] : {std::pair{"focus_D", &frame.focus_D}, {"exposure_ms", &frame.exposure_ms},
+                            {"timestamp_ns", &timestamp}, {"sequence", &sequence}})
+      if (auto err = number_field(f, key, *out, where); !err.empty()) return make_error(err);
+    if (frame.focus_D < 0 || frame.focus_D > 100) return make_error(where + ".focus_D: outside 0..100 D");
+    if (frame.exposure_ms <= 0) return make_error(where + ".exposure_ms: must be positive");
+    if (sequence < 0) return make_error(where + ".sequence: negative");
+    frame.timestamp_ns = int64_t(timestamp);
+    frame.sequence = uint64_t(sequence);
+    if (!c.frames.empty() && frame.timestamp_ns < c.frames.back().timestamp_ns)
+      return make_error(where + ".timestamp_ns: earlier than the frame before");
+    c.frames.push_back(frame);
+  }
+  return c;
+}
+
+core::Result<image::Image> read_capture_frame(const Capture& capture, size_t index) {
+  MRFS_ASSERT(index < capture.frames.size(), "capture frame index out of range");
+  const fs::path path = capture.folder / capture.frames[index].file;
+  auto exr = image::read_exr(path);
+  if (!exr) return exr.error();
+  image::Image& img = exr.value().image;
+  if (img.width != capture.width || img.height != capture.height)
+    return make_error(path.string() + ": size " + std::to_string(img.width) + "x" +
+                      std::to_string(img.height) + " differs from capture.json's");
+  if (img.channels < 3) return make_error(path.string() + ": needs R, G, B channels");
+  image::Image rgba(img.width, img.height, 4, 1.0f);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      for (int c = 0; c < std::min(4, img.channels); ++c) rgba.at(x, y, c) = img.at(x, y, c);
+  return rgba;
+}
+
+core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
+                                    const ImportOptions& options) {
+  std::error_code ec;
+  if (!fs::is_directory(stills, ec)) return make_error(stills.string() + ": not a folder");
+  if (!std::isfinite(options.near_D) || !std::isfinite(options.far_D) || options.near_D < 0 ||
+      options.far_D < 0)
+    return make_error("--focus-range: focus distances must be finite and >= 0 D");
+  if (!(options.fps > 0) || !(options.exposure_ms > 0))
+    return make_error("frame rate and exposure must be positive");
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(stills, ec)) {
+    std::string ext = entry.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+    if (entry.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg"))
+      files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  if (files.size() < 2) return make_error(stills.string() + ": needs at least two images of a sweep");
+
+  fs::path staging = out;
+  staging += ".import-" + std::to_string(::getpid());
+  fs::remove_all(staging, ec);
+  fs::create_directories(staging, ec);
+  if (ec) return make_error(staging.string() + ": cannot create: " + ec.message());
+  auto fail = [&](core::Error e) -> core::Result<Capture> {
+    fs::remove_all(staging, ec);
+    return e;
+  };
+  Capture c;
+  c.folder = out;
+  for (size_t i = 0; i < files.size(); ++i) {
+    auto img = image::read_png(files[i], image::PngEncoding::srgb);
+    if (!img) return fail(img.error());
+    if (i == 0) {
+      c.width = img.value().width;
+      c.height = img.value().height;
+    } else if (img.value().width != c.width || img.value().height != c.height) {
+      return fail(make_error(files[i].string() + ": size differs from " + files[0].string()));
+    }
+    CaptureFrame f;
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%04zu.exr", i);
+    f.file = name;
+    f.sequence = i;
+    f.focus_D = options.near_D + (options.far_D - options.near_D) * double(i) / double(files.size() - 1);
+    f.timestamp_ns = int64_t(std::llround(double(i) * 1e9 / options.fps));
+    f.exposure_ms = options.exposure_ms;
+    const image::ExrAttributes attributes = {{"mrfs.source", files[i].filename().string()},
+                                             {"mrfs.focus_D", std::to_string(f.focus_D)}};
+    if (auto s = image::write_exr(staging / f.file, img.value(), {}, attributes); !s) return fail(s.error());
+    c.frames.push_back(f);
+    core::log_info("capture import: frame " + std::to_string(i + 1) + "/" +
+                   std::to_string(files.size()) + " " + files[i].filename().string() +
+                   " -> " + f.file + " at " + std::to_string(f.focus_D) + " D");
+  }
+  if (auto s = core::write_text_file_atomically(staging / metadata_name, metadata_text(c)); !s)
+    return fail(s.error());
+  // Swap the finished folder in; the previous capture is removed only after the rename.
+  fs::path previous = out;
+  previous += ".previous-" + std::to_string(::getpid());
+  const bool had_previous = fs::exists(out, ec);
+  if (had_previous) fs::rename(out, previous, ec);
+  if (ec) return fail(make_error(out.string() + ": cannot move the existing capture aside: " + ec.message()));
+  if (out.has_parent_path()) fs::create_directories(out.parent_path(), ec);
+  fs::rename(staging, out, ec);
+  if (ec) {
+    if (had_previous) fs::rename(previous, out, ec);
+    return fail(make_error(out.string() + ": cannot move the import into place"));
+  }
+  if (had_previous) fs::remove_all(previous, ec);
+  return c;
+}
+
+}  // namespace mrfs::rig

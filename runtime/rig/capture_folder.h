@@ -1,0 +1,55 @@
+// Recorded captures on disk: a folder with capture.json (per frame: file, focus distance,
+// timestamp, exposure, sequence number; and the resolution) and the frames as EXR (linear RGB).
+//
+//   {"format": "mrfs.capture", "version": 1, "width": 1024, "height": 576,
+//    "frames": [{"file": "frame_0000.exr", "sequence": 0, "focus_D": 4.0,
+//                "timestamp_ns": 0, "exposure_ms": 10.0}, ...]}
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "engine/core/result.h"
+#include "engine/image/image.h"
+
+namespace mrfs::rig {
+
+inline constexpr int capture_format_version = 1;
+
+struct CaptureFrame {
+  std::string file;  // relative to the capture folder
+  uint64_t sequence = 0;
+  double focus_D = 0;
+  int64_t timestamp_ns = 0;
+  double exposure_ms = 0;
+};
+
+struct Capture {
+  std::filesystem::path folder;
+  int width = 0;
+  int height = 0;
+  std::vector<CaptureFrame> frames;
+};
+
+// Reads and validates capture.json (every frame file must exist inside the folder).
+core::Result<Capture> load_capture(const std::filesystem::path& folder);
+
+// Reads frame i as linear RGBA, checking its size against the metadata.
+core::Result<image::Image> read_capture_frame(const Capture& capture, size_t index);
+
+struct ImportOptions {
+  double near_D = 0;    // focus of the first image (by file name order)
+  double far_D = 0;     // focus of the last image; the others evenly spaced in diopters
+  double fps = 30.0;    // frame rate the timestamps are derived from
+  double exposure_ms = 10.0;
+};
+
+// Imports a folder of still images of a focal sweep (PNG or JPEG, sorted by name) into a
+// capture folder at `out`. The folder is built beside `out` and renamed into place, so a
+// failed import leaves any earlier capture there untouched. Reports progress per frame.
+core::Result<Capture> import_stills(const std::filesystem::path& stills,
+                                    const std::filesystem::path& out, const ImportOptions& options);
+
+}  // namespace mrfs::rig
