@@ -100,6 +100,11 @@ core::Result<Image2D> Image2D::create(Context& ctx, uint32_t width, uint32_t hei
   if (!memory) return memory.error();
   img.memory_ = memory.value();
   vkBindImageMemory(img.device_, img.image_, img.memory_, 0);
+  // Images used only for transfers (staging targets) have no view.
+  const VkImageUsageFlags viewable = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_STORAGE_BIT |
+                                     VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT |
+                                     VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT;
+  if (!(usage & viewable)) return img;
   VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
   view.image = img.image_;
   view.viewType = VK_IMAGE_VIEW_TYPE_2D;

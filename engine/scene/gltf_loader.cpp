@@ -123,13 +123,14 @@ core::Result<ByteWindow> window(const tinygltf::Model& m, int view_index, size_t
   const tinygltf::BufferView& view = m.bufferViews[size_t(view_index)];
   const std::string view_where = "bufferViews[" + std::to_string(view_index) + "]";
   if (view.buffer < 0 || size_t(view.buffer) >= m.buffers.size())
-    return make_error(view_where + ".buffer: index out of range");
+    return make_error(where + ": " + view_where + ".buffer: index out of range");
   const auto& bytes = m.buffers[size_t(view.buffer)].data;
   if (view.byteOffset > bytes.size() || view.byteLength > bytes.size() - view.byteOffset)
-    return make_error(view_where + ": byteOffset + byteLength beyond buffer " +
+    return make_error(where + ": " + view_where + ": byteOffset + byteLength beyond buffer " +
                       std::to_string(view.buffer) + " (" + std::to_string(bytes.size()) + " bytes)");
   const size_t stride = declared_stride ? declared_stride : element_bytes;
-  if (stride < element_bytes) return make_error(view_where + ".byteStride: smaller than an element");
+  if (stride < element_bytes)
+    return make_error(where + ": " + view_where + ".byteStride: smaller than an element");
   if (count == 0) return ByteWindow{bytes.data() + view.byteOffset, stride};
   // Last byte touched, computed without overflow.
   if (count - 1 > (view.byteLength) / stride ||
@@ -145,7 +146,7 @@ core::Result<std::vector<double>> read_accessor(const tinygltf::Model& m, int in
   if (index < 0 || size_t(index) >= m.accessors.size())
     return make_error(where + ": accessor index " + std::to_string(index) + " out of range");
   const tinygltf::Accessor& a = m.accessors[size_t(index)];
-  const std::string at = "accessors[" + std::to_string(index) + "]";
+  const std::string at = where + ": accessors[" + std::to_string(index) + "]";
   const int comps = component_count(a.type);
   const int bytes = component_bytes(a.componentType);
   if (comps == 0 || bytes == 0) return make_error(at + ": unsupported type or componentType");
@@ -412,8 +413,13 @@ core::Result<Model> load_gltf(const fs::path& path) {
   std::string err, warn;
   const bool binary = path.extension() == ".glb" || path.extension() == ".GLB";
   const std::string absolute = fs::absolute(path).string();
-  const bool loaded = binary ? loader.LoadBinaryFromFile(&m, &err, &warn, absolute)
-                             : loader.LoadASCIIFromFile(&m, &err, &warn, absolute);
+  bool loaded = false;
+  try {  // tinygltf can throw on some malformed input (its JSON layer uses .at())
+    loaded = binary ? loader.LoadBinaryFromFile(&m, &err, &warn, absolute)
+                    : loader.LoadASCIIFromFile(&m, &err, &warn, absolute);
+  } catch (const std::exception& e) {
+    return make_error(file + ": malformed glTF: " + e.what());
+  }
   if (!loaded) {
     while (!err.empty() && err.back() == '\n') err.pop_back();
     return make_error(file + ": " + (err.empty() ? "not a loadable glTF file" : err));

@@ -1,0 +1,35 @@
+include(GoogleTest)
+
+# GPU tests create their Vulkan context with the validation layers on (tests/support) and
+# fail on any validation error; they run on whatever device the loader offers first by rank
+# (lavapipe on CI machines).
+
+add_library(mrfs_test_support STATIC support/test_support.cpp)
+target_link_libraries(mrfs_test_support PUBLIC mrfs_pipeline GTest::gtest)
+target_compile_definitions(mrfs_test_support PUBLIC
+  MRFS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MRFS_SHARED_DATA_DIR="${MRFS_SHARED_DATA_DIR}"
+  MRFS_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/output"
+  MRFS_BINARY="$<TARGET_FILE:mrfs>")
+mrfs_warnings(mrfs_test_support)
+
+# mrfs_test(<name> <sources...> [LIBS ...]): one GoogleTest binary per source folder.
+function(mrfs_test name)
+  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE mrfs_test_support GTest::gtest_main ${ARG_LIBS})
+  mrfs_warnings(${name})
+  add_dependencies(${name} mrfs)
+  gtest_discover_tests(${name}
+    PROPERTIES TIMEOUT 300
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
+mrfs_test(core_tests core/registry_test.cpp core/reflection_test.cpp)
+mrfs_test(optics_tests optics/optics_test.cpp)
+mrfs_test(image_tests image/image_io_test.cpp image/metrics_test.cpp LIBS PkgConfig::STB)
+mrfs_test(gpu_tests gpu/frame_graph_test.cpp gpu/device_test.cpp LIBS mrfs_shaders)
+mrfs_test(scene_tests scene/scene_file_test.cpp scene/gltf_test.cpp)
+mrfs_test(render_tests render/render_test.cpp)
+mrfs_test(rig_tests rig/capture_test.cpp)
+mrfs_test(app_tests app/cli_test.cpp)

@@ -1,0 +1,111 @@
+// The Vulkan device on lavapipe with validation: resources, a compute kernel against its C++
+// reference, timestamps, and that validation errors are really caught.
+#include <gtest/gtest.h>
+
+#include "engine/gpu/pipeline.h"
+#include "engine/gpu/resources.h"
+#include "shaders/composite_comp.h"
+#include "tests/support/test_support.h"
+
+namespace mrfs::gpu {
+namespace {
+
+image::Image pattern(int w, int h, float seed) {
+  image::Image img(w, h, 4);
+  for (size_t i = 0; i < img.pixels.size(); ++i)
+    img.pixels[i] = float((i * 7919 + size_t(seed * 1000)) % 1000) / 1000.0f;
+  return img;
+}
+
+TEST(Device, UploadAndDownloadRoundTrip) {
+  Context& ctx = test::gpu_context();
+  for (VkFormat f : {VK_FORMAT_R32G32B32A32_SFLOAT, VK_FORMAT_R32_SFLOAT}) {
+    const int c = channels_of(f);
+    auto img = Image2D::create(ctx, 128, 76, f,
+                               VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT);
+    ASSERT_TRUE(img) << img.error().message;
+    image::Image host(128, 76, c);
+    for (size_t i = 0; i < host.pixels.size(); ++i) host.pixels[i] = float(i) * 0.25f;
+    ASSERT_TRUE(upload(ctx, img.value(), host, VK_IMAGE_LAYOUT_GENERAL));
+    auto back = download(ctx, img.value(), VK_IMAGE_LAYOUT_GENERAL);
+    ASSERT_TRUE(back) << back.error().message;
+    EXPECT_EQ(back.value().pixels, host.pixels);
+  }
+  test::expect_no_validation_errors();
+}
+
+// C++ reference of shaders/composite.comp: out = c + (1 - c.a) * bg, alpha 1.
+image::Image composite_reference(const image::Image& c, const image::Image& bg) {
+  image::Image out(c.width, c.height, 4, 1.0f);
+  for (int y = 0; y < c.height; ++y)
+    for (int x = 0; x < c.width; ++x)
+      for (int k = 0; k < 3; ++k)
+        out.at(x, y, k) = c.at(x, y, k) + (1.0f - c.at(x, y, 3)) * bg.at(x, y, k);
+  return out;
+}
+
+TEST(Device, CompositeKernelMatchesReference) {
+  Context& ctx = test::gpu_context();
+  const int w = 128, h = 76;  // not a multiple of the 8x8 groups in y
+  const DescriptorBinding bindings[3] = {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
+                                         {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
+                                         {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT}};
+  auto pipeline = ComputePipeline::create(ctx, shaders::composite_comp, bindings, 0);
+  ASSERT_TRUE(pipeline) << pipeline.error().message;
+  const VkImageUsageFlags usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT |
+                                  VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  auto c = Image2D::create(ctx, w, h, VK_FORMAT_R32G32B32A32_SFLOAT, usage);
+  auto bg = Image2D::create(ctx, w, h, VK_FORMAT_R32G32B32A32_SFLOAT, usage);
+  auto out = Image2D::create(ctx, w, h, VK_FORMAT_R32G32B32A32_SFLOAT, usage);
+  ASSERT_TRUE(c && bg && out);
+  image::Image hc = pattern(w, h, 0.1f), hbg = pattern(w, h, 0.7f);
+  for (size_t i = 0; i < hc.pixels.size(); i += 4)  // premultiplied: colour <= alpha
+    for (int k = 0; k < 3; ++k) hc.pixels[i + size_t(k)] *= hc.pixels[i + 3];
+  ASSERT_TRUE(upload(ctx, c.value(), hc, VK_IMAGE_LAYOUT_GENERAL));
+  ASSERT_TRUE(upload(ctx, bg.value(), hbg, VK_IMAGE_LAYOUT_GENERAL));
+  auto set = pipeline.value().descriptors().allocate();
+  ASSERT_TRUE(set);
+  DescriptorWriter()
+      .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, c.value().view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, bg.value().view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, out.value().view(), VK_IMAGE_LAYOUT_GENERAL)
+      .update(ctx, set.value());
+  auto timestamps = TimestampQueries::create(ctx, 2);
+  ASSERT_TRUE(timestamps);
+  ASSERT_TRUE(ctx.submit_and_wait([&](VkCommandBuffer cmd) {
+    timestamps.value().reset(cmd);
+    transition(cmd, out.value(), VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL);
+    timestamps.value().write(cmd, 0, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
+    pipeline.value().dispatch(cmd, set.value(), nullptr, 0, w, h, 8, 8);
+    timestamps.value().write(cmd, 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
+  }));
+  auto ms = timestamps.value().elapsed_ms(0, 1);
+  ASSERT_TRUE(ms);
+  EXPECT_GE(ms.value(), 0.0);
+  auto got = download(ctx, out.value(), VK_IMAGE_LAYOUT_GENERAL);
+  ASSERT_TRUE(got);
+  const image::Image expected = composite_reference(hc, hbg);
+  for (size_t i = 0; i < expected.pixels.size(); ++i)
+    ASSERT_NEAR(got.value().pixels[i], expected.pixels[i], 1e-6) << "value " << i;
+  test::expect_no_validation_errors();
+}
+
+TEST(Device, ValidationErrorsAreCounted) {
+  // A separate context so the deliberate error does not fail the shared one.
+  ContextOptions options;
+  options.validation = true;
+  auto ctx = Context::create(options);
+  ASSERT_TRUE(ctx) << ctx.error().message;
+  ASSERT_TRUE(ctx.value()->validation_enabled());
+  // A buffer of size 0 is invalid usage (VUID-VkBufferCreateInfo-size-00912).
+  VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  info.size = 0;
+  info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+  VkBuffer b = VK_NULL_HANDLE;
+  if (vkCreateBuffer(ctx.value()->device(), &info, nullptr, &b) == VK_SUCCESS && b)
+    vkDestroyBuffer(ctx.value()->device(), b, nullptr);
+  EXPECT_GE(ctx.value()->validation_error_count(), 1u);
+}
+
+}  // namespace
+}  // namespace mrfs::gpu

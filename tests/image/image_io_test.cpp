@@ -1,0 +1,125 @@
+#include <cmath>
+#include <fstream>
+#include <limits>
+
+#include <gtest/gtest.h>
+#include <stb_image.h>
+
+#include "engine/image/exr_io.h"
+#include "engine/image/png_io.h"
+#include "tests/support/test_support.h"
+
+namespace mrfs::image {
+namespace {
+
+Image gradient(int w, int h, int c) {
+  Image img(w, h, c);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int k = 0; k < c; ++k) img.at(x, y, k) = float(x + 2 * y + 3 * k) / float(w + 2 * h + 3 * c);
+  return img;
+}
+
+TEST(Png, RoundTripsRawAndSrgb) {
+  const auto dir = test::temp_dir();
+  const Image img = gradient(17, 9, 4);
+  for (auto enc : {PngEncoding::raw, PngEncoding::srgb}) {
+    ASSERT_TRUE(write_png(dir / "a.png", img, enc));
+    auto back = read_png(dir / "a.png", enc);
+    ASSERT_TRUE(back) << back.error().message;
+    ASSERT_TRUE(back.value().same_shape(img));
+    for (size_t i = 0; i < img.pixels.size(); ++i)
+      EXPECT_NEAR(back.value().pixels[i], img.pixels[i], enc == PngEncoding::raw ? 0.5 / 255 : 0.01);
+  }
+}
+
+TEST(Png, SixteenBitDepthMapReadsBack) {
+  const auto dir = test::temp_dir();
+  Image depth(300, 2, 1);  // wide enough for a stored block boundary per row set
+  for (int x = 0; x < 300; ++x) {
+    depth.at(x, 0, 0) = 0.001f * float(x);
+    depth.at(x, 1, 0) = x == 0 ? std::numeric_limits<float>::infinity() : 70.0f;  // non-finite -> 0, large -> clamped
+  }
+  ASSERT_TRUE(write_png16(dir / "d.png", depth, 1000.0f));
+  int w, h, c;
+  stbi_us* data = stbi_load_16((dir / "d.png").c_str(), &w, &h, &c, 1);
+  ASSERT_NE(data, nullptr) << stbi_failure_reason();
+  EXPECT_EQ(w, 300);
+  EXPECT_EQ(h, 2);
+  EXPECT_EQ(data[123], 123);
+  EXPECT_EQ(data[300], 0);
+  EXPECT_EQ(data[301], 65535);
+  stbi_image_free(data);
+}
+
+TEST(Png, BadFilesAreErrorsNamingTheFile) {
+  const auto dir = test::temp_dir();
+  std::ofstream(dir / "bad.png") << "not a png";
+  auto r = read_png(dir / "bad.png", PngEncoding::raw);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("bad.png"), std::string::npos);
+  EXPECT_FALSE(read_png(dir / "missing.png", PngEncoding::raw));
+}
+
+TEST(Exr, RoundTripsChannelsAndAttributes) {
+  const auto dir = test::temp_dir();
+  Image img = gradient(13, 7, 5);
+  img.at(2, 3, 4) = std::numeric_limits<float>::infinity();
+  const std::vector<std::string> names = {"R", "G", "B", "A", "Z"};
+  ASSERT_TRUE(write_exr(dir / "a.exr", img, names, {{"mrfs.note", "hello"}}));
+  auto back = read_exr(dir / "a.exr");
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(back.value().channel_names, names);
+  EXPECT_EQ(back.value().attributes.at("mrfs.note"), "hello");
+  ASSERT_TRUE(back.value().image.same_shape(img));
+  EXPECT_EQ(back.value().image.pixels, img.pixels);
+  EXPECT_FALSE(std::filesystem::exists(dir / "a.exr.tmp")) << "no temporary left behind";
+}
+
+TEST(Exr, FocalStackIsMultiPartWithFocusDistances) {
+  const auto dir = test::temp_dir();
+  FocalStack stack;
+  for (int i = 0; i < 3; ++i) {
+    stack.images.push_back(gradient(8, 6, 4));
+    stack.images.back().at(0, 0, 0) = float(i);
+    stack.focus_D.push_back(0.5 + i);
+  }
+  ASSERT_TRUE(write_exr_stack(dir / "s.exr", stack));
+  auto back = read_exr_stack(dir / "s.exr");
+  ASSERT_TRUE(back) << back.error().message;
+  ASSERT_EQ(back.value().size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_DOUBLE_EQ(back.value().focus_D[size_t(i)], 0.5 + i);
+    EXPECT_EQ(back.value().images[size_t(i)].pixels, stack.images[size_t(i)].pixels);
+  }
+}
+
+TEST(Exr, TruncatedAndGarbageFilesAreErrors) {
+  const auto dir = test::temp_dir();
+  ASSERT_TRUE(write_exr(dir / "good.exr", gradient(64, 64, 4)));
+  std::ifstream in(dir / "good.exr", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (size_t keep : {size_t(0), size_t(8), size_t(200), bytes.size() / 2}) {
+    std::ofstream(dir / "cut.exr", std::ios::binary).write(bytes.data(), std::streamsize(keep));
+    auto r = read_exr(dir / "cut.exr");
+    EXPECT_FALSE(r) << "truncated to " << keep << " bytes";
+    if (!r) {
+      EXPECT_NE(r.error().message.find("cut.exr"), std::string::npos);
+    }
+  }
+  std::ofstream(dir / "junk.exr") << std::string(1000, 'x');
+  EXPECT_FALSE(read_exr(dir / "junk.exr"));
+  EXPECT_FALSE(read_exr_stack(dir / "junk.exr"));
+}
+
+TEST(Image, ResizeCoverKeepsAspectAndCentre) {
+  Image src(40, 20, 1);
+  for (int y = 0; y < 20; ++y)
+    for (int x = 0; x < 40; ++x) src.at(x, y, 0) = float(x);
+  const Image out = resize_cover(src, 10, 10);  // scale 2, crop 10 px each side
+  EXPECT_NEAR(out.at(0, 5, 0), 10.5f, 1e-4);
+  EXPECT_NEAR(out.at(9, 5, 0), 28.5f, 1e-4);
+}
+
+}  // namespace
+}  // namespace mrfs::image

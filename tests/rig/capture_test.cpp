@@ -1,0 +1,123 @@
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "engine/core/file_io.h"
+#include "engine/image/png_io.h"
+#include "runtime/rig/capture_folder.h"
+#include "tests/support/test_support.h"
+
+namespace mrfs::rig {
+namespace {
+namespace fs = std::filesystem;
+
+// Three small stills of a sweep, 8-bit sRGB, named so that sorting gives the capture order.
+fs::path make_stills(const fs::path& dir) {
+  fs::create_directories(dir / "stills");
+  for (int i = 0; i < 3; ++i) {
+    image::Image img(16, 8, 3, 0.1f * float(i + 1));
+    EXPECT_TRUE(image::write_png(dir / "stills" / ("shot" + std::to_string(i) + ".png"), img,
+                                 image::PngEncoding::raw));
+  }
+  return dir / "stills";
+}
+
+TEST(Capture, ImportsStillsWithEvenlySpacedFocusAndReadsThemBack) {
+  const auto dir = test::temp_dir();
+  auto c = import_stills(make_stills(dir), dir / "cap", {4.0, 1.0, 30.0, 10.0});
+  ASSERT_TRUE(c) << c.error().message;
+  auto loaded = load_capture(dir / "cap");
+  ASSERT_TRUE(loaded) << loaded.error().message;
+  const Capture& cap = loaded.value();
+  ASSERT_EQ(cap.frames.size(), 3u);
+  EXPECT_EQ(cap.width, 16);
+  EXPECT_EQ(cap.height, 8);
+  EXPECT_DOUBLE_EQ(cap.frames[0].focus_D, 4.0);
+  EXPECT_DOUBLE_EQ(cap.frames[1].focus_D, 2.5);
+  EXPECT_DOUBLE_EQ(cap.frames[2].focus_D, 1.0);
+  EXPECT_EQ(cap.frames[1].timestamp_ns, 33333333);
+  EXPECT_DOUBLE_EQ(cap.frames[2].exposure_ms, 10.0);
+  auto frame = read_capture_frame(cap, 2);
+  ASSERT_TRUE(frame) << frame.error().message;
+  // sRGB 0.3 (77/255) decoded to linear light.
+  EXPECT_NEAR(frame.value().at(5, 5, 0), image::srgb_to_linear(77.0f / 255.0f), 1e-4);
+  EXPECT_FLOAT_EQ(frame.value().at(5, 5, 3), 1.0f);
+}
+
+TEST(Capture, KeyboardSweepImports) {
+  const auto dir = test::temp_dir();
+  auto c = import_stills(test::shared_data_dir() / "focalstack-keyboard", dir / "kb", {4.0, 0.5, 30.0, 10.0});
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c.value().frames.size(), 15u);
+  EXPECT_EQ(c.value().width, 1024);
+  EXPECT_EQ(c.value().height, 576);
+  ASSERT_TRUE(load_capture(dir / "kb"));
+}
+
+TEST(Capture, FailedImportKeepsThePreviousCapture) {
+  const auto dir = test::temp_dir();
+  const fs::path stills = make_stills(dir);
+  ASSERT_TRUE(import_stills(stills, dir / "cap", {2.0, 1.0, 30.0, 10.0}));
+  image::Image odd(5, 5, 3, 0.5f);  // a different size: the import must fail
+  ASSERT_TRUE(image::write_png(stills / "shot9.png", odd, image::PngEncoding::raw));
+  auto again = import_stills(stills, dir / "cap", {2.0, 1.0, 30.0, 10.0});
+  ASSERT_FALSE(again);
+  EXPECT_NE(again.error().message.find("shot9.png"), std::string::npos);
+  auto kept = load_capture(dir / "cap");
+  ASSERT_TRUE(kept) << kept.error().message;
+  EXPECT_EQ(kept.value().frames.size(), 3u);
+  for (const auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find(".import-"), std::string::npos) << "staging left behind";
+}
+
+struct BadMeta {
+  const char* json;
+  const char* expected;
+};
+class CaptureMetadataErrors : public ::testing::TestWithParam<BadMeta> {};
+
+TEST_P(CaptureMetadataErrors, NameTheFieldAndFile) {
+  const auto dir = test::temp_dir();
+  ASSERT_TRUE(import_stills(make_stills(dir), dir / "cap", {2.0, 1.0, 30.0, 10.0}));
+  ASSERT_TRUE(core::write_text_file_atomically(dir / "cap" / "capture.json", GetParam().json));
+  auto c = load_capture(dir / "cap");
+  ASSERT_FALSE(c);
+  EXPECT_NE(c.error().message.find("capture.json"), std::string::npos) << c.error().message;
+  EXPECT_NE(c.error().message.find(GetParam().expected), std::string::npos) << c.error().message;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, CaptureMetadataErrors,
+    ::testing::Values(
+        BadMeta{"[1, 2", "not valid JSON"},
+        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": []})", "frames"},
+        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": -3, "height": 8, "frames": []})", "width"},
+        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
+                  {"file": "../../etc/passwd", "sequence": 0, "focus_D": 1, "timestamp_ns": 0, "exposure_ms": 10}]})",
+                "frames[0].file"},
+        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
+                  {"file": "frame_0000.exr", "sequence": 0, "timestamp_ns": 0, "exposure_ms": 10}]})",
+                "frames[0].focus_D"},
+        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
+                  {"file": "nothere.exr", "sequence": 0, "focus_D": 1, "timestamp_ns": 0, "exposure_ms": 10}]})",
+                "does not exist"},
+        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
+                  {"file": "frame_0000.exr", "sequence": 0, "focus_D": 1, "timestamp_ns": 50, "exposure_ms": 10},
+                  {"file": "frame_0001.exr", "sequence": 1, "focus_D": 1, "timestamp_ns": 10, "exposure_ms": 10}]})",
+                "frames[1].timestamp_ns"}));
+
+TEST(Capture, FrameOfTheWrongSizeIsAnError) {
+  const auto dir = test::temp_dir();
+  ASSERT_TRUE(import_stills(make_stills(dir), dir / "cap", {2.0, 1.0, 30.0, 10.0}));
+  auto text = core::read_text_file(dir / "cap" / "capture.json").value();
+  text.replace(text.find("\"width\": 16"), 11, "\"width\": 32");
+  ASSERT_TRUE(core::write_text_file_atomically(dir / "cap" / "capture.json", text));
+  auto c = load_capture(dir / "cap");
+  ASSERT_TRUE(c);
+  auto f = read_capture_frame(c.value(), 0);
+  ASSERT_FALSE(f);
+  EXPECT_NE(f.error().message.find("frame_0000.exr"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mrfs::rig
