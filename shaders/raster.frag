@@ -24,7 +24,10 @@ layout(location = 1) out float out_linear_depth;
 
 void main() {
   vec4 color = draw.base_color * in_color * texture(base_color_texture, in_uv);
-  if (draw.params.z > 0.5 && color.a < draw.params.x) discard;
+  // glTF alpha modes: OPAQUE ignores alpha, MASK is opaque where alpha >= cutoff and absent
+  // elsewhere, BLEND keeps alpha for the "over" blend state of its pipeline.
+  if (draw.params.z == 1.0 && color.a < draw.params.x) discard;
+  if (draw.params.z != 2.0) color.a = 1.0;
   if (draw.params.y < 0.5) {
     vec3 n = in_view_normal;
     // Meshes without normals are shaded flat from the surface's screen-space derivatives.

@@ -25,7 +25,7 @@ struct FrameUniforms {
 struct DrawConstants {
   glm::mat4 model_view;
   glm::vec4 base_color;
-  glm::vec4 params;  // alpha cutoff, unlit, masked, unused
+  glm::vec4 params;  // alpha cutoff, unlit, alpha mode (0 opaque, 1 mask, 2 blend), unused
 };
 
 VkPrimitiveTopology vk_topology(scene::Topology t) {
@@ -348,8 +348,7 @@ core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& 
                                  : (m.alpha_mode == scene::AlphaMode::blend ? DrawKind::blend
                                                                              : DrawKind::opaque);
       draws.push_back({gp.value(), texture, model_view, m.base_color, m.alpha_cutoff,
-                       m.alpha_mode == scene::AlphaMode::mask, m.double_sided, kind,
-                       -model_view[3].z});
+                       m.alpha_mode, m.double_sided, kind, -model_view[3].z});
     }
   });
   if (failure) return *failure;
@@ -442,7 +441,7 @@ void Renderer::record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCa
     const DrawConstants c{d.model_view, d.base_color,
                           glm::vec4(d.alpha_cutoff,
                                     d.primitive->topology == scene::Topology::triangles ? 0.0f : 1.0f,
-                                    d.masked ? 1.0f : 0.0f, 0.0f)};
+                                    float(int(d.alpha_mode)), 0.0f)};
     vkCmdPushConstants(cmd, raster_layout_, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT,
                        0, sizeof c, &c);
     const VkDeviceSize offset = 0;

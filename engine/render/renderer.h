@@ -63,7 +63,7 @@ class Renderer {
     glm::mat4 model_view;
     glm::vec4 base_color;
     float alpha_cutoff;
-    bool masked;
+    scene::AlphaMode alpha_mode;
     bool double_sided;
     DrawKind kind;
     float view_depth;  // for sorting blended draws back to front

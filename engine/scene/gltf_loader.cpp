@@ -343,7 +343,7 @@ core::Result<Texture> load_texture(const tinygltf::Image& image, const std::stri
   for (size_t i = 0; i < texels; ++i)
     for (int c = 0; c < comps; ++c) {
       const size_t at = (i * size_t(comps) + size_t(c)) * size_t(bits / 8);
-      // 16-bit data is big-endian-free here: tinygltf stores host order, keep the high byte.
+      // tinygltf stores 16-bit samples in host (little-endian) order; keep the high byte.
       const uint8_t v = bits == 8 ? image.image[at] : uint8_t((image.image[at] | (image.image[at + 1] << 8)) >> 8);
       if (comps == 1) t.rgba[i * 4 + 0] = t.rgba[i * 4 + 1] = t.rgba[i * 4 + 2] = v;
       else if (comps == 2 && c == 1) t.rgba[i * 4 + 3] = v;

@@ -17,10 +17,8 @@ Primitive box() {
     for (const auto& c : corners)
       p.vertices.push_back({0.5f * (n + c[0] * u + c[1] * v), n,
                             {0.5f * (c[0] + 1), 0.5f * (c[1] + 1)}, glm::vec4(1.0f)});
-    // Wind counter-clockwise seen from outside.
-    const bool ccw = glm::dot(glm::cross(u, v), n) > 0;
-    if (ccw) p.indices.insert(p.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
-    else p.indices.insert(p.indices.end(), {base, base + 2, base + 1, base, base + 3, base + 2});
+    // u x v = n, so the corners run counter-clockwise seen from outside.
+    p.indices.insert(p.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
   }
   return p;
 }

@@ -6,6 +6,7 @@
 #include "engine/render/renderer.h"
 #include "engine/scene/gltf_loader.h"
 #include "engine/scene/scene_file.h"
+#include "tests/render/raster_reference.h"
 #include "tests/support/test_support.h"
 
 namespace mrfs::render {
@@ -105,6 +106,27 @@ TEST(Raster, BlendedSurfacesAreComposedPremultiplied) {
   test::expect_no_validation_errors();
 }
 
+TEST(Raster, AlphaModesFollowGltf) {
+  Scene s;
+  // Left: opaque ignores alpha. Middle: mask below the cutoff vanishes. Right: mask above it
+  // is opaque.
+  const glm::vec4 translucent{1, 1, 1, 0.3f}, mostly{1, 1, 1, 0.7f};
+  add_shape(s, "plane", {-0.5f, 0, -2.0f}, {0.3f, 0.3f, 1}, translucent);
+  const core::Entity hidden = add_shape(s, "plane", {0, 0, -2.0f}, {0.3f, 0.3f, 1}, translucent);
+  const core::Entity shown = add_shape(s, "plane", {0.5f, 0, -2.0f}, {0.3f, 0.3f, 1}, mostly);
+  s.registry.get<scene::Material>(hidden).alpha_mode = scene::AlphaMode::mask;
+  s.registry.get<scene::Material>(shown).alpha_mode = scene::AlphaMode::mask;
+  const RenderedView v = render_scene(s, add_camera(s, {0, 0, 0}));
+  // f = 38 / tan(15 deg) = 141.8 px: the 0.3 m planes at +-0.5 m, 2 m away, span 18..39 and
+  // 89..110 px.
+  const int left = 64 - 32, right = 64 + 32;
+  EXPECT_FLOAT_EQ(v.color.at(left, 38, 3), 1.0f);
+  EXPECT_FLOAT_EQ(v.color.at(64, 38, 3), 0.0f);
+  EXPECT_TRUE(std::isinf(v.depth.at(64, 38, 0))) << "discarded fragments write no depth";
+  EXPECT_FLOAT_EQ(v.color.at(right, 38, 3), 1.0f);
+  test::expect_no_validation_errors();
+}
+
 TEST(Raster, BackFacesAreCulledAndFrontFacesDrawn) {
   Scene s;
   add_shape(s, "box", {0, 0, -2.0f}, {0.5f, 0.5f, 0.5f}, {1, 1, 1, 1});
@@ -139,6 +161,55 @@ TEST(Composite, MatchesTheCpuReference) {
       EXPECT_FLOAT_EQ(v.composite.at(x, y, 3), 1.0f);
     }
   EXPECT_LT(worst, 1e-5);
+  test::expect_no_validation_errors();
+}
+
+// The raster pass against the plain C++ reference: coverage and linear depth of a box, a
+// sphere and a tilted double-sided plane, overlapping in depth.
+TEST(Raster, MatchesTheCpuReferenceRasterizer) {
+  Scene s;
+  const core::Entity box = add_shape(s, "box", {-0.3f, 0.05f, -1.6f}, {0.4f, 0.3f, 0.5f}, {1, 1, 1, 1});
+  s.registry.get<scene::Transform>(box).rotation = glm::angleAxis(0.6f, glm::normalize(glm::vec3(1, 2, 0)));
+  add_shape(s, "sphere", {0.15f, -0.05f, -2.0f}, {0.7f, 0.7f, 0.7f}, {1, 1, 1, 1});
+  const core::Entity plane = add_shape(s, "plane", {0.35f, 0.1f, -1.2f}, {0.5f, 0.4f, 1}, {1, 1, 1, 1});
+  s.registry.get<scene::Transform>(plane).rotation = glm::angleAxis(2.2f, glm::vec3(0, 1, 0));  // back side
+  const core::Entity cam = add_camera(s, {0.02f, 0.01f, 0});
+  auto view = camera_view(s, cam, test_width, test_height);
+  ASSERT_TRUE(view);
+
+  std::vector<test::WorldTriangle> triangles;
+  scene::AssetCache assets;
+  s.registry.view<scene::Mesh>().each([&](core::Entity e, scene::Mesh& mesh) {
+    const glm::mat4 world = scene::world_matrix(s.registry, e);
+    auto resolved = assets.resolve(s, mesh);
+    ASSERT_TRUE(resolved);
+    for (const auto& p : resolved.value().mesh->primitives)
+      for (size_t i = 0; i + 2 < p.indices.size(); i += 3) {
+        test::WorldTriangle t;
+        for (int k = 0; k < 3; ++k) t.v[k] = glm::vec3(world * glm::vec4(p.vertices[p.indices[i + k]].position, 1));
+        t.double_sided = p.material.double_sided;
+        triangles.push_back(t);
+      }
+  });
+  const test::ReferenceRaster expected = test::reference_raster(triangles, view.value());
+  const RenderedView v = render_scene(s, cam);
+  size_t agree = 0, both = 0, covered = 0;
+  double worst_depth = 0;
+  for (int y = 0; y < test_height; ++y)
+    for (int x = 0; x < test_width; ++x) {
+      const bool gpu = v.color.at(x, y, 3) > 0, cpu = expected.coverage.at(x, y, 0) > 0;
+      agree += gpu == cpu ? 1 : 0;
+      covered += cpu ? 1 : 0;
+      if (gpu && cpu) {
+        ++both;
+        worst_depth = std::max(worst_depth, double(std::abs(v.depth.at(x, y, 0) - expected.depth.at(x, y, 0))));
+      }
+    }
+  const double pixels = double(test_width * test_height);
+  EXPECT_GT(covered, size_t(pixels * 0.2)) << "the scene must cover a good part of the view";
+  // Edge pixels whose centre lies within rounding of an edge may differ (fill rules).
+  EXPECT_GE(double(agree) / pixels, 0.995);
+  EXPECT_LT(worst_depth, 1e-3) << "linear depth in metres";
   test::expect_no_validation_errors();
 }
 
