@@ -1,8 +1,8 @@
 #include "engine/core/file_io.h"
 
+#include <unistd.h>
 #include <fstream>
 #include <sstream>
-#include <unistd.h>
 
 namespace mrfs::core {
 namespace fs = std::filesystem;
@@ -16,11 +16,11 @@ Result<std::string> read_text_file(const fs::path& path) {
   return text.str();
 }
 
-Status write_atomically(const fs::path& path,
-                        const std::function<Status(const fs::path&)>& write) {
+Status write_atomically(const fs::path& path, const std::function<Status(const fs::path&)>& write) {
   std::error_code ec;
   if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
-  if (ec) return make_error(path.parent_path().string() + ": cannot create folder: " + ec.message());
+  if (ec)
+    return make_error(path.parent_path().string() + ": cannot create folder: " + ec.message());
   fs::path temp = path;
   temp += ".tmp-" + std::to_string(::getpid());
   Status written = write(temp);

@@ -9,8 +9,14 @@ enum class LogLevel { debug, info, warning, error };
 
 void set_log_level(LogLevel level);
 void log(LogLevel level, std::string_view message);
-inline void log_info(std::string_view m) { log(LogLevel::info, m); }
-inline void log_warning(std::string_view m) { log(LogLevel::warning, m); }
-inline void log_error(std::string_view m) { log(LogLevel::error, m); }
+inline void log_info(std::string_view m) {
+  log(LogLevel::info, m);
+}
+inline void log_warning(std::string_view m) {
+  log(LogLevel::warning, m);
+}
+inline void log_error(std::string_view m) {
+  log(LogLevel::error, m);
+}
 
 }  // namespace mrfs::core

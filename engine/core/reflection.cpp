@@ -6,16 +6,26 @@ namespace mrfs::core {
 
 const char* field_kind_name(FieldKind kind) {
   switch (kind) {
-    case FieldKind::boolean: return "bool";
-    case FieldKind::integer: return "int";
-    case FieldKind::real: return "float";
-    case FieldKind::text: return "string";
-    case FieldKind::vec2: return "vec2";
-    case FieldKind::vec3: return "vec3";
-    case FieldKind::vec4: return "vec4";
-    case FieldKind::quat: return "quat";
-    case FieldKind::entity: return "entity";
-    case FieldKind::enumeration: return "enum";
+    case FieldKind::boolean:
+      return "bool";
+    case FieldKind::integer:
+      return "int";
+    case FieldKind::real:
+      return "float";
+    case FieldKind::text:
+      return "string";
+    case FieldKind::vec2:
+      return "vec2";
+    case FieldKind::vec3:
+      return "vec3";
+    case FieldKind::vec4:
+      return "vec4";
+    case FieldKind::quat:
+      return "quat";
+    case FieldKind::entity:
+      return "entity";
+    case FieldKind::enumeration:
+      return "enum";
   }
   return "?";
 }

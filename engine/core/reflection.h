@@ -26,8 +26,8 @@ enum class FieldKind { boolean, integer, real, text, vec2, vec3, vec4, quat, ent
 const char* field_kind_name(FieldKind kind);
 
 // Enumerations travel as their index into FieldInfo::enum_names.
-using FieldValue = std::variant<bool, int64_t, double, std::string, glm::vec2, glm::vec3,
-                                glm::vec4, glm::quat, Entity>;
+using FieldValue = std::variant<bool, int64_t, double, std::string, glm::vec2, glm::vec3, glm::vec4,
+                                glm::quat, Entity>;
 
 struct Range {
   double min;
@@ -61,35 +61,54 @@ struct ComponentInfo {
 namespace detail {
 template <typename T>
 constexpr FieldKind kind_of() {
-  if constexpr (std::is_same_v<T, bool>) return FieldKind::boolean;
-  else if constexpr (std::is_enum_v<T>) return FieldKind::enumeration;
-  else if constexpr (std::is_integral_v<T>) return FieldKind::integer;
-  else if constexpr (std::is_floating_point_v<T>) return FieldKind::real;
-  else if constexpr (std::is_same_v<T, std::string>) return FieldKind::text;
-  else if constexpr (std::is_same_v<T, glm::vec2>) return FieldKind::vec2;
-  else if constexpr (std::is_same_v<T, glm::vec3>) return FieldKind::vec3;
-  else if constexpr (std::is_same_v<T, glm::vec4>) return FieldKind::vec4;
-  else if constexpr (std::is_same_v<T, glm::quat>) return FieldKind::quat;
-  else if constexpr (std::is_same_v<T, Entity>) return FieldKind::entity;
-  else static_assert(sizeof(T) == 0, "unsupported field type");
+  if constexpr (std::is_same_v<T, bool>)
+    return FieldKind::boolean;
+  else if constexpr (std::is_enum_v<T>)
+    return FieldKind::enumeration;
+  else if constexpr (std::is_integral_v<T>)
+    return FieldKind::integer;
+  else if constexpr (std::is_floating_point_v<T>)
+    return FieldKind::real;
+  else if constexpr (std::is_same_v<T, std::string>)
+    return FieldKind::text;
+  else if constexpr (std::is_same_v<T, glm::vec2>)
+    return FieldKind::vec2;
+  else if constexpr (std::is_same_v<T, glm::vec3>)
+    return FieldKind::vec3;
+  else if constexpr (std::is_same_v<T, glm::vec4>)
+    return FieldKind::vec4;
+  else if constexpr (std::is_same_v<T, glm::quat>)
+    return FieldKind::quat;
+  else if constexpr (std::is_same_v<T, Entity>)
+    return FieldKind::entity;
+  else
+    static_assert(sizeof(T) == 0, "unsupported field type");
 }
 
 template <typename T>
 FieldValue to_value(const T& v) {
-  if constexpr (std::is_same_v<T, bool>) return v;
-  else if constexpr (std::is_enum_v<T>) return static_cast<int64_t>(v);
-  else if constexpr (std::is_integral_v<T>) return static_cast<int64_t>(v);
-  else if constexpr (std::is_floating_point_v<T>) return static_cast<double>(v);
-  else return v;
+  if constexpr (std::is_same_v<T, bool>)
+    return v;
+  else if constexpr (std::is_enum_v<T>)
+    return static_cast<int64_t>(v);
+  else if constexpr (std::is_integral_v<T>)
+    return static_cast<int64_t>(v);
+  else if constexpr (std::is_floating_point_v<T>)
+    return static_cast<double>(v);
+  else
+    return v;
 }
 
 template <typename T>
 T from_value(const FieldValue& value) {
-  if constexpr (std::is_same_v<T, bool>) return std::get<bool>(value);
+  if constexpr (std::is_same_v<T, bool>)
+    return std::get<bool>(value);
   else if constexpr (std::is_enum_v<T> || std::is_integral_v<T>)
     return static_cast<T>(std::get<int64_t>(value));
-  else if constexpr (std::is_floating_point_v<T>) return static_cast<T>(std::get<double>(value));
-  else return std::get<T>(value);
+  else if constexpr (std::is_floating_point_v<T>)
+    return static_cast<T>(std::get<double>(value));
+  else
+    return std::get<T>(value);
 }
 }  // namespace detail
 

@@ -114,7 +114,8 @@ class Registry {
   }
 
   bool alive(Entity e) const {
-    return e.index < generations_.size() && alive_[e.index] && generations_[e.index] == e.generation;
+    return e.index < generations_.size() && alive_[e.index] &&
+           generations_[e.index] == e.generation;
   }
 
   void destroy(Entity e) {
@@ -202,9 +203,9 @@ template <typename... Cs>
 std::vector<Entity> View<Cs...>::entities() {
   // Walk the smallest pool and test membership in the others.
   const PoolBase* pools[] = {&registry_.template pool<Cs>()...};
-  const PoolBase* smallest = *std::min_element(
-      std::begin(pools), std::end(pools),
-      [](const PoolBase* a, const PoolBase* b) { return a->size() < b->size(); });
+  const PoolBase* smallest =
+      *std::min_element(std::begin(pools), std::end(pools),
+                        [](const PoolBase* a, const PoolBase* b) { return a->size() < b->size(); });
   std::vector<Entity> out;
   out.reserve(smallest->size());
   for (uint32_t index : smallest->indices()) {

@@ -20,10 +20,11 @@ class LogicError : public std::logic_error {
   using std::logic_error::logic_error;
 };
 
-#define MRFS_ASSERT(cond, msg)                                                          \
-  do {                                                                                  \
-    if (!(cond)) throw ::mrfs::core::LogicError(std::string(__FILE__ ":") +            \
-                                                std::to_string(__LINE__) + ": " + (msg)); \
+#define MRFS_ASSERT(cond, msg)                                                                     \
+  do {                                                                                             \
+    if (!(cond))                                                                                   \
+      throw ::mrfs::core::LogicError(std::string(__FILE__ ":") + std::to_string(__LINE__) + ": " + \
+                                     (msg));                                                       \
   } while (0)
 
 template <typename T>
@@ -59,8 +60,12 @@ class [[nodiscard]] Result {
 // Result of an operation with no value.
 struct Ok {};
 using Status = Result<Ok>;
-inline Status ok_status() { return Ok{}; }
+inline Status ok_status() {
+  return Ok{};
+}
 
-inline Error make_error(std::string message) { return Error{std::move(message)}; }
+inline Error make_error(std::string message) {
+  return Error{std::move(message)};
+}
 
 }  // namespace mrfs::core

@@ -54,10 +54,14 @@ bool has_layer(const char* name) {
 // Prefers a discrete GPU, then integrated, then anything (lavapipe is a CPU device).
 int device_rank(VkPhysicalDeviceType type) {
   switch (type) {
-    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return 3;
-    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return 2;
-    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return 1;
-    default: return 0;
+    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU:
+      return 3;
+    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU:
+      return 2;
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU:
+      return 1;
+    default:
+      return 0;
   }
 }
 }  // namespace
@@ -67,8 +71,9 @@ core::Result<std::unique_ptr<Context>> Context::create(const ContextOptions& opt
   constexpr const char* validation_layer = "VK_LAYER_KHRONOS_validation";
   ctx->validation_ = options.validation;
   if (options.validation && !has_layer(validation_layer))
-    return make_error("Vulkan validation requested but VK_LAYER_KHRONOS_validation is not "
-                      "installed (Debian package vulkan-validationlayers)");
+    return make_error(
+        "Vulkan validation requested but VK_LAYER_KHRONOS_validation is not "
+        "installed (Debian package vulkan-validationlayers)");
 
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "mrfs";
@@ -95,7 +100,8 @@ core::Result<std::unique_ptr<Context>> Context::create(const ContextOptions& opt
   instance_info.enabledExtensionCount = uint32_t(extensions.size());
   instance_info.ppEnabledExtensionNames = extensions.data();
   if (options.validation) instance_info.pNext = &messenger_info;  // also covers create/destroy
-  if (auto s = check(vkCreateInstance(&instance_info, nullptr, &ctx->instance_), "vkCreateInstance");
+  if (auto s =
+          check(vkCreateInstance(&instance_info, nullptr, &ctx->instance_), "vkCreateInstance");
       !s)
     return s.error();
   if (options.validation) {
@@ -144,10 +150,12 @@ core::Result<std::unique_ptr<Context>> Context::create(const ContextOptions& opt
   queue_info.queueFamilyIndex = ctx->queue_family_;
   queue_info.queueCount = 1;
   queue_info.pQueuePriorities = &priority;
-  VkPhysicalDeviceVulkan13Features features13{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
+  VkPhysicalDeviceVulkan13Features features13{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
   features13.dynamicRendering = VK_TRUE;
   features13.synchronization2 = VK_TRUE;
-  VkPhysicalDeviceVulkan12Features features12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
+  VkPhysicalDeviceVulkan12Features features12{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
   features12.hostQueryReset = VK_TRUE;
   features12.pNext = &features13;
   VkPhysicalDeviceFeatures2 features{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};

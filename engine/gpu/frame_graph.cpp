@@ -186,10 +186,10 @@ void FrameGraph::place_barriers() {
     }
     if (is_write(usage)) {
       s.write_stage = need.stage;
-      s.write_access = need.access & (VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT |
-                                      VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT |
-                                      VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT |
-                                      VK_ACCESS_2_TRANSFER_WRITE_BIT);
+      s.write_access =
+          need.access &
+          (VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT |
+           VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_TRANSFER_WRITE_BIT);
       s.read_stages = VK_PIPELINE_STAGE_2_NONE;
     } else if (b) {
       // The barrier made the write visible to this reader; later readers in the same layout

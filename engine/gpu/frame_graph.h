@@ -20,11 +20,11 @@
 namespace mrfs::gpu {
 
 enum class Usage {
-  compute_read,       // storage image / buffer read in a compute shader
-  compute_write,      // storage image / buffer written in a compute shader
+  compute_read,   // storage image / buffer read in a compute shader
+  compute_write,  // storage image / buffer written in a compute shader
   compute_read_write,
-  compute_sampled,    // sampled image in a compute shader
-  fragment_sampled,   // sampled image in a fragment shader
+  compute_sampled,   // sampled image in a compute shader
+  fragment_sampled,  // sampled image in a fragment shader
   color_attachment,
   depth_attachment,
   vertex_buffer,

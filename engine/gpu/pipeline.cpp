@@ -60,7 +60,9 @@ DescriptorAllocator& DescriptorAllocator::operator=(DescriptorAllocator&& o) noe
   return *this;
 }
 
-DescriptorAllocator::~DescriptorAllocator() { release(); }
+DescriptorAllocator::~DescriptorAllocator() {
+  release();
+}
 
 void DescriptorAllocator::release() {
   if (!device_) return;
@@ -86,15 +88,14 @@ void DescriptorAllocator::reset() {
   if (pool_) vkResetDescriptorPool(device_, pool_, 0);
 }
 
-DescriptorWriter& DescriptorWriter::image(uint32_t binding, VkDescriptorType type,
-                                          VkImageView view, VkImageLayout layout,
-                                          VkSampler sampler) {
+DescriptorWriter& DescriptorWriter::image(uint32_t binding, VkDescriptorType type, VkImageView view,
+                                          VkImageLayout layout, VkSampler sampler) {
   entries_.push_back({binding, type, {sampler, view, layout}, {}, true});
   return *this;
 }
 
-DescriptorWriter& DescriptorWriter::buffer(uint32_t binding, VkDescriptorType type,
-                                           VkBuffer buffer, VkDeviceSize size) {
+DescriptorWriter& DescriptorWriter::buffer(uint32_t binding, VkDescriptorType type, VkBuffer buffer,
+                                           VkDeviceSize size) {
   entries_.push_back({binding, type, {}, {buffer, 0, size}, false});
   return *this;
 }
@@ -107,15 +108,16 @@ void DescriptorWriter::update(Context& ctx, VkDescriptorSet set) {
     w.dstBinding = e.binding;
     w.descriptorCount = 1;
     w.descriptorType = e.type;
-    if (e.is_image) w.pImageInfo = &e.image;
-    else w.pBufferInfo = &e.buffer;
+    if (e.is_image)
+      w.pImageInfo = &e.image;
+    else
+      w.pBufferInfo = &e.buffer;
     writes.push_back(w);
   }
   vkUpdateDescriptorSets(ctx.device(), uint32_t(writes.size()), writes.data(), 0, nullptr);
 }
 
-core::Result<ComputePipeline> ComputePipeline::create(Context& ctx,
-                                                      std::span<const uint32_t> spirv,
+core::Result<ComputePipeline> ComputePipeline::create(Context& ctx, std::span<const uint32_t> spirv,
                                                       std::span<const DescriptorBinding> bindings,
                                                       uint32_t push_constant_bytes,
                                                       uint32_t max_sets) {
@@ -144,9 +146,9 @@ core::Result<ComputePipeline> ComputePipeline::create(Context& ctx,
   info.stage.module = module.value();
   info.stage.pName = "main";
   info.layout = p.layout_;
-  auto status = check(vkCreateComputePipelines(p.device_, VK_NULL_HANDLE, 1, &info, nullptr,
-                                               &p.pipeline_),
-                      "vkCreateComputePipelines");
+  auto status =
+      check(vkCreateComputePipelines(p.device_, VK_NULL_HANDLE, 1, &info, nullptr, &p.pipeline_),
+            "vkCreateComputePipelines");
   vkDestroyShaderModule(p.device_, module.value(), nullptr);
   if (!status) return status.error();
   return p;
@@ -164,7 +166,9 @@ ComputePipeline& ComputePipeline::operator=(ComputePipeline&& o) noexcept {
   return *this;
 }
 
-ComputePipeline::~ComputePipeline() { release(); }
+ComputePipeline::~ComputePipeline() {
+  release();
+}
 
 void ComputePipeline::release() {
   if (!device_) return;
@@ -173,9 +177,9 @@ void ComputePipeline::release() {
   device_ = VK_NULL_HANDLE;
 }
 
-void ComputePipeline::dispatch(VkCommandBuffer cmd, VkDescriptorSet set,
-                               const void* push_constants, uint32_t push_bytes, uint32_t width,
-                               uint32_t height, uint32_t local_x, uint32_t local_y) const {
+void ComputePipeline::dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push_constants,
+                               uint32_t push_bytes, uint32_t width, uint32_t height,
+                               uint32_t local_x, uint32_t local_y) const {
   MRFS_ASSERT(push_bytes == push_constant_bytes_, "push constant size does not match");
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set, 0, nullptr);
@@ -209,14 +213,18 @@ TimestampQueries& TimestampQueries::operator=(TimestampQueries&& o) noexcept {
   return *this;
 }
 
-TimestampQueries::~TimestampQueries() { release(); }
+TimestampQueries::~TimestampQueries() {
+  release();
+}
 
 void TimestampQueries::release() {
   if (device_ && pool_) vkDestroyQueryPool(device_, pool_, nullptr);
   device_ = VK_NULL_HANDLE;
 }
 
-void TimestampQueries::reset(VkCommandBuffer cmd) { vkCmdResetQueryPool(cmd, pool_, 0, count_); }
+void TimestampQueries::reset(VkCommandBuffer cmd) {
+  vkCmdResetQueryPool(cmd, pool_, 0, count_);
+}
 
 void TimestampQueries::write(VkCommandBuffer cmd, uint32_t index, VkPipelineStageFlags2 stage) {
   MRFS_ASSERT(index < count_, "timestamp index out of range");

@@ -35,13 +35,13 @@ core::Result<Buffer> Buffer::create(Context& ctx, VkDeviceSize size, VkBufferUsa
     return s.error();
   VkMemoryRequirements req;
   vkGetBufferMemoryRequirements(b.device_, b.buffer_, &req);
-  auto memory = allocate(ctx, req,
-                         VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+  auto memory = allocate(
+      ctx, req, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
   if (!memory) return memory.error();
   b.memory_ = memory.value();
   vkBindBufferMemory(b.device_, b.buffer_, b.memory_, 0);
-  if (auto s = check(vkMapMemory(b.device_, b.memory_, 0, VK_WHOLE_SIZE, 0, &b.mapped_),
-                     "vkMapMemory");
+  if (auto s =
+          check(vkMapMemory(b.device_, b.memory_, 0, VK_WHOLE_SIZE, 0, &b.mapped_), "vkMapMemory");
       !s)
     return s.error();
   return b;
@@ -59,7 +59,9 @@ Buffer& Buffer::operator=(Buffer&& o) noexcept {
   return *this;
 }
 
-Buffer::~Buffer() { release(); }
+Buffer::~Buffer() {
+  release();
+}
 
 void Buffer::release() {
   if (!device_) return;
@@ -110,7 +112,8 @@ core::Result<Image2D> Image2D::create(Context& ctx, uint32_t width, uint32_t hei
   view.viewType = VK_IMAGE_VIEW_TYPE_2D;
   view.format = format;
   view.subresourceRange = {img.aspect_, 0, 1, 0, 1};
-  if (auto s = check(vkCreateImageView(img.device_, &view, nullptr, &img.view_), "vkCreateImageView");
+  if (auto s =
+          check(vkCreateImageView(img.device_, &view, nullptr, &img.view_), "vkCreateImageView");
       !s)
     return s.error();
   return img;
@@ -131,7 +134,9 @@ Image2D& Image2D::operator=(Image2D&& o) noexcept {
   return *this;
 }
 
-Image2D::~Image2D() { release(); }
+Image2D::~Image2D() {
+  release();
+}
 
 void Image2D::release() {
   if (!device_) return;
@@ -143,19 +148,29 @@ void Image2D::release() {
 
 int channels_of(VkFormat format) {
   switch (format) {
-    case VK_FORMAT_R32_SFLOAT: return 1;
-    case VK_FORMAT_D32_SFLOAT: return 1;
-    case VK_FORMAT_R32G32B32A32_SFLOAT: return 4;
-    case VK_FORMAT_R8G8B8A8_UNORM: return 4;
-    case VK_FORMAT_R8G8B8A8_SRGB: return 4;
-    default: return 0;
+    case VK_FORMAT_R32_SFLOAT:
+      return 1;
+    case VK_FORMAT_D32_SFLOAT:
+      return 1;
+    case VK_FORMAT_R32G32B32A32_SFLOAT:
+      return 4;
+    case VK_FORMAT_R8G8B8A8_UNORM:
+      return 4;
+    case VK_FORMAT_R8G8B8A8_SRGB:
+      return 4;
+    default:
+      return 0;
   }
 }
 
 namespace {
-bool is_8bit(VkFormat f) { return f == VK_FORMAT_R8G8B8A8_UNORM || f == VK_FORMAT_R8G8B8A8_SRGB; }
+bool is_8bit(VkFormat f) {
+  return f == VK_FORMAT_R8G8B8A8_UNORM || f == VK_FORMAT_R8G8B8A8_SRGB;
+}
 
-size_t texel_bytes(VkFormat f) { return is_8bit(f) ? 4 : sizeof(float) * channels_of(f); }
+size_t texel_bytes(VkFormat f) {
+  return is_8bit(f) ? 4 : sizeof(float) * channels_of(f);
+}
 
 VkBufferImageCopy whole_image_copy(const Image2D& img) {
   VkBufferImageCopy region{};
@@ -189,8 +204,8 @@ core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
       pixels.height != int(target.height()))
     return make_error("upload: host image shape does not match the GPU image");
   const size_t texels = size_t(pixels.width) * pixels.height;
-  auto staging = Buffer::create(ctx, texels * texel_bytes(target.format()),
-                                VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+  auto staging =
+      Buffer::create(ctx, texels * texel_bytes(target.format()), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
   if (!staging) return staging.error();
   if (is_8bit(target.format())) {
     auto* bytes = static_cast<uint8_t*>(staging.value().mapped());
@@ -213,8 +228,8 @@ core::Result<image::Image> download(Context& ctx, const Image2D& source, VkImage
   if (channels == 0 || is_8bit(source.format()))
     return make_error("download: only float images can be read back");
   image::Image out(int(source.width()), int(source.height()), channels);
-  auto staging = Buffer::create(ctx, out.pixels.size() * sizeof(float),
-                                VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  auto staging =
+      Buffer::create(ctx, out.pixels.size() * sizeof(float), VK_BUFFER_USAGE_TRANSFER_DST_BIT);
   if (!staging) return staging.error();
   const VkBufferImageCopy region = whole_image_copy(source);
   auto status = ctx.submit_and_wait([&](VkCommandBuffer cmd) {

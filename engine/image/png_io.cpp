@@ -75,7 +75,8 @@ core::Status write_bytes(const fs::path& path, const std::vector<uint8_t>& bytes
 
 core::Status write_png(const fs::path& path, const Image& image, PngEncoding encoding) {
   const int c = image.channels;
-  if (c != 1 && c != 3 && c != 4) return make_error(path.string() + ": PNG needs 1, 3 or 4 channels");
+  if (c != 1 && c != 3 && c != 4)
+    return make_error(path.string() + ": PNG needs 1, 3 or 4 channels");
   std::vector<uint8_t> pixels(image.pixels.size());
   for (size_t i = 0; i < pixels.size(); ++i) {
     const bool is_alpha = c == 4 && i % 4 == 3;

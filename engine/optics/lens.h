@@ -6,9 +6,9 @@
 namespace mrfs::optics {
 
 struct LensModel {
-  double aperture_m = 0.004;     // aperture (camera) or pupil (eye) diameter
-  double fov_y_deg = 30.0;       // vertical field of view of the whole image
-  int height_px = 602;           // vertical resolution the blur is measured in
+  double aperture_m = 0.004;  // aperture (camera) or pupil (eye) diameter
+  double fov_y_deg = 30.0;    // vertical field of view of the whole image
+  int height_px = 602;        // vertical resolution the blur is measured in
 
   // Focal length in pixels: pixels per radian at the image centre.
   double focal_length_px() const;

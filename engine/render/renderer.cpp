@@ -30,9 +30,12 @@ struct DrawConstants {
 
 VkPrimitiveTopology vk_topology(scene::Topology t) {
   switch (t) {
-    case scene::Topology::points: return VK_PRIMITIVE_TOPOLOGY_POINT_LIST;
-    case scene::Topology::lines: return VK_PRIMITIVE_TOPOLOGY_LINE_LIST;
-    case scene::Topology::triangles: return VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
+    case scene::Topology::points:
+      return VK_PRIMITIVE_TOPOLOGY_POINT_LIST;
+    case scene::Topology::lines:
+      return VK_PRIMITIVE_TOPOLOGY_LINE_LIST;
+    case scene::Topology::triangles:
+      return VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
   }
   return VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
 }
@@ -64,7 +67,8 @@ core::Status Renderer::init() {
   sampler.addressModeU = sampler.addressModeV = sampler.addressModeW =
       VK_SAMPLER_ADDRESS_MODE_REPEAT;
   sampler.maxLod = 0.0f;
-  if (auto s = check(vkCreateSampler(ctx_.device(), &sampler, nullptr, &sampler_), "vkCreateSampler");
+  if (auto s =
+          check(vkCreateSampler(ctx_.device(), &sampler, nullptr, &sampler_), "vkCreateSampler");
       !s)
     return s;
 
@@ -79,7 +83,8 @@ core::Status Renderer::init() {
   if (!textures) return textures.error();
   texture_descriptors_ = std::move(textures.value());
 
-  auto uniforms = gpu::Buffer::create(ctx_, sizeof(FrameUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+  auto uniforms =
+      gpu::Buffer::create(ctx_, sizeof(FrameUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
   if (!uniforms) return uniforms.error();
   frame_uniforms_ = std::move(uniforms.value());
   auto set = frame_descriptors_.allocate();
@@ -89,7 +94,8 @@ core::Status Renderer::init() {
       .buffer(0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms_.handle())
       .update(ctx_, frame_set_);
 
-  VkDescriptorSetLayout set_layouts[2] = {frame_descriptors_.layout(), texture_descriptors_.layout()};
+  VkDescriptorSetLayout set_layouts[2] = {frame_descriptors_.layout(),
+                                          texture_descriptors_.layout()};
   VkPushConstantRange push{VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0,
                            sizeof(DrawConstants)};
   VkPipelineLayoutCreateInfo layout{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
@@ -101,7 +107,8 @@ core::Status Renderer::init() {
                      "vkCreatePipelineLayout");
       !s)
     return s;
-  for (auto topology : {scene::Topology::points, scene::Topology::lines, scene::Topology::triangles})
+  for (auto topology :
+       {scene::Topology::points, scene::Topology::lines, scene::Topology::triangles})
     for (auto kind : {DrawKind::phantom, DrawKind::opaque, DrawKind::blend}) {
       auto p = create_raster_pipeline(topology, kind);
       if (!p) return p.error();
@@ -112,7 +119,8 @@ core::Status Renderer::init() {
       {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
       {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
       {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT}};
-  auto composite = gpu::ComputePipeline::create(ctx_, shaders::composite_comp, composite_bindings, 0, 64);
+  auto composite =
+      gpu::ComputePipeline::create(ctx_, shaders::composite_comp, composite_bindings, 0, 64);
   if (!composite) return composite.error();
   composite_ = std::move(composite.value());
   auto timestamps = gpu::TimestampQueries::create(ctx_, 4);
@@ -133,8 +141,9 @@ core::Result<VkPipeline> Renderer::create_raster_pipeline(scene::Topology topolo
     vkDestroyShaderModule(ctx_.device(), vert.value(), nullptr);
     return frag.error();
   }
-  VkPipelineShaderStageCreateInfo stages[2] = {{VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO},
-                                               {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO}};
+  VkPipelineShaderStageCreateInfo stages[2] = {
+      {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO},
+      {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO}};
   stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
   stages[0].module = vert.value();
   stages[0].pName = "main";
@@ -216,9 +225,9 @@ core::Result<VkPipeline> Renderer::create_raster_pipeline(scene::Topology topolo
   info.pDynamicState = &dynamic;
   info.layout = raster_layout_;
   VkPipeline pipeline = VK_NULL_HANDLE;
-  auto status = check(vkCreateGraphicsPipelines(ctx_.device(), VK_NULL_HANDLE, 1, &info, nullptr,
-                                                &pipeline),
-                      "vkCreateGraphicsPipelines");
+  auto status =
+      check(vkCreateGraphicsPipelines(ctx_.device(), VK_NULL_HANDLE, 1, &info, nullptr, &pipeline),
+            "vkCreateGraphicsPipelines");
   vkDestroyShaderModule(ctx_.device(), vert.value(), nullptr);
   vkDestroyShaderModule(ctx_.device(), frag.value(), nullptr);
   if (!status) return status.error();
@@ -253,11 +262,13 @@ core::Result<const Renderer::GpuTexture*> Renderer::upload_texture(const void* k
     if (it != textures_.end()) return &it->second;
   }
   GpuTexture g;
-  auto img = gpu::Image2D::create(ctx_, uint32_t(t.width), uint32_t(t.height), VK_FORMAT_R8G8B8A8_SRGB,
-                                  VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+  auto img =
+      gpu::Image2D::create(ctx_, uint32_t(t.width), uint32_t(t.height), VK_FORMAT_R8G8B8A8_SRGB,
+                           VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
   if (!img) return img.error();
   g.image = std::move(img.value());
-  if (auto s = gpu::upload(ctx_, g.image, texture_pixels(t), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+  if (auto s =
+          gpu::upload(ctx_, g.image, texture_pixels(t), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
       !s)
     return s.error();
   auto set = texture_descriptors_.allocate();
@@ -274,7 +285,8 @@ core::Result<const Renderer::GpuTexture*> Renderer::upload_texture(const void* k
   return &(textures_[key] = std::move(g));
 }
 
-core::Result<const Renderer::GpuTexture*> Renderer::texture_from_file(const std::filesystem::path& path) {
+core::Result<const Renderer::GpuTexture*> Renderer::texture_from_file(
+    const std::filesystem::path& path) {
   const std::string key = path.lexically_normal().string();
   auto it = file_textures_.find(key);
   if (it == file_textures_.end()) {
@@ -346,9 +358,9 @@ core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& 
       }
       DrawKind kind = is_phantom ? DrawKind::phantom
                                  : (m.alpha_mode == scene::AlphaMode::blend ? DrawKind::blend
-                                                                             : DrawKind::opaque);
-      draws.push_back({gp.value(), texture, model_view, m.base_color, m.alpha_cutoff,
-                       m.alpha_mode, m.double_sided, kind, -model_view[3].z});
+                                                                            : DrawKind::opaque);
+      draws.push_back({gp.value(), texture, model_view, m.base_color, m.alpha_cutoff, m.alpha_mode,
+                       m.double_sided, kind, -model_view[3].z});
     }
   });
   if (failure) return *failure;
@@ -368,14 +380,17 @@ core::Result<Renderer::Targets*> Renderer::targets_for(int width, int height) {
   Targets t;
   const auto w = uint32_t(width), h = uint32_t(height);
   const VkImageUsageFlags readback = VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
-  auto color = gpu::Image2D::create(ctx_, w, h, color_format,
-                                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT | readback);
+  auto color = gpu::Image2D::create(
+      ctx_, w, h, color_format,
+      VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT | readback);
   auto linear = gpu::Image2D::create(ctx_, w, h, linear_depth_format,
                                      VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | readback);
-  auto depth = gpu::Image2D::create(ctx_, w, h, depth_format, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT);
-  auto background = gpu::Image2D::create(ctx_, w, h, color_format,
-                                         VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
-  auto composite = gpu::Image2D::create(ctx_, w, h, color_format, VK_IMAGE_USAGE_STORAGE_BIT | readback);
+  auto depth =
+      gpu::Image2D::create(ctx_, w, h, depth_format, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT);
+  auto background = gpu::Image2D::create(
+      ctx_, w, h, color_format, VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+  auto composite =
+      gpu::Image2D::create(ctx_, w, h, color_format, VK_IMAGE_USAGE_STORAGE_BIT | readback);
   for (auto* r : {&color, &linear, &depth, &background, &composite})
     if (!*r) return r->error();
   t.color = std::move(color.value());
@@ -438,12 +453,12 @@ void Renderer::record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCa
                               : VK_CULL_MODE_BACK_BIT);
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, raster_layout_, 1, 1,
                             &d.texture->set, 0, nullptr);
-    const DrawConstants c{d.model_view, d.base_color,
-                          glm::vec4(d.alpha_cutoff,
-                                    d.primitive->topology == scene::Topology::triangles ? 0.0f : 1.0f,
-                                    float(int(d.alpha_mode)), 0.0f)};
-    vkCmdPushConstants(cmd, raster_layout_, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT,
-                       0, sizeof c, &c);
+    const DrawConstants c{
+        d.model_view, d.base_color,
+        glm::vec4(d.alpha_cutoff, d.primitive->topology == scene::Topology::triangles ? 0.0f : 1.0f,
+                  float(int(d.alpha_mode)), 0.0f)};
+    vkCmdPushConstants(cmd, raster_layout_,
+                       VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof c, &c);
     const VkDeviceSize offset = 0;
     const VkBuffer vb = d.primitive->vertices.handle();
     vkCmdBindVertexBuffers(cmd, 0, 1, &vb, &offset);
@@ -467,18 +482,21 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
       image::Image rgba(fitted.width, fitted.height, 4, 1.0f);
       for (int y = 0; y < fitted.height; ++y)
         for (int x = 0; x < fitted.width; ++x)
-          for (int c = 0; c < 3; ++c) rgba.at(x, y, c) = fitted.at(x, y, std::min(c, fitted.channels - 1));
+          for (int c = 0; c < 3; ++c)
+            rgba.at(x, y, c) = fitted.at(x, y, std::min(c, fitted.channels - 1));
       fitted = std::move(rgba);
     }
-    if (auto s = gpu::upload(ctx_, t.background, fitted, VK_IMAGE_LAYOUT_GENERAL); !s) return s.error();
+    if (auto s = gpu::upload(ctx_, t.background, fitted, VK_IMAGE_LAYOUT_GENERAL); !s)
+      return s.error();
   }
-  const FrameUniforms uniforms{camera.projection,
-                               glm::vec4(glm::mat3(camera.view) * light.direction_world, light.ambient)};
+  const FrameUniforms uniforms{
+      camera.projection, glm::vec4(glm::mat3(camera.view) * light.direction_world, light.ambient)};
   frame_uniforms_.write(&uniforms, sizeof uniforms);
 
   gpu::FrameGraph graph;
   const auto color = graph.import_image("color", t.color.handle(), t.color.aspect());
-  const auto linear = graph.import_image("linear_depth", t.linear_depth.handle(), t.linear_depth.aspect());
+  const auto linear =
+      graph.import_image("linear_depth", t.linear_depth.handle(), t.linear_depth.aspect());
   const auto depth = graph.import_image("depth", t.depth.handle(), t.depth.aspect());
   graph.add_pass("raster",
                  {{color, gpu::Usage::color_attachment},

@@ -10,8 +10,7 @@ core::TypeRegistry make_types() {
       .field("parent", &Transform::parent, "parent entity; null for the world")
       .field("translation", &Transform::translation, "position in the parent frame, m",
              Range{-1e4, 1e4})
-      .field("rotation", &Transform::rotation, "orientation as a unit quaternion",
-             Range{-1.0, 1.0})
+      .field("rotation", &Transform::rotation, "orientation as a unit quaternion", Range{-1.0, 1.0})
       .field("scale", &Transform::scale, "scale per axis", Range{-1e4, 1e4});
   types.add<Mesh>("Mesh")
       .field("asset", &Mesh::asset, "glTF/GLB path relative to the scene, or builtin:<shape>")
@@ -37,15 +36,12 @@ core::TypeRegistry make_types() {
       .field("far_m", &RigCamera::far_m, "far clip distance, m", Range{1e-3, 1e6});
   types.add<DisplayLayout>("DisplayLayout")
       .field("panels", &DisplayLayout::panels, "number of additive panels", Range{1, 3})
-      .field("volume_D", &DisplayLayout::volume_D, "depth spanned by the panels, D",
-             Range{0, 4})
+      .field("volume_D", &DisplayLayout::volume_D, "depth spanned by the panels, D", Range{0, 4})
       .field("center_D", &DisplayLayout::center_D, "volume centre, D", Range{0, 10})
       .field("panel_width_px", &DisplayLayout::panel_width_px, "panel width", Range{1, 16384})
       .field("panel_height_px", &DisplayLayout::panel_height_px, "panel height", Range{1, 16384})
-      .field("fov_x_deg", &DisplayLayout::fov_x_deg, "horizontal field of view, deg",
-             Range{1, 170})
-      .field("fov_y_deg", &DisplayLayout::fov_y_deg, "vertical field of view, deg",
-             Range{1, 170})
+      .field("fov_x_deg", &DisplayLayout::fov_x_deg, "horizontal field of view, deg", Range{1, 170})
+      .field("fov_y_deg", &DisplayLayout::fov_y_deg, "vertical field of view, deg", Range{1, 170})
       .field("processing_width_px", &DisplayLayout::processing_width_px,
              "resolution the stack is processed at", Range{1, 16384})
       .field("processing_height_px", &DisplayLayout::processing_height_px,

@@ -39,8 +39,8 @@ enum class AlphaMode { opaque, mask, blend };
 // Overrides the material of every primitive of the entity's mesh (glTF meshes keep their own
 // materials when the entity has no Material).
 struct Material {
-  glm::vec4 base_color{1.0f};              // linear RGBA factor
-  std::string base_color_texture;          // image path relative to the scene; empty: none
+  glm::vec4 base_color{1.0f};      // linear RGBA factor
+  std::string base_color_texture;  // image path relative to the scene; empty: none
   AlphaMode alpha_mode = AlphaMode::opaque;
   float alpha_cutoff = 0.5f;
 };
@@ -61,10 +61,10 @@ enum class Eye { left, right };
 // entity's Transform chain.
 struct RigCamera {
   Eye eye = Eye::left;
-  float fov_y_deg = 30.0f;       // the prototype's cameras see about 50 x 30 deg
-  int32_t width_px = 1024;       // processing resolution of the paper
+  float fov_y_deg = 30.0f;  // the prototype's cameras see about 50 x 30 deg
+  int32_t width_px = 1024;  // processing resolution of the paper
   int32_t height_px = 602;
-  float aperture_mm = 3.3f;      // a 6 mm f/1.8 board lens, as on the prototype
+  float aperture_mm = 3.3f;  // a 6 mm f/1.8 board lens, as on the prototype
   float near_m = 0.05f;
   float far_m = 100.0f;
 };

@@ -3,9 +3,9 @@
 #include <cstring>
 #include <fstream>
 
+#include <tiny_gltf.h>
 #include <glm/gtc/type_ptr.hpp>
 #include <glm/gtx/matrix_decompose.hpp>
-#include <tiny_gltf.h>
 
 namespace mrfs::scene {
 namespace fs = std::filesystem;
@@ -31,7 +31,9 @@ bool sandbox_exists(const std::string& path, void* user) {
   return inside(*static_cast<Sandbox*>(user), path) && fs::is_regular_file(path);
 }
 
-std::string sandbox_expand(const std::string& path, void*) { return path; }
+std::string sandbox_expand(const std::string& path, void*) {
+  return path;
+}
 
 bool sandbox_read(std::vector<unsigned char>* out, std::string* err, const std::string& path,
                   void* user) {
@@ -57,23 +59,32 @@ bool sandbox_write(std::string* err, const std::string&, const std::vector<unsig
 
 int component_count(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    default: return 0;  // matrices are not used by the attributes read here
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    default:
+      return 0;  // matrices are not used by the attributes read here
   }
 }
 
 int component_bytes(int component_type) {
   switch (component_type) {
     case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return 1;
     case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return 2;
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-    default: return 0;
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+      return 4;
+    default:
+      return 0;
   }
 }
 
@@ -84,7 +95,8 @@ double read_component(const unsigned char* p, int component_type, bool normalize
       std::memcpy(&v, p, 1);
       return normalized ? std::max(v / 127.0, -1.0) : v;
     }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return normalized ? p[0] / 255.0 : p[0];
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return normalized ? p[0] / 255.0 : p[0];
     case TINYGLTF_COMPONENT_TYPE_SHORT: {
       int16_t v;
       std::memcpy(&v, p, 2);
@@ -127,16 +139,17 @@ core::Result<ByteWindow> window(const tinygltf::Model& m, int view_index, size_t
   const auto& bytes = m.buffers[size_t(view.buffer)].data;
   if (view.byteOffset > bytes.size() || view.byteLength > bytes.size() - view.byteOffset)
     return make_error(where + ": " + view_where + ": byteOffset + byteLength beyond buffer " +
-                      std::to_string(view.buffer) + " (" + std::to_string(bytes.size()) + " bytes)");
+                      std::to_string(view.buffer) + " (" + std::to_string(bytes.size()) +
+                      " bytes)");
   const size_t stride = declared_stride ? declared_stride : element_bytes;
   if (stride < element_bytes)
     return make_error(where + ": " + view_where + ".byteStride: smaller than an element");
   if (count == 0) return ByteWindow{bytes.data() + view.byteOffset, stride};
   // Last byte touched, computed without overflow.
-  if (count - 1 > (view.byteLength) / stride ||
-      offset > view.byteLength ||
+  if (count - 1 > (view.byteLength) / stride || offset > view.byteLength ||
       (count - 1) * stride + element_bytes > view.byteLength - offset)
-    return make_error(where + ": " + std::to_string(count) + " elements do not fit in " + view_where);
+    return make_error(where + ": " + std::to_string(count) + " elements do not fit in " +
+                      view_where);
   return ByteWindow{bytes.data() + view.byteOffset + offset, stride};
 }
 
@@ -186,8 +199,8 @@ core::Result<std::vector<double>> read_accessor(const tinygltf::Model& m, int in
       const auto target = size_t(read_component(wi.value().data + k * size_t(index_bytes),
                                                 s.indices.componentType, false));
       if (target >= a.count)
-        return make_error(at + ".sparse.indices[" + std::to_string(k) + "]: " +
-                          std::to_string(target) + " >= count " + std::to_string(a.count));
+        return make_error(at + ".sparse.indices[" + std::to_string(k) +
+                          "]: " + std::to_string(target) + " >= count " + std::to_string(a.count));
       for (int c = 0; c < comps; ++c)
         out[target * comps + size_t(c)] = read_component(
             wv.value().data + k * element + size_t(c) * bytes, a.componentType, a.normalized);
@@ -223,21 +236,31 @@ core::Result<std::vector<uint32_t>> lower_indices(int mode, const std::vector<ui
   std::vector<uint32_t> out;
   const size_t n = seq.size();
   switch (mode) {
-    case TINYGLTF_MODE_POINTS: topology = Topology::points; return seq;
-    case TINYGLTF_MODE_LINE: topology = Topology::lines; out.assign(seq.begin(), seq.begin() + long(n - n % 2)); return out;
+    case TINYGLTF_MODE_POINTS:
+      topology = Topology::points;
+      return seq;
+    case TINYGLTF_MODE_LINE:
+      topology = Topology::lines;
+      out.assign(seq.begin(), seq.begin() + long(n - n % 2));
+      return out;
     case TINYGLTF_MODE_LINE_STRIP:
     case TINYGLTF_MODE_LINE_LOOP:
       topology = Topology::lines;
       for (size_t i = 0; i + 1 < n; ++i) out.insert(out.end(), {seq[i], seq[i + 1]});
       if (mode == TINYGLTF_MODE_LINE_LOOP && n > 2) out.insert(out.end(), {seq[n - 1], seq[0]});
       return out;
-    case TINYGLTF_MODE_TRIANGLES: topology = Topology::triangles; out.assign(seq.begin(), seq.begin() + long(n - n % 3)); return out;
+    case TINYGLTF_MODE_TRIANGLES:
+      topology = Topology::triangles;
+      out.assign(seq.begin(), seq.begin() + long(n - n % 3));
+      return out;
     case TINYGLTF_MODE_TRIANGLE_STRIP:
       topology = Topology::triangles;
       // Alternate winding so every triangle keeps the strip's orientation.
       for (size_t i = 0; i + 2 < n; ++i) {
-        if (i % 2 == 0) out.insert(out.end(), {seq[i], seq[i + 1], seq[i + 2]});
-        else out.insert(out.end(), {seq[i + 1], seq[i], seq[i + 2]});
+        if (i % 2 == 0)
+          out.insert(out.end(), {seq[i], seq[i + 1], seq[i + 2]});
+        else
+          out.insert(out.end(), {seq[i + 1], seq[i], seq[i + 2]});
       }
       return out;
     case TINYGLTF_MODE_TRIANGLE_FAN:
@@ -280,13 +303,15 @@ core::Result<Primitive> load_primitive(const tinygltf::Model& m, const tinygltf:
     }
   }
   for (const Vertex& v : out.vertices)
-    if (!std::isfinite(v.position.x) || !std::isfinite(v.position.y) || !std::isfinite(v.position.z))
+    if (!std::isfinite(v.position.x) || !std::isfinite(v.position.y) ||
+        !std::isfinite(v.position.z))
       return make_error(where + ".attributes.POSITION: non-finite value");
 
   std::vector<uint32_t> sequence;
   if (p.indices >= 0) {
     const std::string at = where + ".indices";
-    if (size_t(p.indices) >= m.accessors.size()) return make_error(at + ": accessor index out of range");
+    if (size_t(p.indices) >= m.accessors.size())
+      return make_error(at + ": accessor index out of range");
     const tinygltf::Accessor& a = m.accessors[size_t(p.indices)];
     if (a.type != TINYGLTF_TYPE_SCALAR || a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT)
       return make_error(at + ": indices must be unsigned integer scalars");
@@ -322,8 +347,10 @@ core::Result<Primitive> load_primitive(const tinygltf::Model& m, const tinygltf:
         return make_error("textures[" + std::to_string(tex) + "].source: out of range");
       out.material.texture = source;
     }
-    if (mat.alphaMode == "MASK") out.material.alpha_mode = AlphaMode::mask;
-    else if (mat.alphaMode == "BLEND") out.material.alpha_mode = AlphaMode::blend;
+    if (mat.alphaMode == "MASK")
+      out.material.alpha_mode = AlphaMode::mask;
+    else if (mat.alphaMode == "BLEND")
+      out.material.alpha_mode = AlphaMode::blend;
     out.material.alpha_cutoff = float(mat.alphaCutoff);
     out.material.double_sided = mat.doubleSided;
   }
@@ -344,11 +371,16 @@ core::Result<Texture> load_texture(const tinygltf::Image& image, const std::stri
     for (int c = 0; c < comps; ++c) {
       const size_t at = (i * size_t(comps) + size_t(c)) * size_t(bits / 8);
       // tinygltf stores 16-bit samples in host (little-endian) order; keep the high byte.
-      const uint8_t v = bits == 8 ? image.image[at] : uint8_t((image.image[at] | (image.image[at + 1] << 8)) >> 8);
-      if (comps == 1) t.rgba[i * 4 + 0] = t.rgba[i * 4 + 1] = t.rgba[i * 4 + 2] = v;
-      else if (comps == 2 && c == 1) t.rgba[i * 4 + 3] = v;
-      else if (comps == 2) t.rgba[i * 4 + 0] = t.rgba[i * 4 + 1] = t.rgba[i * 4 + 2] = v;
-      else t.rgba[i * 4 + size_t(c)] = v;
+      const uint8_t v = bits == 8 ? image.image[at]
+                                  : uint8_t((image.image[at] | (image.image[at + 1] << 8)) >> 8);
+      if (comps == 1)
+        t.rgba[i * 4 + 0] = t.rgba[i * 4 + 1] = t.rgba[i * 4 + 2] = v;
+      else if (comps == 2 && c == 1)
+        t.rgba[i * 4 + 3] = v;
+      else if (comps == 2)
+        t.rgba[i * 4 + 0] = t.rgba[i * 4 + 1] = t.rgba[i * 4 + 2] = v;
+      else
+        t.rgba[i * 4 + size_t(c)] = v;
     }
   return t;
 }
@@ -361,9 +393,11 @@ core::Status check_nodes(const tinygltf::Model& m, const std::string& file) {
     const std::string at = file + ": nodes[" + std::to_string(i) + "]";
     if (node.mesh >= int(m.meshes.size())) return make_error(at + ".mesh: index out of range");
     for (int c : node.children) {
-      if (c < 0 || size_t(c) >= n) return make_error(at + ".children: index " + std::to_string(c) + " out of range");
+      if (c < 0 || size_t(c) >= n)
+        return make_error(at + ".children: index " + std::to_string(c) + " out of range");
       if (parents[size_t(c)] != -1 || size_t(c) == i)
-        return make_error(at + ".children: node " + std::to_string(c) + " has more than one parent");
+        return make_error(at + ".children: node " + std::to_string(c) +
+                          " has more than one parent");
       parents[size_t(c)] = int(i);
     }
     if (!node.matrix.empty() && node.matrix.size() != 16)
@@ -373,7 +407,8 @@ core::Status check_nodes(const tinygltf::Model& m, const std::string& file) {
   for (size_t i = 0; i < n; ++i) {
     size_t steps = 0;
     for (int p = parents[i]; p != -1; p = parents[size_t(p)])
-      if (++steps > n) return make_error(file + ": nodes form a cycle through node " + std::to_string(i));
+      if (++steps > n)
+        return make_error(file + ": nodes form a cycle through node " + std::to_string(i));
   }
   return core::ok_status();
 }
@@ -455,7 +490,8 @@ core::Result<Model> load_gltf(const fs::path& path) {
   if (scene_index >= 0) {
     for (int n : m.scenes[size_t(scene_index)].nodes) {
       if (n < 0 || size_t(n) >= m.nodes.size())
-        return make_error(file + ": scenes[" + std::to_string(scene_index) + "].nodes: index out of range");
+        return make_error(file + ": scenes[" + std::to_string(scene_index) +
+                          "].nodes: index out of range");
       model.roots.push_back(n);
     }
   } else {
@@ -487,7 +523,8 @@ core::Result<core::Entity> import_gltf(Scene& scene, const Model& model, const s
       r.emplace<Mesh>(e, asset, index);
       r.emplace<VirtualContent>(e);
     }
-    for (auto it = node.children.rbegin(); it != node.children.rend(); ++it) todo.push_back({*it, e});
+    for (auto it = node.children.rbegin(); it != node.children.rend(); ++it)
+      todo.push_back({*it, e});
   }
   return root;
 }

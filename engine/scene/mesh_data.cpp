@@ -8,15 +8,18 @@ namespace {
 Primitive box() {
   Primitive p;
   // Six faces, each with its own four vertices so normals stay flat.
-  const glm::vec3 normals[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  const glm::vec3 normals[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
   for (const glm::vec3& n : normals) {
     const glm::vec3 u = std::abs(n.y) > 0.5f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
     const glm::vec3 v = glm::cross(n, u);
     const auto base = uint32_t(p.vertices.size());
     const float corners[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
     for (const auto& c : corners)
-      p.vertices.push_back({0.5f * (n + c[0] * u + c[1] * v), n,
-                            {0.5f * (c[0] + 1), 0.5f * (c[1] + 1)}, glm::vec4(1.0f)});
+      p.vertices.push_back({0.5f * (n + c[0] * u + c[1] * v),
+                            n,
+                            {0.5f * (c[0] + 1), 0.5f * (c[1] + 1)},
+                            glm::vec4(1.0f)});
     // u x v = n, so the corners run counter-clockwise seen from outside.
     p.indices.insert(p.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
   }

@@ -20,7 +20,7 @@ struct Vertex {
   glm::vec3 position{0.0f};
   glm::vec3 normal{0.0f};  // zero when the source has none: the renderer then shades flat
   glm::vec2 uv{0.0f};
-  glm::vec4 color{1.0f};   // COLOR_0, multiplied into the base colour
+  glm::vec4 color{1.0f};  // COLOR_0, multiplied into the base colour
 };
 
 enum class Topology { points, lines, triangles };

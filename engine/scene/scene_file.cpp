@@ -34,22 +34,31 @@ json vector_json(const float* v, int n) {
 json field_to_json(const core::FieldInfo& f, const FieldValue& v,
                    const std::unordered_map<Entity, int>& file_ids) {
   switch (f.kind) {
-    case FieldKind::boolean: return std::get<bool>(v);
-    case FieldKind::integer: return std::get<int64_t>(v);
-    case FieldKind::real: return float_json(float(std::get<double>(v)));
-    case FieldKind::text: return std::get<std::string>(v);
-    case FieldKind::vec2: return vector_json(&std::get<glm::vec2>(v).x, 2);
-    case FieldKind::vec3: return vector_json(&std::get<glm::vec3>(v).x, 3);
-    case FieldKind::vec4: return vector_json(&std::get<glm::vec4>(v).x, 4);
+    case FieldKind::boolean:
+      return std::get<bool>(v);
+    case FieldKind::integer:
+      return std::get<int64_t>(v);
+    case FieldKind::real:
+      return float_json(float(std::get<double>(v)));
+    case FieldKind::text:
+      return std::get<std::string>(v);
+    case FieldKind::vec2:
+      return vector_json(&std::get<glm::vec2>(v).x, 2);
+    case FieldKind::vec3:
+      return vector_json(&std::get<glm::vec3>(v).x, 3);
+    case FieldKind::vec4:
+      return vector_json(&std::get<glm::vec4>(v).x, 4);
     case FieldKind::quat: {
       const glm::quat& q = std::get<glm::quat>(v);
-      return json::array({float_json(q.x), float_json(q.y), float_json(q.z), float_json(q.w)});  // x, y, z, w as in glTF
+      return json::array({float_json(q.x), float_json(q.y), float_json(q.z),
+                          float_json(q.w)});  // x, y, z, w as in glTF
     }
     case FieldKind::entity: {
       auto it = file_ids.find(std::get<Entity>(v));
       return it == file_ids.end() ? json(nullptr) : json(it->second);
     }
-    case FieldKind::enumeration: return f.enum_names.at(size_t(std::get<int64_t>(v)));
+    case FieldKind::enumeration:
+      return f.enum_names.at(size_t(std::get<int64_t>(v)));
   }
   return nullptr;
 }
@@ -164,7 +173,8 @@ std::string scene_to_json(Scene& scene) {
       const void* c = info.try_get(scene.registry, entities[i]);
       if (!c) continue;
       json fields = json::object();
-      for (const core::FieldInfo& f : info.fields) fields[f.name] = field_to_json(f, f.get(c), file_ids);
+      for (const core::FieldInfo& f : info.fields)
+        fields[f.name] = field_to_json(f, f.get(c), file_ids);
       components[info.name] = std::move(fields);
     }
     list.push_back({{"id", int(i)}, {"components", std::move(components)}});
@@ -215,7 +225,8 @@ core::Result<Scene> scene_from_json(const std::string& text, const std::string& 
     const Entity entity = by_file_id[e["id"].get<int64_t>()];
     const std::string where = source + ": entities[" + std::to_string(i) + "]";
     if (!e.contains("components")) continue;
-    if (!e["components"].is_object()) return make_error(where + ": \"components\" must be an object");
+    if (!e["components"].is_object())
+      return make_error(where + ": \"components\" must be an object");
     for (const auto& [name, fields] : e["components"].items()) {
       const core::ComponentInfo* info = component_types().find(name);
       if (!info) return make_error(where + ": unknown component \"" + name + "\"");
@@ -227,7 +238,8 @@ core::Result<Scene> scene_from_json(const std::string& text, const std::string& 
         if (!f) return make_error(at + ": unknown field");
         FieldValue v;
         std::optional<int64_t> ref;
-        if (auto err = field_from_json(*f, value, v, ref); !err.empty()) return make_error(at + ": " + err);
+        if (auto err = field_from_json(*f, value, v, ref); !err.empty())
+          return make_error(at + ": " + err);
         if (auto err = f->check(v); !err.empty()) return make_error(at + ": " + err);
         f->set(c, v);
         if (ref) refs.push_back({entity, info, f, *ref, at});

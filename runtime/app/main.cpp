@@ -83,13 +83,15 @@ core::Result<std::unique_ptr<gpu::Context>> make_context() {
 }
 
 int cmd_play(const Args& a) {
-  if (a.positional.size() != 1 || !a.options.count("--out")) return fail("usage: mrfs play <scene> --out <dir>");
+  if (a.positional.size() != 1 || !a.options.count("--out"))
+    return fail("usage: mrfs play <scene> --out <dir>");
   pipeline::PlayOptions o;
   o.scene = a.positional[0];
   o.out = a.options.at("--out");
   if (a.options.count("--frame")) {
     double f;
-    if (!parse_number(a.options.at("--frame"), f) || f < 0) return fail("--frame: expected a frame index");
+    if (!parse_number(a.options.at("--frame"), f) || f < 0)
+      return fail("--frame: expected a frame index");
     o.frame = int(f);
   }
   if (a.options.count("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
@@ -130,13 +132,14 @@ int cmd_scene_import(const Args& a) {
   }
   const fs::path scene_folder = fs::absolute(scene_path).parent_path();
   const std::string asset = fs::relative(fs::absolute(model_path), scene_folder).generic_string();
-  const std::string name = a.options.count("--name") ? a.options.at("--name") : model_path.stem().string();
+  const std::string name =
+      a.options.count("--name") ? a.options.at("--name") : model_path.stem().string();
   auto root = scene::import_gltf(sc, model.value(), asset, name);
   if (!root) return fail(root.error().message);
   if (auto s = scene::save_scene(scene_path, sc); !s) return fail(s.error().message);
-  std::printf("imported %s (%zu nodes, %zu meshes) as \"%s\" into %s\n", model_path.string().c_str(),
-              model.value().nodes.size(), model.value().meshes.size(), name.c_str(),
-              scene_path.string().c_str());
+  std::printf("imported %s (%zu nodes, %zu meshes) as \"%s\" into %s\n",
+              model_path.string().c_str(), model.value().nodes.size(), model.value().meshes.size(),
+              name.c_str(), scene_path.string().c_str());
   return 0;
 }
 
@@ -149,8 +152,10 @@ int cmd_capture_import(const Args& a) {
   if (colon == std::string::npos || !parse_number(range.substr(0, colon), o.near_D) ||
       !parse_number(range.substr(colon + 1), o.far_D))
     return fail("--focus-range: expected <first_D>:<last_D>, e.g. 4:0.5");
-  if (a.options.count("--fps") && !parse_number(a.options.at("--fps"), o.fps)) return fail("--fps: expected a number");
-  if (a.options.count("--exposure-ms") && !parse_number(a.options.at("--exposure-ms"), o.exposure_ms))
+  if (a.options.count("--fps") && !parse_number(a.options.at("--fps"), o.fps))
+    return fail("--fps: expected a number");
+  if (a.options.count("--exposure-ms") &&
+      !parse_number(a.options.at("--exposure-ms"), o.exposure_ms))
     return fail("--exposure-ms: expected a number");
   auto capture = rig::import_stills(a.positional[0], a.options.at("--out"), o);
   if (!capture) return fail(capture.error().message);
@@ -165,10 +170,12 @@ int cmd_bench_raster(const Args& a) {
   int frames = 20, w = 1024, h = 602;
   if (a.options.count("--frames")) {
     double f;
-    if (!parse_number(a.options.at("--frames"), f) || f < 1) return fail("--frames: expected a count");
+    if (!parse_number(a.options.at("--frames"), f) || f < 1)
+      return fail("--frames: expected a count");
     frames = int(f);
   }
-  if (a.options.count("--size") && !parse_size(a.options.at("--size"), w, h)) return fail("--size: expected WxH");
+  if (a.options.count("--size") && !parse_size(a.options.at("--size"), w, h))
+    return fail("--size: expected WxH");
   auto loaded = scene::load_scene(a.positional[0]);
   if (!loaded) return fail(loaded.error().message);
   auto ctx = make_context();
@@ -185,7 +192,8 @@ int cmd_bench_raster(const Args& a) {
     auto r = renderer.value()->render(loaded.value(), assets, view.value(), nullptr);
     if (!r) return fail(r.error().message);
     ms.push_back(r.value().raster_gpu_ms);
-    if ((i + 1) % 5 == 0 || i + 1 == frames) core::log_info("bench raster: frame " + std::to_string(i + 1) + "/" + std::to_string(frames));
+    if ((i + 1) % 5 == 0 || i + 1 == frames)
+      core::log_info("bench raster: frame " + std::to_string(i + 1) + "/" + std::to_string(frames));
   }
   std::vector<double> sorted = ms;
   std::sort(sorted.begin(), sorted.end());
@@ -201,7 +209,8 @@ int cmd_bench_raster(const Args& a) {
                                 {"raster_gpu_ms", ms}};
   const std::string text = doc.dump(2) + "\n";
   if (a.options.count("--json")) {
-    if (auto s = core::write_text_file_atomically(a.options.at("--json"), text); !s) return fail(s.error().message);
+    if (auto s = core::write_text_file_atomically(a.options.at("--json"), text); !s)
+      return fail(s.error().message);
   }
   std::fputs(text.c_str(), stdout);
   return 0;

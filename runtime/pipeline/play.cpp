@@ -15,7 +15,9 @@ namespace fs = std::filesystem;
 using core::make_error;
 
 namespace {
-const char* eye_name(scene::Eye eye) { return eye == scene::Eye::left ? "left" : "right"; }
+const char* eye_name(scene::Eye eye) {
+  return eye == scene::Eye::left ? "left" : "right";
+}
 
 // Straight (un-premultiplied) colour with alpha, as PNG viewers expect.
 image::Image straight_alpha(const image::Image& premultiplied) {
@@ -63,17 +65,19 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
   image::Image background;
   std::string background_note = "none";
   core::Entity bg_entity = core::null_entity;
-  sc.registry.view<scene::CaptureBackground>().each(
-      [&](core::Entity e, scene::CaptureBackground&) { if (bg_entity.is_null()) bg_entity = e; });
+  sc.registry.view<scene::CaptureBackground>().each([&](core::Entity e, scene::CaptureBackground&) {
+    if (bg_entity.is_null()) bg_entity = e;
+  });
   if (!bg_entity.is_null()) {
     const auto& bg = sc.registry.get<scene::CaptureBackground>(bg_entity);
     auto capture = rig::load_capture(sc.resolve(bg.capture));
     if (!capture)
-      return make_error(options.scene.string() + ": CaptureBackground.capture: " +
-                        capture.error().message);
+      return make_error(options.scene.string() +
+                        ": CaptureBackground.capture: " + capture.error().message);
     const int frame = options.frame >= 0 ? options.frame : bg.frame;
     if (size_t(frame) >= capture.value().frames.size())
-      return make_error("capture frame " + std::to_string(frame) + " out of range (the capture has " +
+      return make_error("capture frame " + std::to_string(frame) +
+                        " out of range (the capture has " +
                         std::to_string(capture.value().frames.size()) + " frames)");
     auto img = rig::read_capture_frame(capture.value(), size_t(frame));
     if (!img) return img.error();
@@ -98,7 +102,11 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                                              background.empty() ? nullptr : &background);
     if (!rendered) return rendered.error();
     const render::RenderedView& v = rendered.value();
-    EyeOutput out{eye, {}, v.raster_gpu_ms, v.composite_gpu_ms, view.value().width_px,
+    EyeOutput out{eye,
+                  {},
+                  v.raster_gpu_ms,
+                  v.composite_gpu_ms,
+                  view.value().width_px,
                   view.value().height_px};
     const std::string base = eye_name(eye);
     auto write = [&](const fs::path& p, core::Status s) -> core::Status {
@@ -111,10 +119,10 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                                              {"mrfs.background", background_note}};
     for (auto s : {
              write(dir / (base + ".exr"), write_eye_exr(dir / (base + ".exr"), v, attributes)),
-             v.composite.empty() ? core::ok_status()
-                                 : write(dir / (base + ".png"),
-                                         image::write_png(dir / (base + ".png"), v.composite,
-                                                          image::PngEncoding::srgb)),
+             v.composite.empty()
+                 ? core::ok_status()
+                 : write(dir / (base + ".png"), image::write_png(dir / (base + ".png"), v.composite,
+                                                                 image::PngEncoding::srgb)),
              write(dir / (base + "_render.png"),
                    image::write_png(dir / (base + "_render.png"), straight_alpha(v.color),
                                     image::PngEncoding::srgb)),
@@ -138,7 +146,8 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                                {"files", files}});
     result.eyes.push_back(std::move(out));
   }
-  if (result.eyes.empty()) return make_error(options.scene.string() + ": no RigCamera in the scene");
+  if (result.eyes.empty())
+    return make_error(options.scene.string() + ": no RigCamera in the scene");
   result.summary = options.out / "play.json";
   if (auto s = core::write_text_file_atomically(result.summary, summary.dump(2) + "\n"); !s)
     return s.error();

@@ -15,8 +15,8 @@ namespace mrfs::pipeline {
 struct PlayOptions {
   std::filesystem::path scene;
   std::filesystem::path out;
-  int frame = -1;     // capture frame shown; -1: the scene's CaptureBackground.frame
-  int width_px = 0;   // 0: each RigCamera's own resolution
+  int frame = -1;    // capture frame shown; -1: the scene's CaptureBackground.frame
+  int width_px = 0;  // 0: each RigCamera's own resolution
   int height_px = 0;
 };
 

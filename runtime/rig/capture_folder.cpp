@@ -1,8 +1,8 @@
 #include "runtime/rig/capture_folder.h"
 
+#include <unistd.h>
 #include <algorithm>
 #include <cmath>
-#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -27,8 +27,10 @@ std::string metadata_text(const Capture& c) {
                       {"focus_D", f.focus_D},
                       {"timestamp_ns", f.timestamp_ns},
                       {"exposure_ms", f.exposure_ms}});
-  json doc = {{"format", "mrfs.capture"}, {"version", capture_format_version},
-              {"width", c.width},         {"height", c.height},
+  json doc = {{"format", "mrfs.capture"},
+              {"version", capture_format_version},
+              {"width", c.width},
+              {"height", c.height},
               {"frames", frames}};
   return doc.dump(2) + "\n";
 }
@@ -42,7 +44,8 @@ bool plain_relative_name(const std::string& name) {
 }
 
 std::string number_field(const json& j, const char* key, double& out, const std::string& where) {
-  if (!j.contains(key) || !j[key].is_number()) return where + "." + key + ": missing or not a number";
+  if (!j.contains(key) || !j[key].is_number())
+    return where + "." + key + ": missing or not a number";
   out = j[key].get<double>();
   if (!std::isfinite(out)) return where + "." + key + ": not finite";
   return {};
@@ -82,10 +85,13 @@ core::Result<Capture> load_capture(const fs::path& folder) {
     if (!fs::is_regular_file(folder / frame.file))
       return make_error(where + ".file: " + (folder / frame.file).string() + " does not exist");
     double timestamp = 0, sequence = 0;
-    for (auto [key, out] : {std::pair{"focus_D", &frame.focus_D}, {"exposure_ms", &frame.exposure_ms},
-                            {"timestamp_ns", &timestamp}, {"sequence", &sequence}})
+    for (auto [key, out] : {std::pair{"focus_D", &frame.focus_D},
+                            {"exposure_ms", &frame.exposure_ms},
+                            {"timestamp_ns", &timestamp},
+                            {"sequence", &sequence}})
       if (auto err = number_field(f, key, *out, where); !err.empty()) return make_error(err);
-    if (frame.focus_D < 0 || frame.focus_D > 100) return make_error(where + ".focus_D: outside 0..100 D");
+    if (frame.focus_D < 0 || frame.focus_D > 100)
+      return make_error(where + ".focus_D: outside 0..100 D");
     if (frame.exposure_ms <= 0) return make_error(where + ".exposure_ms: must be positive");
     if (sequence < 0) return make_error(where + ".sequence: negative");
     frame.timestamp_ns = int64_t(timestamp);
@@ -131,7 +137,8 @@ core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
       files.push_back(entry.path());
   }
   std::sort(files.begin(), files.end());
-  if (files.size() < 2) return make_error(stills.string() + ": needs at least two images of a sweep");
+  if (files.size() < 2)
+    return make_error(stills.string() + ": needs at least two images of a sweep");
 
   fs::path staging = out;
   staging += ".import-" + std::to_string(::getpid());
@@ -158,16 +165,18 @@ core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
     std::snprintf(name, sizeof name, "frame_%04zu.exr", i);
     f.file = name;
     f.sequence = i;
-    f.focus_D = options.near_D + (options.far_D - options.near_D) * double(i) / double(files.size() - 1);
+    f.focus_D =
+        options.near_D + (options.far_D - options.near_D) * double(i) / double(files.size() - 1);
     f.timestamp_ns = int64_t(std::llround(double(i) * 1e9 / options.fps));
     f.exposure_ms = options.exposure_ms;
     const image::ExrAttributes attributes = {{"mrfs.source", files[i].filename().string()},
                                              {"mrfs.focus_D", std::to_string(f.focus_D)}};
-    if (auto s = image::write_exr(staging / f.file, img.value(), {}, attributes); !s) return fail(s.error());
+    if (auto s = image::write_exr(staging / f.file, img.value(), {}, attributes); !s)
+      return fail(s.error());
     c.frames.push_back(f);
     core::log_info("capture import: frame " + std::to_string(i + 1) + "/" +
-                   std::to_string(files.size()) + " " + files[i].filename().string() +
-                   " -> " + f.file + " at " + std::to_string(f.focus_D) + " D");
+                   std::to_string(files.size()) + " " + files[i].filename().string() + " -> " +
+                   f.file + " at " + std::to_string(f.focus_D) + " D");
   }
   if (auto s = core::write_text_file_atomically(staging / metadata_name, metadata_text(c)); !s)
     return fail(s.error());
@@ -176,7 +185,9 @@ core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
   previous += ".previous-" + std::to_string(::getpid());
   const bool had_previous = fs::exists(out, ec);
   if (had_previous) fs::rename(out, previous, ec);
-  if (ec) return fail(make_error(out.string() + ": cannot move the existing capture aside: " + ec.message()));
+  if (ec)
+    return fail(
+        make_error(out.string() + ": cannot move the existing capture aside: " + ec.message()));
   if (out.has_parent_path()) fs::create_directories(out.parent_path(), ec);
   fs::rename(staging, out, ec);
   if (ec) {

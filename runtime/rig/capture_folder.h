@@ -40,9 +40,9 @@ core::Result<Capture> load_capture(const std::filesystem::path& folder);
 core::Result<image::Image> read_capture_frame(const Capture& capture, size_t index);
 
 struct ImportOptions {
-  double near_D = 0;    // focus of the first image (by file name order)
-  double far_D = 0;     // focus of the last image; the others evenly spaced in diopters
-  double fps = 30.0;    // frame rate the timestamps are derived from
+  double near_D = 0;  // focus of the first image (by file name order)
+  double far_D = 0;   // focus of the last image; the others evenly spaced in diopters
+  double fps = 30.0;  // frame rate the timestamps are derived from
   double exposure_ms = 10.0;
 };
 

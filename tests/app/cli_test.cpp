@@ -10,22 +10,27 @@ namespace mrfs {
 namespace {
 namespace fs = std::filesystem;
 
-std::string mrfs(const std::string& args) { return test::binary_path().string() + " " + args; }
+std::string mrfs(const std::string& args) {
+  return test::binary_path().string() + " " + args;
+}
 
 TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
   const auto dir = test::temp_dir();
   std::string out;
   // The demo scene, pointed at a capture imported here (its own lives in content/captures).
-  ASSERT_EQ(test::run_command(mrfs("capture import " + (test::shared_data_dir() / "focalstack-keyboard").string() +
-                                   " --focus-range 4:0.5 --out " + (dir / "captures/keyboard").string()),
-                              out),
-            0)
+  ASSERT_EQ(
+      test::run_command(
+          mrfs("capture import " + (test::shared_data_dir() / "focalstack-keyboard").string() +
+               " --focus-range 4:0.5 --out " + (dir / "captures/keyboard").string()),
+          out),
+      0)
       << out;
   fs::create_directories(dir / "demo");
   fs::copy(test::source_dir() / "content/demo", dir / "demo", fs::copy_options::recursive);
-  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " + mrfs("play " + (dir / "demo/desk.mrscene").string() +
-                                                          " --out " + (dir / "out").string() + " --size 128x76"),
-                              out),
+  ASSERT_EQ(test::run_command(
+                "MRFS_VALIDATION=1 " + mrfs("play " + (dir / "demo/desk.mrscene").string() +
+                                            " --out " + (dir / "out").string() + " --size 128x76"),
+                out),
             0)
       << out;
   EXPECT_NE(out.find("wrote"), std::string::npos);
@@ -35,7 +40,8 @@ TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
     auto exr = image::read_exr(dir / "out" / (std::string(eye) + ".exr"));
     ASSERT_TRUE(exr) << exr.error().message;
     EXPECT_EQ(exr.value().channel_names,
-              (std::vector<std::string>{"R", "G", "B", "Z", "render.A", "render.B", "render.G", "render.R"}));
+              (std::vector<std::string>{"R", "G", "B", "Z", "render.A", "render.B", "render.G",
+                                        "render.R"}));
     EXPECT_EQ(exr.value().image.width, 128);
     // Where nothing virtual is drawn the composite is the capture itself: not black.
     auto png = image::read_png(dir / "out" / (std::string(eye) + ".png"), image::PngEncoding::raw);
@@ -49,7 +55,8 @@ TEST(Cli, SceneImportCreatesAndExtendsAScene) {
   const auto dir = test::temp_dir();
   std::string out;
   const fs::path scene = dir / "s.mrscene";
-  for (const char* model : {"gltf/tinygltf-models/box01.glb", "gltf/tinygltf-models/Cube/Cube.gltf"})
+  for (const char* model :
+       {"gltf/tinygltf-models/box01.glb", "gltf/tinygltf-models/Cube/Cube.gltf"})
     ASSERT_EQ(test::run_command(mrfs("scene import " + (test::shared_data_dir() / model).string() +
                                      " --into " + scene.string()),
                                 out),
@@ -60,7 +67,8 @@ TEST(Cli, SceneImportCreatesAndExtendsAScene) {
   int meshes = 0;
   s.value().registry.view<scene::Mesh>().each([&](core::Entity, scene::Mesh& m) {
     ++meshes;
-    EXPECT_TRUE(fs::exists(s.value().resolve(m.asset))) << m.asset << " resolves from the scene folder";
+    EXPECT_TRUE(fs::exists(s.value().resolve(m.asset)))
+        << m.asset << " resolves from the scene folder";
   });
   EXPECT_EQ(meshes, 2);
 }
@@ -68,9 +76,13 @@ TEST(Cli, SceneImportCreatesAndExtendsAScene) {
 TEST(Cli, BadInputGivesAClearErrorAndNonZeroStatus) {
   const auto dir = test::temp_dir();
   std::string out;
-  EXPECT_NE(test::run_command(mrfs("play " + (dir / "none.mrscene").string() + " --out " + dir.string()), out), 0);
+  EXPECT_NE(test::run_command(
+                mrfs("play " + (dir / "none.mrscene").string() + " --out " + dir.string()), out),
+            0);
   EXPECT_NE(out.find("none.mrscene"), std::string::npos) << out;
-  EXPECT_NE(test::run_command(mrfs("capture import " + dir.string() + " --focus-range 4 --out x"), out), 0);
+  EXPECT_NE(
+      test::run_command(mrfs("capture import " + dir.string() + " --focus-range 4 --out x"), out),
+      0);
   EXPECT_NE(out.find("--focus-range"), std::string::npos) << out;
   EXPECT_NE(test::run_command(mrfs("frobnicate"), out), 0);
 }

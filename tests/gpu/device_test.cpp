@@ -47,9 +47,10 @@ image::Image composite_reference(const image::Image& c, const image::Image& bg) 
 TEST(Device, CompositeKernelMatchesReference) {
   Context& ctx = test::gpu_context();
   const int w = 128, h = 76;  // not a multiple of the 8x8 groups in y
-  const DescriptorBinding bindings[3] = {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
-                                         {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
-                                         {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT}};
+  const DescriptorBinding bindings[3] = {
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT}};
   auto pipeline = ComputePipeline::create(ctx, shaders::composite_comp, bindings, 0);
   ASSERT_TRUE(pipeline) << pipeline.error().message;
   const VkImageUsageFlags usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT |

@@ -6,7 +6,9 @@
 namespace mrfs::gpu {
 namespace {
 
-VkImage fake_image(uintptr_t n) { return reinterpret_cast<VkImage>(n); }
+VkImage fake_image(uintptr_t n) {
+  return reinterpret_cast<VkImage>(n);
+}
 
 std::vector<std::string> names(const FrameGraph& g) {
   std::vector<std::string> out;
@@ -35,10 +37,10 @@ TEST(FrameGraph, PlacesTransitionsAndMemoryBarriers) {
   auto bg = g.import_image("bg", fake_image(2), VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_GENERAL);
   auto out = g.import_image("out", fake_image(3), VK_IMAGE_ASPECT_COLOR_BIT);
   auto raster = g.add_pass("raster", {{color, Usage::color_attachment}}, [](VkCommandBuffer) {});
-  auto comp = g.add_pass("composite",
-                         {{color, Usage::compute_read}, {bg, Usage::compute_read},
-                          {out, Usage::compute_write}},
-                         [](VkCommandBuffer) {});
+  auto comp = g.add_pass(
+      "composite",
+      {{color, Usage::compute_read}, {bg, Usage::compute_read}, {out, Usage::compute_write}},
+      [](VkCommandBuffer) {});
   g.mark_output(out, Usage::transfer_src);
   ASSERT_TRUE(g.compile());
 
@@ -79,8 +81,10 @@ TEST(FrameGraph, ReadsAfterReadsNeedNoBarrierButAWriteAfterReadsWaits) {
   auto a = g.import_image("a", fake_image(1), VK_IMAGE_ASPECT_COLOR_BIT);
   auto b = g.import_image("b", fake_image(2), VK_IMAGE_ASPECT_COLOR_BIT);
   auto fill = g.add_pass("fill", {{buf, Usage::compute_write}}, [](VkCommandBuffer) {});
-  auto r1 = g.add_pass("read1", {{buf, Usage::compute_read}, {a, Usage::compute_write}}, [](VkCommandBuffer) {});
-  auto r2 = g.add_pass("read2", {{buf, Usage::compute_read}, {b, Usage::compute_write}}, [](VkCommandBuffer) {});
+  auto r1 = g.add_pass("read1", {{buf, Usage::compute_read}, {a, Usage::compute_write}},
+                       [](VkCommandBuffer) {});
+  auto r2 = g.add_pass("read2", {{buf, Usage::compute_read}, {b, Usage::compute_write}},
+                       [](VkCommandBuffer) {});
   auto refill = g.add_pass("refill", {{buf, Usage::compute_write}}, [](VkCommandBuffer) {});
   g.mark_output(a, Usage::transfer_src);
   g.mark_output(b, Usage::transfer_src);

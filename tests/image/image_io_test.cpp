@@ -16,7 +16,8 @@ Image gradient(int w, int h, int c) {
   Image img(w, h, c);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
-      for (int k = 0; k < c; ++k) img.at(x, y, k) = float(x + 2 * y + 3 * k) / float(w + 2 * h + 3 * c);
+      for (int k = 0; k < c; ++k)
+        img.at(x, y, k) = float(x + 2 * y + 3 * k) / float(w + 2 * h + 3 * c);
   return img;
 }
 
@@ -29,7 +30,8 @@ TEST(Png, RoundTripsRawAndSrgb) {
     ASSERT_TRUE(back) << back.error().message;
     ASSERT_TRUE(back.value().same_shape(img));
     for (size_t i = 0; i < img.pixels.size(); ++i)
-      EXPECT_NEAR(back.value().pixels[i], img.pixels[i], enc == PngEncoding::raw ? 0.5 / 255 : 0.01);
+      EXPECT_NEAR(back.value().pixels[i], img.pixels[i],
+                  enc == PngEncoding::raw ? 0.5 / 255 : 0.01);
   }
 }
 
@@ -38,7 +40,8 @@ TEST(Png, SixteenBitDepthMapReadsBack) {
   Image depth(300, 2, 1);  // wide enough for a stored block boundary per row set
   for (int x = 0; x < 300; ++x) {
     depth.at(x, 0, 0) = 0.001f * float(x);
-    depth.at(x, 1, 0) = x == 0 ? std::numeric_limits<float>::infinity() : 70.0f;  // non-finite -> 0, large -> clamped
+    depth.at(x, 1, 0) = x == 0 ? std::numeric_limits<float>::infinity()
+                               : 70.0f;  // non-finite -> 0, large -> clamped
   }
   ASSERT_TRUE(write_png16(dir / "d.png", depth, 1000.0f));
   int w, h, c;

@@ -19,7 +19,8 @@ ReferenceRaster reference_raster(const std::vector<WorldTriangle>& triangles,
       const glm::vec4 clip = view_projection * glm::vec4(t.v[i], 1.0f);
       inv_w[i] = 1.0f / clip.w;
       // Viewport transform: NDC -1..1 to framebuffer 0..size (y already points down).
-      p[i] = {(clip.x * inv_w[i] * 0.5f + 0.5f) * float(w), (clip.y * inv_w[i] * 0.5f + 0.5f) * float(h)};
+      p[i] = {(clip.x * inv_w[i] * 0.5f + 0.5f) * float(w),
+              (clip.y * inv_w[i] * 0.5f + 0.5f) * float(h)};
     }
     // Vulkan: a = -1/2 sum(x_i y_{i+1} - x_{i+1} y_i); a > 0 is counter-clockwise (front).
     float area = 0;
@@ -38,7 +39,9 @@ ReferenceRaster reference_raster(const std::vector<WorldTriangle>& triangles,
         for (int i = 0; i < 3; ++i) {
           const glm::vec2 a = p[(i + 1) % 3], e = p[(i + 2) % 3];
           // Barycentric weight of vertex i: the sub-triangle opposite it, same orientation.
-          b[i] = -0.5f * ((a.x * e.y - e.x * a.y) + (e.x * c.y - c.x * e.y) + (c.x * a.y - a.x * c.y)) / area;
+          b[i] = -0.5f *
+                 ((a.x * e.y - e.x * a.y) + (e.x * c.y - c.x * e.y) + (c.x * a.y - a.x * c.y)) /
+                 area;
           inside = inside && b[i] >= 0;
         }
         if (!inside) continue;

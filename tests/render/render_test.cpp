@@ -35,14 +35,16 @@ core::Entity add_camera(Scene& s, glm::vec3 position, scene::Eye eye = scene::Ey
   return cam;
 }
 
-core::Entity add_shape(Scene& s, const std::string& shape, glm::vec3 at, glm::vec3 scale, glm::vec4 color,
-                       bool phantom = false) {
+core::Entity add_shape(Scene& s, const std::string& shape, glm::vec3 at, glm::vec3 scale,
+                       glm::vec4 color, bool phantom = false) {
   const core::Entity e = s.registry.create();
   s.registry.emplace<scene::Transform>(e, core::null_entity, at, glm::quat(1, 0, 0, 0), scale);
   s.registry.emplace<scene::Mesh>(e, "builtin:" + shape, 0);
   s.registry.emplace<scene::Material>(e, color);
-  if (phantom) s.registry.emplace<scene::PhantomOccluder>(e);
-  else s.registry.emplace<scene::VirtualContent>(e);
+  if (phantom)
+    s.registry.emplace<scene::PhantomOccluder>(e);
+  else
+    s.registry.emplace<scene::VirtualContent>(e);
   return e;
 }
 
@@ -142,7 +144,8 @@ TEST(Raster, BackFacesAreCulledAndFrontFacesDrawn) {
 TEST(Composite, MatchesTheCpuReference) {
   Scene s;
   add_shape(s, "sphere", {0, 0, -1.5f}, {0.6f, 0.6f, 0.6f}, {1, 0.5f, 0.2f, 1});
-  const core::Entity glass = add_shape(s, "plane", {0.2f, 0, -1.0f}, {0.3f, 0.3f, 1}, {0, 0.5f, 1, 0.4f});
+  const core::Entity glass =
+      add_shape(s, "plane", {0.2f, 0, -1.0f}, {0.3f, 0.3f, 1}, {0, 0.5f, 1, 0.4f});
   s.registry.get<scene::Material>(glass).alpha_mode = scene::AlphaMode::blend;
   image::Image bg(200, 100, 3);  // another aspect: cover-fitted
   for (int y = 0; y < 100; ++y)
@@ -168,11 +171,15 @@ TEST(Composite, MatchesTheCpuReference) {
 // sphere and a tilted double-sided plane, overlapping in depth.
 TEST(Raster, MatchesTheCpuReferenceRasterizer) {
   Scene s;
-  const core::Entity box = add_shape(s, "box", {-0.3f, 0.05f, -1.6f}, {0.4f, 0.3f, 0.5f}, {1, 1, 1, 1});
-  s.registry.get<scene::Transform>(box).rotation = glm::angleAxis(0.6f, glm::normalize(glm::vec3(1, 2, 0)));
+  const core::Entity box =
+      add_shape(s, "box", {-0.3f, 0.05f, -1.6f}, {0.4f, 0.3f, 0.5f}, {1, 1, 1, 1});
+  s.registry.get<scene::Transform>(box).rotation =
+      glm::angleAxis(0.6f, glm::normalize(glm::vec3(1, 2, 0)));
   add_shape(s, "sphere", {0.15f, -0.05f, -2.0f}, {0.7f, 0.7f, 0.7f}, {1, 1, 1, 1});
-  const core::Entity plane = add_shape(s, "plane", {0.35f, 0.1f, -1.2f}, {0.5f, 0.4f, 1}, {1, 1, 1, 1});
-  s.registry.get<scene::Transform>(plane).rotation = glm::angleAxis(2.2f, glm::vec3(0, 1, 0));  // back side
+  const core::Entity plane =
+      add_shape(s, "plane", {0.35f, 0.1f, -1.2f}, {0.5f, 0.4f, 1}, {1, 1, 1, 1});
+  s.registry.get<scene::Transform>(plane).rotation =
+      glm::angleAxis(2.2f, glm::vec3(0, 1, 0));  // back side
   const core::Entity cam = add_camera(s, {0.02f, 0.01f, 0});
   auto view = camera_view(s, cam, test_width, test_height);
   ASSERT_TRUE(view);
@@ -186,7 +193,8 @@ TEST(Raster, MatchesTheCpuReferenceRasterizer) {
     for (const auto& p : resolved.value().mesh->primitives)
       for (size_t i = 0; i + 2 < p.indices.size(); i += 3) {
         test::WorldTriangle t;
-        for (int k = 0; k < 3; ++k) t.v[k] = glm::vec3(world * glm::vec4(p.vertices[p.indices[i + k]].position, 1));
+        for (int k = 0; k < 3; ++k)
+          t.v[k] = glm::vec3(world * glm::vec4(p.vertices[p.indices[i + k]].position, 1));
         t.double_sided = p.material.double_sided;
         triangles.push_back(t);
       }
@@ -202,7 +210,8 @@ TEST(Raster, MatchesTheCpuReferenceRasterizer) {
       covered += cpu ? 1 : 0;
       if (gpu && cpu) {
         ++both;
-        worst_depth = std::max(worst_depth, double(std::abs(v.depth.at(x, y, 0) - expected.depth.at(x, y, 0))));
+        worst_depth = std::max(worst_depth,
+                               double(std::abs(v.depth.at(x, y, 0) - expected.depth.at(x, y, 0))));
       }
     }
   const double pixels = double(test_width * test_height);

@@ -46,7 +46,8 @@ TEST(Capture, ImportsStillsWithEvenlySpacedFocusAndReadsThemBack) {
 
 TEST(Capture, KeyboardSweepImports) {
   const auto dir = test::temp_dir();
-  auto c = import_stills(test::shared_data_dir() / "focalstack-keyboard", dir / "kb", {4.0, 0.5, 30.0, 10.0});
+  auto c = import_stills(test::shared_data_dir() / "focalstack-keyboard", dir / "kb",
+                         {4.0, 0.5, 30.0, 10.0});
   ASSERT_TRUE(c) << c.error().message;
   EXPECT_EQ(c.value().frames.size(), 15u);
   EXPECT_EQ(c.value().width, 1024);
@@ -67,7 +68,8 @@ TEST(Capture, FailedImportKeepsThePreviousCapture) {
   ASSERT_TRUE(kept) << kept.error().message;
   EXPECT_EQ(kept.value().frames.size(), 3u);
   for (const auto& e : fs::directory_iterator(dir))
-    EXPECT_EQ(e.path().filename().string().find(".import-"), std::string::npos) << "staging left behind";
+    EXPECT_EQ(e.path().filename().string().find(".import-"), std::string::npos)
+        << "staging left behind";
 }
 
 struct BadMeta {
@@ -90,8 +92,12 @@ INSTANTIATE_TEST_SUITE_P(
     Cases, CaptureMetadataErrors,
     ::testing::Values(
         BadMeta{"[1, 2", "not valid JSON"},
-        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": []})", "frames"},
-        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": -3, "height": 8, "frames": []})", "width"},
+        BadMeta{
+            R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": []})",
+            "frames"},
+        BadMeta{
+            R"({"format": "mrfs.capture", "version": 1, "width": -3, "height": 8, "frames": []})",
+            "width"},
         BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
                   {"file": "../../etc/passwd", "sequence": 0, "focus_D": 1, "timestamp_ns": 0, "exposure_ms": 10}]})",
                 "frames[0].file"},

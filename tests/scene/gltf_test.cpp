@@ -31,7 +31,9 @@ TEST_P(SharedModel, LoadsWithValidGeometry) {
     for (const Primitive& p : mesh.primitives) {
       EXPECT_FALSE(p.vertices.empty());
       EXPECT_FALSE(p.indices.empty());
-      const size_t per = p.topology == Topology::triangles ? 3 : p.topology == Topology::lines ? 2 : 1;
+      const size_t per = p.topology == Topology::triangles ? 3
+                         : p.topology == Topology::lines   ? 2
+                                                           : 1;
       EXPECT_EQ(p.indices.size() % per, 0u);
       for (uint32_t i : p.indices) ASSERT_LT(i, p.vertices.size());
     }
@@ -45,7 +47,9 @@ INSTANTIATE_TEST_SUITE_P(Data, SharedModel, ::testing::ValuesIn(shared_models())
                            return n;
                          });
 
-TEST(Gltf, EverySharedModelIsCovered) { EXPECT_GE(shared_models().size(), 20u); }
+TEST(Gltf, EverySharedModelIsCovered) {
+  EXPECT_GE(shared_models().size(), 20u);
+}
 
 // Index counts after lowering, computed from the file's own JSON for every primitive mode.
 TEST(Gltf, PrimitiveModesAreLoweredToLists) {
@@ -53,34 +57,53 @@ TEST(Gltf, PrimitiveModesAreLoweredToLists) {
   for (int i = 0; i < 16; ++i) {
     char name[64];
     std::snprintf(name, sizeof name, "Mesh_PrimitiveMode_%02d.gltf", i);
-    const fs::path path = test::shared_data_dir() / "gltf/gltf-sdk-resources/glTF-Asset-Generator/Mesh_PrimitiveMode" / name;
+    const fs::path path = test::shared_data_dir() /
+                          "gltf/gltf-sdk-resources/glTF-Asset-Generator/Mesh_PrimitiveMode" / name;
     const auto doc = nlohmann::json::parse(core::read_text_file(path).value());
     auto m = load_gltf(path);
     ASSERT_TRUE(m) << m.error().message;
     const auto& prim = doc["meshes"][0]["primitives"][0];
     const int mode = prim.value("mode", 4);
     modes_seen.insert(mode);
-    const size_t n = prim.contains("indices") ? doc["accessors"][prim["indices"].get<int>()]["count"].get<size_t>()
-                                              : doc["accessors"][prim["attributes"]["POSITION"].get<int>()]["count"].get<size_t>();
+    const size_t n =
+        prim.contains("indices")
+            ? doc["accessors"][prim["indices"].get<int>()]["count"].get<size_t>()
+            : doc["accessors"][prim["attributes"]["POSITION"].get<int>()]["count"].get<size_t>();
     size_t expected = 0;
     switch (mode) {
-      case 0: expected = n; break;
-      case 1: expected = n - n % 2; break;
-      case 2: expected = 2 * n; break;
-      case 3: expected = 2 * (n - 1); break;
-      case 4: expected = n - n % 3; break;
-      case 5: case 6: expected = 3 * (n - 2); break;
+      case 0:
+        expected = n;
+        break;
+      case 1:
+        expected = n - n % 2;
+        break;
+      case 2:
+        expected = 2 * n;
+        break;
+      case 3:
+        expected = 2 * (n - 1);
+        break;
+      case 4:
+        expected = n - n % 3;
+        break;
+      case 5:
+      case 6:
+        expected = 3 * (n - 2);
+        break;
     }
     const Primitive& p = m.value().meshes[0].primitives[0];
     EXPECT_EQ(p.indices.size(), expected) << name << " mode " << mode;
-    const Topology want = mode == 0 ? Topology::points : mode <= 3 ? Topology::lines : Topology::triangles;
+    const Topology want = mode == 0   ? Topology::points
+                          : mode <= 3 ? Topology::lines
+                                      : Topology::triangles;
     EXPECT_EQ(p.topology, want) << name;
   }
   EXPECT_EQ(modes_seen.size(), 7u) << "the data set covers all seven modes";
 }
 
 TEST(Gltf, SparseAccessorSubstitutesValues) {
-  auto m = load_gltf(test::shared_data_dir() / "gltf/gltf-sdk-resources/gltf/SimpleSparseAccessor.gltf");
+  auto m =
+      load_gltf(test::shared_data_dir() / "gltf/gltf-sdk-resources/gltf/SimpleSparseAccessor.gltf");
   ASSERT_TRUE(m) << m.error().message;
   const auto& v = m.value().meshes[0].primitives[0].vertices;
   ASSERT_EQ(v.size(), 14u);
@@ -138,15 +161,20 @@ TEST(Gltf, ImportBuildsTheNodeHierarchyAndRoundTrips) {
 
 // ---- malformed files ----------------------------------------------------------------------
 
-void write(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+void write(const fs::path& p, const std::string& text) {
+  std::ofstream(p, std::ios::binary) << text;
+}
 
 // A one-triangle glTF whose buffer is a data URI; `indices` are three uint16 values.
-std::string triangle_gltf(const std::string& buffer_uri, int byte_length, const std::string& extra_accessor = "") {
+std::string triangle_gltf(const std::string& buffer_uri, int byte_length,
+                          const std::string& extra_accessor = "") {
   return R"({"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
     "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
-    "buffers": [{"uri": ")" + buffer_uri + R"(", "byteLength": )" + std::to_string(byte_length) + R"(}],
+    "buffers": [{"uri": ")" +
+         buffer_uri + R"(", "byteLength": )" + std::to_string(byte_length) + R"(}],
     "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6}],
-    "accessors": [{"bufferView": 0, "componentType": 5126, "count": )" + (extra_accessor.empty() ? "3" : extra_accessor) + R"(, "type": "VEC3"},
+    "accessors": [{"bufferView": 0, "componentType": 5126, "count": )" +
+         (extra_accessor.empty() ? "3" : extra_accessor) + R"(, "type": "VEC3"},
                   {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}]})";
 }
 
@@ -217,7 +245,8 @@ TEST(GltfMalformed, InvalidJsonAndTruncatedGlb) {
   const auto dir = test::temp_dir();
   write(dir / "bad.gltf", R"({"asset": {"version": "2.0"}, "meshes": [)");
   expect_refused(dir / "bad.gltf", "");
-  std::ifstream in(test::shared_data_dir() / "gltf/gltf-sdk-resources/glb/BoxInterleaved.glb", std::ios::binary);
+  std::ifstream in(test::shared_data_dir() / "gltf/gltf-sdk-resources/glb/BoxInterleaved.glb",
+                   std::ios::binary);
   const std::string glb((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   for (size_t keep : {size_t(0), size_t(11), size_t(20), size_t(100), glb.size() - 40}) {
     write(dir / "cut.glb", glb.substr(0, keep));

@@ -58,7 +58,8 @@ TEST(SceneFile, SaveLoadRoundTripsExactly) {
   EXPECT_EQ(l.registry.get<CaptureBackground>(es[3]).frame, 4);
   // And a second save is byte-identical to the first.
   ASSERT_TRUE(save_scene(dir / "b.mrscene", l));
-  EXPECT_EQ(core::read_text_file(dir / "a.mrscene").value(), core::read_text_file(dir / "b.mrscene").value());
+  EXPECT_EQ(core::read_text_file(dir / "a.mrscene").value(),
+            core::read_text_file(dir / "b.mrscene").value());
 }
 
 TEST(SceneFile, HandWrittenSceneWithDefaults) {
@@ -95,21 +96,29 @@ INSTANTIATE_TEST_SUITE_P(
         BadScene{R"({"format": "other", "version": 1, "entities": []})", "format"},
         BadScene{R"({"format": "mrscene", "version": 99, "entities": []})", "version 99"},
         BadScene{R"({"format": "mrscene", "version": 1})", "entities"},
-        BadScene{R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"Bogus": {}}}]})",
-                 "unknown component \"Bogus\""},
-        BadScene{R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"Name": {"nme": "x"}}}]})",
-                 "Name.nme: unknown field"},
-        BadScene{R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"Name": {"value": 5}}}]})",
-                 "Name.value: expected a string"},
-        BadScene{R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"RigCamera": {"fov_y_deg": 500}}}]})",
-                 "RigCamera.fov_y_deg: value"},
-        BadScene{R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"RigCamera": {"eye": "middle"}}}]})",
-                 "unknown value \"middle\""},
-        BadScene{R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"Transform": {"translation": [1, 2]}}}]})",
-                 "Transform.translation: expected an array of 3"},
-        BadScene{R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"Transform": {"parent": 9}}}]})",
-                 "entity id 9"},
-        BadScene{R"({"format": "mrscene", "version": 1, "entities": [{"id": 0}, {"id": 0}]})", "duplicate id"},
+        BadScene{
+            R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"Bogus": {}}}]})",
+            "unknown component \"Bogus\""},
+        BadScene{
+            R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"Name": {"nme": "x"}}}]})",
+            "Name.nme: unknown field"},
+        BadScene{
+            R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"Name": {"value": 5}}}]})",
+            "Name.value: expected a string"},
+        BadScene{
+            R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"RigCamera": {"fov_y_deg": 500}}}]})",
+            "RigCamera.fov_y_deg: value"},
+        BadScene{
+            R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"RigCamera": {"eye": "middle"}}}]})",
+            "unknown value \"middle\""},
+        BadScene{
+            R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"Transform": {"translation": [1, 2]}}}]})",
+            "Transform.translation: expected an array of 3"},
+        BadScene{
+            R"({"format": "mrscene", "version": 1, "entities": [{"id": 0, "components": {"Transform": {"parent": 9}}}]})",
+            "entity id 9"},
+        BadScene{R"({"format": "mrscene", "version": 1, "entities": [{"id": 0}, {"id": 0}]})",
+                 "duplicate id"},
         BadScene{R"({"format": "mrscene", "version": 1, "entities": [
                    {"id": 0, "components": {"Transform": {"parent": 1}}},
                    {"id": 1, "components": {"Transform": {"parent": 0}}}]})",
@@ -125,7 +134,8 @@ TEST(SceneFile, DemoSceneLoads) {
   auto s = load_scene(test::source_dir() / "content/demo/desk.mrscene");
   ASSERT_TRUE(s) << s.error().message;
   int phantoms = 0, cameras = 0;
-  s.value().registry.view<PhantomOccluder>().each([&](core::Entity, PhantomOccluder&) { ++phantoms; });
+  s.value().registry.view<PhantomOccluder>().each(
+      [&](core::Entity, PhantomOccluder&) { ++phantoms; });
   s.value().registry.view<RigCamera>().each([&](core::Entity, RigCamera&) { ++cameras; });
   EXPECT_GE(phantoms, 1);
   EXPECT_EQ(cameras, 2);

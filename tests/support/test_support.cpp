@@ -10,9 +10,15 @@
 namespace mrfs::test {
 namespace fs = std::filesystem;
 
-fs::path source_dir() { return MRFS_SOURCE_DIR; }
-fs::path shared_data_dir() { return MRFS_SHARED_DATA_DIR; }
-fs::path binary_path() { return MRFS_BINARY; }
+fs::path source_dir() {
+  return MRFS_SOURCE_DIR;
+}
+fs::path shared_data_dir() {
+  return MRFS_SHARED_DATA_DIR;
+}
+fs::path binary_path() {
+  return MRFS_BINARY;
+}
 
 fs::path temp_dir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
@@ -48,7 +54,8 @@ void expect_no_validation_errors() {
 
 void expect_matches_golden(const image::Image& actual, const std::string& name) {
   const fs::path golden = source_dir() / "tests" / "golden" / (name + ".png");
-  if (const char* update = std::getenv("MRFS_UPDATE_GOLDEN"); update && std::string(update) == "1") {
+  if (const char* update = std::getenv("MRFS_UPDATE_GOLDEN");
+      update && std::string(update) == "1") {
     ASSERT_TRUE(image::write_png(golden, actual, image::PngEncoding::raw));
     return;
   }
