@@ -240,14 +240,6 @@ TEST(Golden, DemoSceneLeftEye) {
 }
 
 // Every model of the shared data set renders: framed from its bounding box, it covers pixels.
-std::vector<fs::path> shared_models() {
-  std::vector<fs::path> out;
-  for (const auto& e : fs::recursive_directory_iterator(test::shared_data_dir() / "gltf"))
-    if (e.path().extension() == ".gltf" || e.path().extension() == ".glb") out.push_back(e.path());
-  std::sort(out.begin(), out.end());
-  return out;
-}
-
 class ModelRender : public ::testing::TestWithParam<fs::path> {};
 
 TEST_P(ModelRender, CoversPixelsWithFiniteDepth) {
@@ -280,13 +272,8 @@ TEST_P(ModelRender, CoversPixelsWithFiniteDepth) {
   test::expect_no_validation_errors();
 }
 
-INSTANTIATE_TEST_SUITE_P(Data, ModelRender, ::testing::ValuesIn(shared_models()),
-                         [](const auto& info) {
-                           std::string n = info.param.stem().string();
-                           for (char& c : n)
-                             if (!isalnum(static_cast<unsigned char>(c))) c = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(Data, ModelRender, ::testing::ValuesIn(test::shared_models()),
+                         [](const auto& info) { return test::model_test_name(info.param); });
 
 }  // namespace
 }  // namespace mrfs::render

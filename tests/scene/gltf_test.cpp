@@ -12,14 +12,6 @@ namespace mrfs::scene {
 namespace {
 namespace fs = std::filesystem;
 
-std::vector<fs::path> shared_models() {
-  std::vector<fs::path> out;
-  for (const auto& e : fs::recursive_directory_iterator(test::shared_data_dir() / "gltf"))
-    if (e.path().extension() == ".gltf" || e.path().extension() == ".glb") out.push_back(e.path());
-  std::sort(out.begin(), out.end());
-  return out;
-}
-
 class SharedModel : public ::testing::TestWithParam<fs::path> {};
 
 TEST_P(SharedModel, LoadsWithValidGeometry) {
@@ -39,16 +31,11 @@ TEST_P(SharedModel, LoadsWithValidGeometry) {
     }
 }
 
-INSTANTIATE_TEST_SUITE_P(Data, SharedModel, ::testing::ValuesIn(shared_models()),
-                         [](const auto& info) {
-                           std::string n = info.param.stem().string();
-                           for (char& c : n)
-                             if (!isalnum(static_cast<unsigned char>(c))) c = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(Data, SharedModel, ::testing::ValuesIn(test::shared_models()),
+                         [](const auto& info) { return test::model_test_name(info.param); });
 
 TEST(Gltf, EverySharedModelIsCovered) {
-  EXPECT_GE(shared_models().size(), 20u);
+  EXPECT_GE(test::shared_models().size(), 20u);
 }
 
 // Index counts after lowering, computed from the file's own JSON for every primitive mode.

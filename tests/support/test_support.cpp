@@ -1,6 +1,8 @@
 #include "tests/support/test_support.h"
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -88,6 +90,21 @@ void expect_matches_golden(const image::Image& actual, const std::string& name) 
     (void)image::write_png(out / (name + ".diff.png"), diff, image::PngEncoding::raw);
     ADD_FAILURE() << "wrote " << (out / (name + ".actual.png")) << " and the diff image";
   }
+}
+
+std::vector<fs::path> shared_models() {
+  std::vector<fs::path> out;
+  for (const auto& e : fs::recursive_directory_iterator(shared_data_dir() / "gltf"))
+    if (e.path().extension() == ".gltf" || e.path().extension() == ".glb") out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::string model_test_name(const fs::path& model) {
+  std::string n = model.stem().string();
+  for (char& c : n)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return n;
 }
 
 int run_command(const std::string& command, std::string& output) {

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -29,6 +30,10 @@ void expect_no_validation_errors();
 // On failure writes <name>.actual.png and <name>.diff.png to the test output. With
 // MRFS_UPDATE_GOLDEN=1 it writes the golden instead (review it before committing).
 void expect_matches_golden(const image::Image& actual_srgb_png_values, const std::string& name);
+
+// Every .gltf/.glb under shared/data/gltf, sorted; and a test-name suffix for one of them.
+std::vector<std::filesystem::path> shared_models();
+std::string model_test_name(const std::filesystem::path& model);
 
 // Runs a shell command; returns its exit status and fills `output` with stdout+stderr.
 int run_command(const std::string& command, std::string& output);
