@@ -126,3 +126,28 @@ TEST(Image, ResizeCoverKeepsAspectAndCentre) {
 
 }  // namespace
 }  // namespace mrfs::image
+
+namespace mrfs::image {
+namespace {
+
+TEST(Exr, CorruptedBytesNeverCrash) {
+  const auto dir = test::temp_dir();
+  ASSERT_TRUE(write_exr(dir / "good.exr", gradient(32, 16, 4), {}, {{"mrfs.k", "v"}}));
+  std::ifstream in(dir / "good.exr", std::ios::binary);
+  const std::string original((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  uint32_t state = 777;
+  auto next = [&] { return state = state * 1664525u + 1013904223u; };
+  for (int round = 0; round < 300; ++round) {
+    std::string bytes = original;
+    const int flips = 1 + int(next() % 6);
+    for (int k = 0; k < flips; ++k) bytes[next() % bytes.size()] = char(next() >> 24);
+    std::ofstream(dir / "bad.exr", std::ios::binary) << bytes;
+    auto r = read_exr(dir / "bad.exr");
+    if (r) {
+      EXPECT_GT(r.value().image.width, 0);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace mrfs::image

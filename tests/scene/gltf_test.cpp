@@ -260,3 +260,36 @@ TEST(GltfMalformed, BadNodeReferences) {
 
 }  // namespace
 }  // namespace mrfs::scene
+
+namespace mrfs::scene {
+namespace {
+
+// Random byte corruption of a valid GLB and glTF: every variant must load or be refused, never
+// crash or hang (a crash fails the whole test binary).
+TEST(GltfMalformed, CorruptedBytesNeverCrash) {
+  const auto dir = test::temp_dir();
+  for (const char* source : {"gltf/gltf-sdk-resources/glb/BoxInterleaved.glb",
+                             "gltf/gltf-sdk-resources/gltf/SimpleSparseAccessor.gltf"}) {
+    std::ifstream in(test::shared_data_dir() / source, std::ios::binary);
+    const std::string original((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const fs::path target = dir / fs::path(source).filename();
+    uint32_t state = 12345;
+    auto next = [&] { return state = state * 1664525u + 1013904223u; };
+    int refused = 0;
+    for (int round = 0; round < 300; ++round) {
+      std::string bytes = original;
+      const int flips = 1 + int(next() % 8);
+      for (int k = 0; k < flips; ++k) bytes[next() % bytes.size()] = char(next() >> 24);
+      std::ofstream(target, std::ios::binary) << bytes;
+      auto m = load_gltf(target);
+      if (!m) {
+        ++refused;
+        EXPECT_NE(m.error().message.find(target.filename().string()), std::string::npos);
+      }
+    }
+    EXPECT_GT(refused, 0) << source;
+  }
+}
+
+}  // namespace
+}  // namespace mrfs::scene
