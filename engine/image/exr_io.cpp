@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <mutex>
+#include <thread>
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfDoubleAttribute.h>
@@ -15,6 +17,7 @@
 #include <OpenEXR/ImfOutputPart.h>
 #include <OpenEXR/ImfPartType.h>
 #include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfThreading.h>
 
 #include "engine/core/file_io.h"
 
@@ -38,10 +41,20 @@ std::vector<std::string> default_channel_names(int channels) {
 namespace {
 constexpr const char* focus_attribute = "focus_D";
 
+// OpenEXR compresses and decompresses blocks of scan lines on its own thread pool.
+void use_all_cores() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    Imf::setGlobalThreadCount(int(std::max(1u, std::thread::hardware_concurrency())));
+  });
+}
+
 Imf::Header make_header(const Image& image, const std::vector<std::string>& names,
                         const ExrAttributes& attributes) {
+  use_all_cores();
   Imf::Header header(image.width, image.height);
   header.compression() = Imf::ZIP_COMPRESSION;
+  header.zipCompressionLevel() = 4;  // zlib's default of 6 costs twice the time for ~3% size
   for (const std::string& n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));
   for (const auto& [key, value] : attributes) header.insert(key, Imf::StringAttribute(value));
   return header;
@@ -114,6 +127,7 @@ core::Status write_exr(const fs::path& path, const Image& image,
 
 core::Result<ExrImage> read_exr(const fs::path& path) {
   if (!fs::is_regular_file(path)) return make_error(path.string() + ": no such EXR file");
+  use_all_cores();
   try {
     Imf::InputFile file(path.c_str());
     return read_part(

@@ -85,6 +85,8 @@ core::Status write_png(const fs::path& path, const Image& image, PngEncoding enc
     pixels[i] = static_cast<uint8_t>(std::lround(v * 255.0f));
   }
   std::vector<uint8_t> bytes;
+  // stb's deflate is slow; level 4 (of its default 8) halves the time for slightly larger files.
+  stbi_write_png_compression_level = 4;
   if (!stbi_write_png_to_func(append_bytes, &bytes, image.width, image.height, c, pixels.data(),
                               image.width * c))
     return make_error(path.string() + ": PNG encoding failed");
