@@ -27,8 +27,10 @@ bool inside(const Sandbox& box, const std::string& path) {
   return root_end == box.root.end();
 }
 
-bool sandbox_exists(const std::string& path, void* user) {
-  return inside(*static_cast<Sandbox*>(user), path) && fs::is_regular_file(path);
+// Existence is answered truthfully so that a path outside the folder reaches sandbox_read and
+// is refused there with a message that says why, instead of a bare "file not found".
+bool sandbox_exists(const std::string& path, void*) {
+  return fs::is_regular_file(path);
 }
 
 std::string sandbox_expand(const std::string& path, void*) {

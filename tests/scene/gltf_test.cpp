@@ -215,9 +215,9 @@ TEST(GltfMalformed, UriOutsideTheModelFolderIsNotRead) {
   fs::create_directories(dir / "model");
   write(dir / "secret.bin", triangle_bytes(2));  // exists, but outside the model's folder
   write(dir / "model" / "tri.gltf", triangle_gltf("../secret.bin", 44));
-  expect_refused(dir / "model" / "tri.gltf", "secret.bin");
+  expect_refused(dir / "model" / "tri.gltf", "secret.bin is outside the model's folder");
   write(dir / "model" / "abs.gltf", triangle_gltf((dir / "secret.bin").string(), 44));
-  expect_refused(dir / "model" / "abs.gltf", "secret.bin");
+  expect_refused(dir / "model" / "abs.gltf", "secret.bin");  // tinygltf finds no such relative file
 }
 
 TEST(GltfMalformed, MissingImage) {
@@ -271,7 +271,8 @@ TEST(GltfMalformed, CorruptedBytesNeverCrash) {
   for (const char* source : {"gltf/gltf-sdk-resources/glb/BoxInterleaved.glb",
                              "gltf/gltf-sdk-resources/gltf/SimpleSparseAccessor.gltf"}) {
     std::ifstream in(test::shared_data_dir() / source, std::ios::binary);
-    const std::string original((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string original((std::istreambuf_iterator<char>(in)),
+                               std::istreambuf_iterator<char>());
     const fs::path target = dir / fs::path(source).filename();
     uint32_t state = 12345;
     auto next = [&] { return state = state * 1664525u + 1013904223u; };
