@@ -35,7 +35,9 @@ INSTANTIATE_TEST_SUITE_P(Data, SharedModel, ::testing::ValuesIn(test::shared_mod
                          [](const auto& info) { return test::model_test_name(info.param); });
 
 TEST(Gltf, EverySharedModelIsCovered) {
-  EXPECT_GE(test::shared_models().size(), 20u);
+  EXPECT_GE(test::shared_models().size(), 20u)
+      << "expected the shared glTF data under " << test::shared_data_dir()
+      << " (configure with -DMRFS_SHARED_DATA_DIR=...)";
 }
 
 // Index counts after lowering, computed from the file's own JSON for every primitive mode.

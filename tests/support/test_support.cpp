@@ -94,6 +94,9 @@ void expect_matches_golden(const image::Image& actual, const std::string& name) 
 
 std::vector<fs::path> shared_models() {
   std::vector<fs::path> out;
+  // Missing data must not break test discovery; Gltf.EverySharedModelIsCovered reports it.
+  std::error_code ec;
+  if (!fs::is_directory(shared_data_dir() / "gltf", ec)) return out;
   for (const auto& e : fs::recursive_directory_iterator(shared_data_dir() / "gltf"))
     if (e.path().extension() == ".gltf" || e.path().extension() == ".glb") out.push_back(e.path());
   std::sort(out.begin(), out.end());
