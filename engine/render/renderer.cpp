@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <limits>
 
-#include "engine/image/png_io.h"
 #include "shaders/composite_comp.h"
 #include "shaders/raster_frag.h"
 #include "shaders/raster_vert.h"
@@ -285,27 +284,6 @@ core::Result<const Renderer::GpuTexture*> Renderer::upload_texture(const void* k
   return &(textures_[key] = std::move(g));
 }
 
-core::Result<const Renderer::GpuTexture*> Renderer::texture_from_file(
-    const std::filesystem::path& path) {
-  const std::string key = path.lexically_normal().string();
-  auto it = file_textures_.find(key);
-  if (it == file_textures_.end()) {
-    auto img = image::read_png(path, image::PngEncoding::raw);
-    if (!img) return img.error();
-    scene::Texture t{img.value().width, img.value().height, {}};
-    t.rgba.resize(size_t(t.width) * t.height * 4, 255);
-    const int c = img.value().channels;
-    for (size_t i = 0; i < size_t(t.width) * t.height; ++i)
-      for (int k = 0; k < 4; ++k) {
-        const int src = c >= 3 ? std::min(k, c - 1) : (k < 3 ? 0 : (c == 2 ? 1 : -1));
-        if (k == 3 && c != 2 && c != 4) continue;
-        t.rgba[i * 4 + k] = uint8_t(std::lround(img.value().pixels[i * c + src] * 255.0f));
-      }
-    it = file_textures_.emplace(key, std::move(t)).first;
-  }
-  return upload_texture(&it->second, it->second);
-}
-
 core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& scene,
                                                                   scene::AssetCache& assets,
                                                                   const ViewCamera& camera) {
@@ -338,7 +316,9 @@ core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& 
         m.alpha_mode = override_material->alpha_mode;
         m.alpha_cutoff = override_material->alpha_cutoff;
         if (!override_material->base_color_texture.empty()) {
-          auto t = texture_from_file(scene.resolve(override_material->base_color_texture));
+          auto file = assets.texture(scene.resolve(override_material->base_color_texture));
+          auto t = file ? upload_texture(file.value(), *file.value())
+                        : core::Result<const GpuTexture*>(file.error());
           if (!t) {
             failure = core::make_error("Material.base_color_texture: " + t.error().message);
             return;

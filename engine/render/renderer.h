@@ -78,7 +78,6 @@ class Renderer {
   core::Result<VkPipeline> create_raster_pipeline(scene::Topology topology, DrawKind kind);
   core::Result<const GpuPrimitive*> upload_primitive(const scene::Primitive& p);
   core::Result<const GpuTexture*> upload_texture(const void* key, const scene::Texture& t);
-  core::Result<const GpuTexture*> texture_from_file(const std::filesystem::path& path);
   core::Result<std::vector<Draw>> collect_draws(scene::Scene& scene, scene::AssetCache& assets,
                                                 const ViewCamera& camera);
   core::Result<Targets*> targets_for(int width, int height);
@@ -97,7 +96,6 @@ class Renderer {
   gpu::TimestampQueries timestamps_;
   std::map<const void*, GpuPrimitive> primitives_;
   std::map<const void*, GpuTexture> textures_;
-  std::map<std::string, scene::Texture> file_textures_;
   std::unique_ptr<GpuTexture> white_;
   std::map<std::pair<int, int>, Targets> targets_;
 };

@@ -1,5 +1,7 @@
 #include "engine/scene/assets.h"
 
+#include <stb_image.h>
+
 #include "engine/scene/gltf_loader.h"
 
 namespace mrfs::scene {
@@ -8,6 +10,26 @@ core::Result<const Model*> AssetCache::model(const std::filesystem::path& path) 
   const std::string key = path.lexically_normal().string();
   auto it = models_.find(key);
   if (it == models_.end()) it = models_.emplace(key, load_gltf(path)).first;
+  if (!it->second) return it->second.error();
+  return &it->second.value();
+}
+
+namespace {
+core::Result<Texture> load_texture_file(const std::filesystem::path& path) {
+  int w = 0, h = 0, channels = 0;
+  stbi_uc* data = stbi_load(path.c_str(), &w, &h, &channels, 4);  // expanded to RGBA
+  if (!data)
+    return core::make_error(path.string() + ": cannot read image: " + stbi_failure_reason());
+  Texture t{w, h, std::vector<uint8_t>(data, data + size_t(w) * size_t(h) * 4)};
+  stbi_image_free(data);
+  return t;
+}
+}  // namespace
+
+core::Result<const Texture*> AssetCache::texture(const std::filesystem::path& path) {
+  const std::string key = path.lexically_normal().string();
+  auto it = textures_.find(key);
+  if (it == textures_.end()) it = textures_.emplace(key, load_texture_file(path)).first;
   if (!it->second) return it->second.error();
   return &it->second.value();
 }

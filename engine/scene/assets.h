@@ -22,10 +22,13 @@ class AssetCache {
  public:
   core::Result<const Model*> model(const std::filesystem::path& path);
   core::Result<ResolvedMesh> resolve(const Scene& scene, const Mesh& mesh);
+  // An image file (PNG, JPEG) as an 8-bit RGBA texture.
+  core::Result<const Texture*> texture(const std::filesystem::path& path);
 
  private:
   std::map<std::string, core::Result<Model>> models_;
   std::map<std::string, MeshData> builtins_;
+  std::map<std::string, core::Result<Texture>> textures_;
   std::vector<Texture> no_textures_;
 };
 

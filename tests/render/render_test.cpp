@@ -129,6 +129,30 @@ TEST(Raster, AlphaModesFollowGltf) {
   test::expect_no_validation_errors();
 }
 
+TEST(Raster, MaterialTextureFromFileAndMissingTextureError) {
+  const auto dir = test::temp_dir();
+  image::Image green(4, 4, 3, 0.0f);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 4; ++x) green.at(x, y, 1) = 1.0f;
+  ASSERT_TRUE(image::write_png(dir / "green.png", green, image::PngEncoding::raw));
+  Scene s;
+  s.folder = dir;
+  const core::Entity plane = add_shape(s, "plane", {0, 0, -2.0f}, {1, 1, 1}, {1, 1, 1, 1});
+  s.registry.get<scene::Material>(plane).base_color_texture = "green.png";
+  const core::Entity cam = add_camera(s, {0, 0, 0});
+  const RenderedView v = render_scene(s, cam);
+  EXPECT_GT(v.color.at(64, 38, 1), 0.3f);
+  EXPECT_FLOAT_EQ(v.color.at(64, 38, 0), 0.0f);
+  s.registry.get<scene::Material>(plane).base_color_texture = "missing.png";
+  scene::AssetCache assets;
+  auto r =
+      renderer().render(s, assets, camera_view(s, cam, test_width, test_height).value(), nullptr);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("Material.base_color_texture"), std::string::npos);
+  EXPECT_NE(r.error().message.find("missing.png"), std::string::npos);
+  test::expect_no_validation_errors();
+}
+
 TEST(Raster, BackFacesAreCulledAndFrontFacesDrawn) {
   Scene s;
   add_shape(s, "box", {0, 0, -2.0f}, {0.5f, 0.5f, 0.5f}, {1, 1, 1, 1});
