@@ -1,5 +1,7 @@
 #include "runtime/pipeline/play.h"
 
+#include <functional>
+
 #include <nlohmann/json.hpp>
 
 #include "engine/core/file_io.h"
@@ -55,6 +57,36 @@ core::Status write_eye_exr(const fs::path& path, const render::RenderedView& v,
     }
   return image::write_exr(path, all, names, attributes);
 }
+// Writes every output file of one eye, in order; the first failure stops and is returned.
+core::Result<std::vector<fs::path>> write_eye_files(const fs::path& dir, const std::string& base,
+                                                    const render::RenderedView& v,
+                                                    const image::ExrAttributes& attributes) {
+  using Writer = std::function<core::Status(const fs::path&)>;
+  std::vector<std::pair<std::string, Writer>> writers = {
+      {".exr", [&](const fs::path& p) { return write_eye_exr(p, v, attributes); }},
+      {"_render.png",
+       [&](const fs::path& p) {
+         return image::write_png(p, straight_alpha(v.color), image::PngEncoding::srgb);
+       }},
+      {"_alpha.png",
+       [&](const fs::path& p) {
+         return image::write_png(p, channel(v.color, 3), image::PngEncoding::raw);
+       }},
+      {"_depth.png", [&](const fs::path& p) { return image::write_png16(p, v.depth, 1000.0f); }},
+  };
+  if (!v.composite.empty())
+    writers.insert(writers.begin() + 1, {".png", [&](const fs::path& p) {
+                                           return image::write_png(p, v.composite,
+                                                                   image::PngEncoding::srgb);
+                                         }});
+  std::vector<fs::path> files;
+  for (const auto& [suffix, write] : writers) {
+    const fs::path path = dir / (base + suffix);
+    if (auto s = write(path); !s) return s.error();
+    files.push_back(path);
+  }
+  return files;
+}
 }  // namespace
 
 core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
@@ -109,30 +141,12 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                   view.value().width_px,
                   view.value().height_px};
     const std::string base = eye_name(eye);
-    auto write = [&](const fs::path& p, core::Status s) -> core::Status {
-      if (s) out.files.push_back(p);
-      return s;
-    };
-    const fs::path dir = options.out;
     const image::ExrAttributes attributes = {{"mrfs.scene", options.scene.string()},
                                              {"mrfs.eye", base},
                                              {"mrfs.background", background_note}};
-    for (auto s : {
-             write(dir / (base + ".exr"), write_eye_exr(dir / (base + ".exr"), v, attributes)),
-             v.composite.empty()
-                 ? core::ok_status()
-                 : write(dir / (base + ".png"), image::write_png(dir / (base + ".png"), v.composite,
-                                                                 image::PngEncoding::srgb)),
-             write(dir / (base + "_render.png"),
-                   image::write_png(dir / (base + "_render.png"), straight_alpha(v.color),
-                                    image::PngEncoding::srgb)),
-             write(dir / (base + "_alpha.png"),
-                   image::write_png(dir / (base + "_alpha.png"), channel(v.color, 3),
-                                    image::PngEncoding::raw)),
-             write(dir / (base + "_depth.png"),
-                   image::write_png16(dir / (base + "_depth.png"), v.depth, 1000.0f)),
-         })
-      if (!s) return s.error();
+    auto written = write_eye_files(options.out, base, v, attributes);
+    if (!written) return written.error();
+    out.files = std::move(written.value());
     core::log_info(std::string("play: ") + base + " eye rendered " + std::to_string(out.width_px) +
                    "x" + std::to_string(out.height_px) + ", raster " +
                    std::to_string(v.raster_gpu_ms) + " ms GPU");
