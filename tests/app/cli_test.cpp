@@ -1,5 +1,10 @@
 // The mrfs command line end to end: capture import, scene import, play.
+#include <fstream>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
 
 #include "engine/image/exr_io.h"
 #include "engine/image/png_io.h"
@@ -71,6 +76,36 @@ TEST(Cli, SceneImportCreatesAndExtendsAScene) {
         << m.asset << " resolves from the scene folder";
   });
   EXPECT_EQ(meshes, 2);
+}
+
+TEST(Cli, PlayWithoutABackgroundAndBenchRaster) {
+  const auto dir = test::temp_dir();
+  const fs::path scene = dir / "s.mrscene";
+  std::ofstream(scene) << R"({"format": "mrscene", "version": 1, "entities": [
+      {"id": 0, "components": {"RigCamera": {"eye": "left"}}},
+      {"id": 1, "components": {"Transform": {"translation": [0, 0, -2]},
+                               "Mesh": {"asset": "builtin:sphere"}, "VirtualContent": {}}}]})";
+  std::string out;
+  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " + mrfs("play " + scene.string() + " --out " +
+                                                          (dir / "out").string() + " --size 64x40"),
+                              out),
+            0)
+      << out;
+  EXPECT_TRUE(fs::exists(dir / "out/left_render.png"));
+  EXPECT_TRUE(fs::exists(dir / "out/left.exr"));
+  EXPECT_FALSE(fs::exists(dir / "out/left.png")) << "no composite without a capture";
+  EXPECT_FALSE(fs::exists(dir / "out/right.exr")) << "the scene has no right camera";
+  ASSERT_EQ(
+      test::run_command(mrfs("bench raster " + scene.string() + " --frames 3 --size 64x40 --json " +
+                             (dir / "bench.json").string()),
+                        out),
+      0)
+      << out;
+  auto text = core::read_text_file(dir / "bench.json");
+  ASSERT_TRUE(text);
+  const auto doc = nlohmann::json::parse(text.value());
+  EXPECT_EQ(doc["raster_gpu_ms"].size(), 3u);
+  EXPECT_GT(doc["raster_gpu_ms_median"].get<double>(), 0.0);
 }
 
 TEST(Cli, BadInputGivesAClearErrorAndNonZeroStatus) {
