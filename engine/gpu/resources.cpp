@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 #include <utility>
+#include <vector>
 
 namespace mrfs::gpu {
 using core::make_error;
@@ -197,23 +198,15 @@ void transition(VkCommandBuffer cmd, const Image2D& image, VkImageLayout from, V
   vkCmdPipelineBarrier2(cmd, &dep);
 }
 
-core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
-                    VkImageLayout final_layout) {
-  const int channels = channels_of(target.format());
-  if (channels == 0 || pixels.channels != channels || pixels.width != int(target.width()) ||
-      pixels.height != int(target.height()))
-    return make_error("upload: host image shape does not match the GPU image");
-  const size_t texels = size_t(pixels.width) * pixels.height;
-  auto staging =
-      Buffer::create(ctx, texels * texel_bytes(target.format()), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+core::Status upload_bytes(Context& ctx, Image2D& target, std::span<const uint8_t> bytes,
+                          VkImageLayout final_layout) {
+  const size_t expected = size_t(target.width()) * target.height() * texel_bytes(target.format());
+  if (channels_of(target.format()) == 0 || bytes.size() != expected)
+    return make_error("upload: " + std::to_string(bytes.size()) + " bytes for a GPU image of " +
+                      std::to_string(expected));
+  auto staging = Buffer::create(ctx, bytes.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
   if (!staging) return staging.error();
-  if (is_8bit(target.format())) {
-    auto* bytes = static_cast<uint8_t*>(staging.value().mapped());
-    for (size_t i = 0; i < pixels.pixels.size(); ++i)
-      bytes[i] = uint8_t(std::lround(std::clamp(pixels.pixels[i], 0.0f, 1.0f) * 255.0f));
-  } else {
-    staging.value().write(pixels.pixels.data(), pixels.pixels.size() * sizeof(float));
-  }
+  staging.value().write(bytes.data(), bytes.size());
   const VkBufferImageCopy region = whole_image_copy(target);
   return ctx.submit_and_wait([&](VkCommandBuffer cmd) {
     transition(cmd, target, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
@@ -221,6 +214,22 @@ core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
                            VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
     transition(cmd, target, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, final_layout);
   });
+}
+
+core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
+                    VkImageLayout final_layout) {
+  const int channels = channels_of(target.format());
+  if (channels == 0 || pixels.channels != channels || pixels.width != int(target.width()) ||
+      pixels.height != int(target.height()))
+    return make_error("upload: host image shape does not match the GPU image");
+  if (is_8bit(target.format())) {
+    std::vector<uint8_t> bytes(pixels.pixels.size());
+    for (size_t i = 0; i < bytes.size(); ++i)
+      bytes[i] = uint8_t(std::lround(std::clamp(pixels.pixels[i], 0.0f, 1.0f) * 255.0f));
+    return upload_bytes(ctx, target, bytes, final_layout);
+  }
+  const auto* first = reinterpret_cast<const uint8_t*>(pixels.pixels.data());
+  return upload_bytes(ctx, target, {first, pixels.pixels.size() * sizeof(float)}, final_layout);
 }
 
 core::Result<image::Image> download(Context& ctx, const Image2D& source, VkImageLayout layout) {

@@ -72,6 +72,10 @@ int channels_of(VkFormat format);
 core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
                     VkImageLayout final_layout);
 
+// Copies texels already in the image's format (e.g. RGBA8 bytes) and leaves it in final_layout.
+core::Status upload_bytes(Context& ctx, Image2D& target, std::span<const uint8_t> bytes,
+                          VkImageLayout final_layout);
+
 // Copies the image (currently in `layout`, left in it) back to host pixels.
 core::Result<image::Image> download(Context& ctx, const Image2D& source, VkImageLayout layout);
 

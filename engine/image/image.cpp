@@ -41,6 +41,20 @@ Image resize_cover(const Image& src, int width, int height) {
                   0.5f * (src.height - scale * height));
 }
 
+Image to_rgba(const Image& src) {
+  if (src.channels == 4) return src;
+  const bool grey = src.channels < 3;
+  const bool has_alpha = src.channels == 2 || src.channels > 4;  // extra channels are dropped
+  const int alpha = src.channels == 2 ? 1 : 3;
+  Image out(src.width, src.height, 4, 1.0f);
+  for (int y = 0; y < src.height; ++y)
+    for (int x = 0; x < src.width; ++x) {
+      for (int c = 0; c < 3; ++c) out.at(x, y, c) = src.at(x, y, grey ? 0 : c);
+      if (has_alpha) out.at(x, y, 3) = src.at(x, y, alpha);
+    }
+  return out;
+}
+
 float srgb_to_linear(float v) {
   return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
 }

@@ -42,6 +42,10 @@ Image resize_bilinear(const Image& src, int width, int height);
 // background keeps its aspect ratio when the render has another one.
 Image resize_cover(const Image& src, int width, int height);
 
+// The image as RGBA: grey is replicated to R, G, B; a missing alpha is 1; channels after the
+// fourth are dropped.
+Image to_rgba(const Image& src);
+
 // sRGB transfer function, per channel value in [0, 1].
 float srgb_to_linear(float encoded);
 float linear_to_srgb(float linear);

@@ -39,11 +39,6 @@ VkPrimitiveTopology vk_topology(scene::Topology t) {
   return VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
 }
 
-image::Image texture_pixels(const scene::Texture& t) {
-  image::Image img(t.width, t.height, 4);
-  for (size_t i = 0; i < t.rgba.size(); ++i) img.pixels[i] = t.rgba[i] / 255.0f;
-  return img;
-}
 }  // namespace
 
 core::Result<std::unique_ptr<Renderer>> Renderer::create(gpu::Context& ctx) {
@@ -126,9 +121,9 @@ core::Status Renderer::init() {
   if (!timestamps) return timestamps.error();
   timestamps_ = std::move(timestamps.value());
 
-  const scene::Texture white{1, 1, {255, 255, 255, 255}};
-  auto w = upload_texture(nullptr, white);
+  auto w = upload_texture(white_texture_);
   if (!w) return w.error();
+  white_ = w.value();
   return core::ok_status();
 }
 
@@ -253,21 +248,16 @@ core::Result<const Renderer::GpuPrimitive*> Renderer::upload_primitive(const sce
   return &(primitives_[&p] = std::move(g));
 }
 
-core::Result<const Renderer::GpuTexture*> Renderer::upload_texture(const void* key,
-                                                                   const scene::Texture& t) {
-  if (!key && white_) return white_.get();
-  if (key) {
-    auto it = textures_.find(key);
-    if (it != textures_.end()) return &it->second;
-  }
+core::Result<const Renderer::GpuTexture*> Renderer::upload_texture(const scene::Texture& t) {
+  auto it = textures_.find(&t);
+  if (it != textures_.end()) return &it->second;
   GpuTexture g;
   auto img =
       gpu::Image2D::create(ctx_, uint32_t(t.width), uint32_t(t.height), VK_FORMAT_R8G8B8A8_SRGB,
                            VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
   if (!img) return img.error();
   g.image = std::move(img.value());
-  if (auto s =
-          gpu::upload(ctx_, g.image, texture_pixels(t), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+  if (auto s = gpu::upload_bytes(ctx_, g.image, t.rgba, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
       !s)
     return s.error();
   auto set = texture_descriptors_.allocate();
@@ -277,11 +267,7 @@ core::Result<const Renderer::GpuTexture*> Renderer::upload_texture(const void* k
       .image(0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, g.image.view(),
              VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, sampler_)
       .update(ctx_, g.set);
-  if (!key) {
-    white_ = std::make_unique<GpuTexture>(std::move(g));
-    return white_.get();
-  }
-  return &(textures_[key] = std::move(g));
+  return &(textures_[&t] = std::move(g));
 }
 
 core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& scene,
@@ -310,15 +296,15 @@ core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& 
       }
       if (gp.value()->index_count == 0) continue;
       scene::MaterialData m = p.material;
-      const GpuTexture* texture = white_.get();
+      const GpuTexture* texture = white_;
       if (override_material) {
         m.base_color = override_material->base_color;
         m.alpha_mode = override_material->alpha_mode;
         m.alpha_cutoff = override_material->alpha_cutoff;
         if (!override_material->base_color_texture.empty()) {
           auto file = assets.texture(scene.resolve(override_material->base_color_texture));
-          auto t = file ? upload_texture(file.value(), *file.value())
-                        : core::Result<const GpuTexture*>(file.error());
+          auto t =
+              file ? upload_texture(*file.value()) : core::Result<const GpuTexture*>(file.error());
           if (!t) {
             failure = core::make_error("Material.base_color_texture: " + t.error().message);
             return;
@@ -329,7 +315,7 @@ core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& 
       }
       if (m.texture >= 0) {
         const auto& textures = *resolved.value().textures;
-        auto t = upload_texture(&textures[size_t(m.texture)], textures[size_t(m.texture)]);
+        auto t = upload_texture(textures[size_t(m.texture)]);
         if (!t) {
           failure = t.error();
           return;
@@ -457,15 +443,8 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
   if (!targets) return targets.error();
   Targets& t = *targets.value();
   if (background) {
-    image::Image fitted = image::resize_cover(*background, camera.width_px, camera.height_px);
-    if (fitted.channels != 4) {
-      image::Image rgba(fitted.width, fitted.height, 4, 1.0f);
-      for (int y = 0; y < fitted.height; ++y)
-        for (int x = 0; x < fitted.width; ++x)
-          for (int c = 0; c < 3; ++c)
-            rgba.at(x, y, c) = fitted.at(x, y, std::min(c, fitted.channels - 1));
-      fitted = std::move(rgba);
-    }
+    const image::Image fitted =
+        image::to_rgba(image::resize_cover(*background, camera.width_px, camera.height_px));
     if (auto s = gpu::upload(ctx_, t.background, fitted, VK_IMAGE_LAYOUT_GENERAL); !s)
       return s.error();
   }

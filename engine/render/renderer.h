@@ -77,7 +77,8 @@ class Renderer {
   core::Status init();
   core::Result<VkPipeline> create_raster_pipeline(scene::Topology topology, DrawKind kind);
   core::Result<const GpuPrimitive*> upload_primitive(const scene::Primitive& p);
-  core::Result<const GpuTexture*> upload_texture(const void* key, const scene::Texture& t);
+  // Uploads once per texture (keyed by its address, stable in the asset cache).
+  core::Result<const GpuTexture*> upload_texture(const scene::Texture& t);
   core::Result<std::vector<Draw>> collect_draws(scene::Scene& scene, scene::AssetCache& assets,
                                                 const ViewCamera& camera);
   core::Result<Targets*> targets_for(int width, int height);
@@ -96,7 +97,9 @@ class Renderer {
   gpu::TimestampQueries timestamps_;
   std::map<const void*, GpuPrimitive> primitives_;
   std::map<const void*, GpuTexture> textures_;
-  std::unique_ptr<GpuTexture> white_;
+  // Untextured materials sample this 1x1 white texture.
+  const scene::Texture white_texture_{1, 1, {255, 255, 255, 255}};
+  const GpuTexture* white_ = nullptr;
   std::map<std::pair<int, int>, Targets> targets_;
 };
 

@@ -113,11 +113,7 @@ core::Result<image::Image> read_capture_frame(const Capture& capture, size_t ind
     return make_error(path.string() + ": size " + std::to_string(img.width) + "x" +
                       std::to_string(img.height) + " differs from capture.json's");
   if (img.channels < 3) return make_error(path.string() + ": needs R, G, B channels");
-  image::Image rgba(img.width, img.height, 4, 1.0f);
-  for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x)
-      for (int c = 0; c < std::min(4, img.channels); ++c) rgba.at(x, y, c) = img.at(x, y, c);
-  return rgba;
+  return image::to_rgba(img);
 }
 
 core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,

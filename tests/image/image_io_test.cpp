@@ -134,7 +134,8 @@ TEST(Exr, CorruptedBytesNeverCrash) {
   const auto dir = test::temp_dir();
   ASSERT_TRUE(write_exr(dir / "good.exr", gradient(32, 16, 4), {}, {{"mrfs.k", "v"}}));
   std::ifstream in(dir / "good.exr", std::ios::binary);
-  const std::string original((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string original((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
   uint32_t state = 777;
   auto next = [&] { return state = state * 1664525u + 1013904223u; };
   for (int round = 0; round < 300; ++round) {
@@ -147,6 +148,23 @@ TEST(Exr, CorruptedBytesNeverCrash) {
       EXPECT_GT(r.value().image.width, 0);
     }
   }
+}
+
+}  // namespace
+}  // namespace mrfs::image
+
+namespace mrfs::image {
+namespace {
+
+TEST(Image, ToRgbaExpandsGreyAndAddsOpaqueAlpha) {
+  Image grey(2, 1, 1, 0.25f), rgb(2, 1, 3, 0.5f), five(2, 1, 5, 0.0f);
+  five.at(1, 0, 3) = 0.75f;
+  five.at(1, 0, 4) = 9.0f;
+  EXPECT_EQ(to_rgba(grey).pixels,
+            (std::vector<float>{0.25f, 0.25f, 0.25f, 1, 0.25f, 0.25f, 0.25f, 1}));
+  EXPECT_EQ(to_rgba(rgb).pixels, (std::vector<float>{0.5f, 0.5f, 0.5f, 1, 0.5f, 0.5f, 0.5f, 1}));
+  EXPECT_EQ(to_rgba(five).at(1, 0, 3), 0.75f)
+      << "the fourth channel is alpha; the fifth is dropped";
 }
 
 }  // namespace
