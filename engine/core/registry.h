@@ -79,7 +79,8 @@ class View {
  public:
   explicit View(Registry& registry) : registry_(registry) {}
 
-  // Calls fn(Entity, Cs&...) for every live entity that has all of Cs.
+  // Calls fn(Entity, Cs&...) for every live entity that has all of Cs. The references stay
+  // valid until fn adds a component of one of the viewed types (the pool may then grow).
   template <typename Fn>
   void each(Fn&& fn);
 

@@ -74,6 +74,14 @@ std::string read_floats(const json& j, int n, float* out) {
   return {};
 }
 
+template <typename V>
+std::string read_vector(const json& j, FieldValue& out) {
+  V v;
+  auto error = read_floats(j, V::length(), &v.x);
+  out = v;
+  return error;
+}
+
 // Parses one field; entity references are returned as file ids in `entity_ref`.
 std::string field_from_json(const core::FieldInfo& f, const json& j, FieldValue& out,
                             std::optional<int64_t>& entity_ref) {
@@ -94,24 +102,12 @@ std::string field_from_json(const core::FieldInfo& f, const json& j, FieldValue&
       if (!j.is_string()) return "expected a string";
       out = j.get<std::string>();
       return {};
-    case FieldKind::vec2: {
-      glm::vec2 v;
-      auto e = read_floats(j, 2, &v.x);
-      out = v;
-      return e;
-    }
-    case FieldKind::vec3: {
-      glm::vec3 v;
-      auto e = read_floats(j, 3, &v.x);
-      out = v;
-      return e;
-    }
-    case FieldKind::vec4: {
-      glm::vec4 v;
-      auto e = read_floats(j, 4, &v.x);
-      out = v;
-      return e;
-    }
+    case FieldKind::vec2:
+      return read_vector<glm::vec2>(j, out);
+    case FieldKind::vec3:
+      return read_vector<glm::vec3>(j, out);
+    case FieldKind::vec4:
+      return read_vector<glm::vec4>(j, out);
     case FieldKind::quat: {
       float xyzw[4];
       auto e = read_floats(j, 4, xyzw);
