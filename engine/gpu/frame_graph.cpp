@@ -159,49 +159,58 @@ core::Status FrameGraph::sort(const std::vector<bool>& live) {
 void FrameGraph::place_barriers() {
   struct State {
     VkImageLayout layout;
-    VkPipelineStageFlags2 write_stage = VK_PIPELINE_STAGE_2_NONE;
+    VkPipelineStageFlags2 write_stage = VK_PIPELINE_STAGE_2_NONE;  // the last write
     VkAccessFlags2 write_access = VK_ACCESS_2_NONE;
+    VkPipelineStageFlags2 visible_to = VK_PIPELINE_STAGE_2_NONE;   // stages that waited on it
     VkPipelineStageFlags2 read_stages = VK_PIPELINE_STAGE_2_NONE;  // reads since the last write
   };
   std::vector<State> state(resources_.size());
   for (size_t r = 0; r < resources_.size(); ++r) state[r].layout = resources_[r].initial_layout;
+  constexpr VkAccessFlags2 write_bits =
+      VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT |
+      VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_TRANSFER_WRITE_BIT;
 
   auto barrier_for = [&](ResourceId r, Usage usage) -> std::optional<Barrier> {
     const UsageInfo need = usage_info(usage);
     State& s = state[r];
-    const bool image = resources_[r].is_image;
-    const VkImageLayout new_layout = image ? need.layout : s.layout;
-    const bool transition = image && new_layout != s.layout;
-    const bool after_write = s.write_stage != VK_PIPELINE_STAGE_2_NONE;
-    std::optional<Barrier> b;
-    if (transition || after_write || (is_write(usage) && s.read_stages)) {
-      // Wait for the last write (memory dependency) and for reads since (execution only).
-      b = Barrier{r,
-                  s.write_stage | s.read_stages,
-                  s.write_access,
-                  need.stage,
-                  need.access,
-                  s.layout,
-                  new_layout};
+    const VkImageLayout new_layout = resources_[r].is_image ? need.layout : s.layout;
+    const bool transition = new_layout != s.layout;
+    Barrier b{
+        r,         VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, need.stage, need.access, s.layout,
+        new_layout};
+    bool needed = transition;
+    if (transition) {
+      // A layout change waits for every earlier access and makes the last write available.
+      b.src_stage = s.write_stage | s.read_stages;
+      b.src_access = s.write_access;
+    } else if (is_write(usage) && s.read_stages) {
+      // Write after read: the reads (which already waited on the write before them) finish first.
+      b.src_stage = s.read_stages;
+      needed = true;
+    } else if (s.write_stage && (is_write(usage) || (need.stage & ~s.visible_to))) {
+      // Write after write, or a read by a stage the last write is not yet visible to.
+      b.src_stage = s.write_stage;
+      b.src_access = s.write_access;
+      needed = true;
     }
     if (is_write(usage)) {
       s.write_stage = need.stage;
-      s.write_access =
-          need.access &
-          (VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT |
-           VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_TRANSFER_WRITE_BIT);
+      s.write_access = need.access & write_bits;
+      s.visible_to = VK_PIPELINE_STAGE_2_NONE;
       s.read_stages = VK_PIPELINE_STAGE_2_NONE;
-    } else if (b) {
-      // The barrier made the write visible to this reader; later readers in the same layout
-      // need no barrier of their own, but a later writer must wait for this read.
-      s.write_stage = VK_PIPELINE_STAGE_2_NONE;
+    } else if (transition) {
+      // The transition is complete (and visible) only for this reader's stage: later readers in
+      // other stages chain after it like after a write.
+      s.write_stage = need.stage;
       s.write_access = VK_ACCESS_2_NONE;
-      s.read_stages = (transition ? VK_PIPELINE_STAGE_2_NONE : s.read_stages) | need.stage;
+      s.visible_to = need.stage;
+      s.read_stages = need.stage;
     } else {
+      if (needed) s.visible_to |= need.stage;
       s.read_stages |= need.stage;
     }
     s.layout = new_layout;
-    return b;
+    return needed ? std::optional<Barrier>(b) : std::nullopt;
   };
 
   for (PassId p : order_) {

@@ -5,7 +5,8 @@
 //   3. orders the rest topologically (ties keep declaration order),
 //   4. derives, before each pass, the barriers its accesses need: layout transitions,
 //      read-after-write and write-after-write memory dependencies, write-after-read execution
-//      dependencies; reads after reads in the same layout need none.
+//      dependencies; a read in the same layout needs none when its stage already waited on
+//      the last write.
 // Compiling needs no device, so ordering and barriers are testable without one.
 #pragma once
 

@@ -107,6 +107,26 @@ TEST(FrameGraph, ReadsAfterReadsNeedNoBarrierButAWriteAfterReadsWaits) {
   EXPECT_EQ(war->src_access, VK_ACCESS_2_NONE) << "write-after-read is an execution dependency";
 }
 
+TEST(FrameGraph, AReadInAnotherStageWaitsForTheWriteAgain) {
+  FrameGraph g;
+  auto buf = g.import_buffer("vertices", VK_NULL_HANDLE);
+  auto out = g.import_image("out", fake_image(1), VK_IMAGE_ASPECT_COLOR_BIT);
+  g.add_pass("generate", {{buf, Usage::compute_write}}, [](VkCommandBuffer) {});
+  g.add_pass("measure", {{buf, Usage::compute_read}, {out, Usage::compute_write}},
+             [](VkCommandBuffer) {});
+  auto draw = g.add_pass("draw", {{buf, Usage::vertex_buffer}, {out, Usage::color_attachment}},
+                         [](VkCommandBuffer) {});
+  g.mark_output(out, Usage::transfer_src);
+  ASSERT_TRUE(g.compile());
+  const Barrier* on_buf = nullptr;
+  for (const Barrier& b : g.barriers_before(draw))
+    if (b.resource == buf) on_buf = &b;
+  ASSERT_NE(on_buf, nullptr) << "the compute read's barrier does not cover the vertex stage";
+  EXPECT_EQ(on_buf->src_stage, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT);
+  EXPECT_EQ(on_buf->src_access, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
+  EXPECT_EQ(on_buf->dst_stage, VK_PIPELINE_STAGE_2_VERTEX_ATTRIBUTE_INPUT_BIT);
+}
+
 TEST(FrameGraph, IndependentPassesKeepDeclarationOrderAndWriteAfterWriteIsOrdered) {
   FrameGraph g;
   auto x = g.import_image("x", fake_image(1), VK_IMAGE_ASPECT_COLOR_BIT);
