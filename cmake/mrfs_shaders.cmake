@@ -2,6 +2,7 @@
 # so the binaries never look for shader files at run time.
 function(mrfs_add_shaders target)
   set(headers)
+  file(GLOB includes ${CMAKE_CURRENT_SOURCE_DIR}/*.glsl)
   foreach(src ${ARGN})
     get_filename_component(base ${src} NAME)
     string(REPLACE "." "_" symbol ${base})
@@ -10,7 +11,7 @@ function(mrfs_add_shaders target)
     add_custom_command(
       OUTPUT ${spv}
       COMMAND Vulkan::glslc --target-env=vulkan1.1 -O -Werror -o ${spv} ${CMAKE_CURRENT_SOURCE_DIR}/${src}
-      DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${src}
+      DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${src} ${includes}
       COMMENT "glslc ${src}")
     add_custom_command(
       OUTPUT ${header}

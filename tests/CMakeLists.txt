@@ -30,6 +30,7 @@ mrfs_test(optics_tests optics/optics_test.cpp)
 mrfs_test(image_tests image/image_io_test.cpp image/metrics_test.cpp LIBS PkgConfig::STB)
 mrfs_test(gpu_tests gpu/frame_graph_test.cpp gpu/device_test.cpp LIBS mrfs_shaders)
 mrfs_test(scene_tests scene/scene_file_test.cpp scene/gltf_test.cpp)
-mrfs_test(render_tests render/render_test.cpp render/raster_reference.cpp)
+mrfs_test(render_tests render/render_test.cpp render/raster_reference.cpp
+  render/focal_stack_test.cpp render/focal_stack_reference.cpp)
 mrfs_test(rig_tests rig/capture_test.cpp)
 mrfs_test(app_tests app/cli_test.cpp)

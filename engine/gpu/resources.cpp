@@ -1,5 +1,6 @@
 #include "engine/gpu/resources.h"
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <utility>
@@ -9,6 +10,16 @@ namespace mrfs::gpu {
 using core::make_error;
 
 namespace {
+std::atomic<uint64_t> allocated_bytes{0};
+std::atomic<uint64_t> peak_allocated_bytes{0};
+
+void count_allocation(VkDeviceSize bytes) {
+  const uint64_t now = allocated_bytes += bytes;
+  uint64_t peak = peak_allocated_bytes.load();
+  while (now > peak && !peak_allocated_bytes.compare_exchange_weak(peak, now)) {
+  }
+}
+
 core::Result<VkDeviceMemory> allocate(Context& ctx, VkMemoryRequirements req,
                                       VkMemoryPropertyFlags props) {
   const uint32_t type = ctx.find_memory_type(req.memoryTypeBits, props);
@@ -20,9 +31,14 @@ core::Result<VkDeviceMemory> allocate(Context& ctx, VkMemoryRequirements req,
   if (auto s = check(vkAllocateMemory(ctx.device(), &info, nullptr, &memory), "vkAllocateMemory");
       !s)
     return s.error();
+  count_allocation(req.size);
   return memory;
 }
 }  // namespace
+
+MemoryStats memory_stats() { return {allocated_bytes.load(), peak_allocated_bytes.load()}; }
+
+void reset_peak_memory() { peak_allocated_bytes = allocated_bytes.load(); }
 
 core::Result<Buffer> Buffer::create(Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
   Buffer b;
@@ -40,6 +56,7 @@ core::Result<Buffer> Buffer::create(Context& ctx, VkDeviceSize size, VkBufferUsa
       ctx, req, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
   if (!memory) return memory.error();
   b.memory_ = memory.value();
+  b.allocated_ = req.size;
   vkBindBufferMemory(b.device_, b.buffer_, b.memory_, 0);
   if (auto s =
           check(vkMapMemory(b.device_, b.memory_, 0, VK_WHOLE_SIZE, 0, &b.mapped_), "vkMapMemory");
@@ -55,6 +72,7 @@ Buffer& Buffer::operator=(Buffer&& o) noexcept {
     buffer_ = std::exchange(o.buffer_, VK_NULL_HANDLE);
     memory_ = std::exchange(o.memory_, VK_NULL_HANDLE);
     size_ = std::exchange(o.size_, 0);
+    allocated_ = std::exchange(o.allocated_, 0);
     mapped_ = std::exchange(o.mapped_, nullptr);
   }
   return *this;
@@ -68,6 +86,7 @@ void Buffer::release() {
   if (!device_) return;
   if (buffer_) vkDestroyBuffer(device_, buffer_, nullptr);
   if (memory_) vkFreeMemory(device_, memory_, nullptr);
+  allocated_bytes -= std::exchange(allocated_, 0);
   device_ = VK_NULL_HANDLE;
 }
 
@@ -102,6 +121,7 @@ core::Result<Image2D> Image2D::create(Context& ctx, uint32_t width, uint32_t hei
   auto memory = allocate(ctx, req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
   if (!memory) return memory.error();
   img.memory_ = memory.value();
+  img.allocated_ = req.size;
   vkBindImageMemory(img.device_, img.image_, img.memory_, 0);
   // Images used only for transfers (staging targets) have no view.
   const VkImageUsageFlags viewable = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_STORAGE_BIT |
@@ -131,6 +151,7 @@ Image2D& Image2D::operator=(Image2D&& o) noexcept {
     aspect_ = o.aspect_;
     width_ = o.width_;
     height_ = o.height_;
+    allocated_ = std::exchange(o.allocated_, 0);
   }
   return *this;
 }
@@ -144,6 +165,7 @@ void Image2D::release() {
   if (view_) vkDestroyImageView(device_, view_, nullptr);
   if (image_) vkDestroyImage(device_, image_, nullptr);
   if (memory_) vkFreeMemory(device_, memory_, nullptr);
+  allocated_bytes -= std::exchange(allocated_, 0);
   device_ = VK_NULL_HANDLE;
 }
 

@@ -35,6 +35,7 @@ class Buffer {
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
   VkDeviceSize size_ = 0;
   void* mapped_ = nullptr;
+  VkDeviceSize allocated_ = 0;
 };
 
 class Image2D {
@@ -62,7 +63,17 @@ class Image2D {
   VkFormat format_ = VK_FORMAT_UNDEFINED;
   VkImageAspectFlags aspect_ = VK_IMAGE_ASPECT_COLOR_BIT;
   uint32_t width_ = 0, height_ = 0;
+  VkDeviceSize allocated_ = 0;
 };
+
+// Device memory held by Buffers and Image2Ds of this process (for benchmarks' peak memory).
+struct MemoryStats {
+  uint64_t allocated_bytes;
+  uint64_t peak_allocated_bytes;
+};
+MemoryStats memory_stats();
+// Starts a new peak measurement from what is allocated now.
+void reset_peak_memory();
 
 // Float image formats the engine moves between host and device: R32 / RGBA32 float, and
 // RGBA8 (UNORM or SRGB) for textures. The host image must have the format's channel count.

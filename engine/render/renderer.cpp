@@ -188,8 +188,16 @@ core::Result<VkPipeline> Renderer::create_raster_pipeline(scene::Topology topolo
         VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
     blend[0].colorBlendOp = blend[0].alphaBlendOp = VK_BLEND_OP_ADD;
   }
-  // Linear depth follows the depth buffer: written by everything that writes depth.
-  blend[1].colorWriteMask = kind == DrawKind::blend ? 0 : VK_COLOR_COMPONENT_R_BIT;
+  // Linear depth follows the depth buffer; blended surfaces (which leave the depth buffer alone)
+  // keep the nearest surface with a MIN blend, so every pixel with colour has a depth.
+  blend[1].colorWriteMask = VK_COLOR_COMPONENT_R_BIT;
+  if (kind == DrawKind::blend) {
+    blend[1].blendEnable = VK_TRUE;
+    blend[1].srcColorBlendFactor = blend[1].dstColorBlendFactor = VK_BLEND_FACTOR_ONE;
+    blend[1].colorBlendOp = VK_BLEND_OP_MIN;
+    blend[1].srcAlphaBlendFactor = blend[1].dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
+    blend[1].alphaBlendOp = VK_BLEND_OP_MIN;
+  }
   VkPipelineColorBlendStateCreateInfo color_blend{
       VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
   color_blend.attachmentCount = 2;
@@ -349,8 +357,9 @@ core::Result<Renderer::Targets*> Renderer::targets_for(int width, int height) {
   auto color = gpu::Image2D::create(
       ctx_, w, h, color_format,
       VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT | readback);
-  auto linear = gpu::Image2D::create(ctx_, w, h, linear_depth_format,
-                                     VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | readback);
+  auto linear = gpu::Image2D::create(
+      ctx_, w, h, linear_depth_format,
+      VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT | readback);
   auto depth =
       gpu::Image2D::create(ctx_, w, h, depth_format, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT);
   auto background = gpu::Image2D::create(
@@ -434,20 +443,13 @@ void Renderer::record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCa
   vkCmdEndRendering(cmd);
 }
 
-core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCache& assets,
-                                            const ViewCamera& camera,
-                                            const image::Image* background) {
+core::Result<RasterTargets> Renderer::rasterize(scene::Scene& scene, scene::AssetCache& assets,
+                                                const ViewCamera& camera) {
   auto draws = collect_draws(scene, assets, camera);
   if (!draws) return draws.error();
   auto targets = targets_for(camera.width_px, camera.height_px);
   if (!targets) return targets.error();
   Targets& t = *targets.value();
-  if (background) {
-    const image::Image fitted =
-        image::to_rgba(image::resize_cover(*background, camera.width_px, camera.height_px));
-    if (auto s = gpu::upload(ctx_, t.background, fitted, VK_IMAGE_LAYOUT_GENERAL); !s)
-      return s.error();
-  }
   const FrameUniforms uniforms{
       camera.projection, glm::vec4(glm::mat3(camera.view) * light.direction_world, light.ambient)};
   frame_uniforms_.write(&uniforms, sizeof uniforms);
@@ -466,25 +468,8 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
                    record_raster(cmd, t, camera, draws.value());
                    timestamps_.write(cmd, 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
                  });
-  std::optional<gpu::ResourceId> composite;
-  if (background) {
-    const auto bg = graph.import_image("background", t.background.handle(), t.background.aspect(),
-                                       VK_IMAGE_LAYOUT_GENERAL);
-    composite = graph.import_image("composite", t.composite.handle(), t.composite.aspect());
-    graph.add_pass("composite",
-                   {{color, gpu::Usage::compute_read},
-                    {bg, gpu::Usage::compute_read},
-                    {*composite, gpu::Usage::compute_write}},
-                   [&](VkCommandBuffer cmd) {
-                     timestamps_.write(cmd, 2, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
-                     composite_.dispatch(cmd, t.composite_set, nullptr, 0, t.composite.width(),
-                                         t.composite.height(), 8, 8);
-                     timestamps_.write(cmd, 3, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
-                   });
-    graph.mark_output(*composite, gpu::Usage::transfer_src);
-  }
-  graph.mark_output(color, gpu::Usage::transfer_src);
-  graph.mark_output(linear, gpu::Usage::transfer_src);
+  graph.mark_output(color, gpu::Usage::compute_read);
+  graph.mark_output(linear, gpu::Usage::compute_read);
   if (auto s = graph.compile(); !s) return s.error();
   if (auto s = ctx_.submit_and_wait([&](VkCommandBuffer cmd) {
         timestamps_.reset(cmd);
@@ -492,25 +477,62 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
       });
       !s)
     return s.error();
+  auto ms = timestamps_.elapsed_ms(0, 1);
+  if (!ms) return ms.error();
+  return RasterTargets{&t.color, &t.linear_depth, ms.value()};
+}
 
+core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCache& assets,
+                                            const ViewCamera& camera,
+                                            const image::Image* background) {
+  auto raster = rasterize(scene, assets, camera);
+  if (!raster) return raster.error();
+  Targets& t = *targets_for(camera.width_px, camera.height_px).value();
   RenderedView out;
-  auto raster_ms = timestamps_.elapsed_ms(0, 1);
-  if (!raster_ms) return raster_ms.error();
-  out.raster_gpu_ms = raster_ms.value();
-  auto c = gpu::download(ctx_, t.color, graph.final_layout(color));
-  if (!c) return c.error();
-  out.color = std::move(c.value());
-  auto d = gpu::download(ctx_, t.linear_depth, graph.final_layout(linear));
-  if (!d) return d.error();
-  out.depth = std::move(d.value());
-  if (composite) {
+  out.raster_gpu_ms = raster.value().gpu_ms;
+  if (background) {
+    const image::Image fitted =
+        image::to_rgba(image::resize_cover(*background, camera.width_px, camera.height_px));
+    if (auto s = gpu::upload(ctx_, t.background, fitted, VK_IMAGE_LAYOUT_GENERAL); !s)
+      return s.error();
+    gpu::FrameGraph graph;
+    const auto color = graph.import_image("color", t.color.handle(), t.color.aspect(),
+                                          VK_IMAGE_LAYOUT_GENERAL);
+    const auto bg = graph.import_image("background", t.background.handle(), t.background.aspect(),
+                                       VK_IMAGE_LAYOUT_GENERAL);
+    const auto composite =
+        graph.import_image("composite", t.composite.handle(), t.composite.aspect());
+    graph.add_pass("composite",
+                   {{color, gpu::Usage::compute_read},
+                    {bg, gpu::Usage::compute_read},
+                    {composite, gpu::Usage::compute_write}},
+                   [&](VkCommandBuffer cmd) {
+                     timestamps_.write(cmd, 2, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
+                     composite_.dispatch(cmd, t.composite_set, nullptr, 0, t.composite.width(),
+                                         t.composite.height(), 8, 8);
+                     timestamps_.write(cmd, 3, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
+                   });
+    graph.mark_output(composite, gpu::Usage::transfer_src);
+    if (auto s = graph.compile(); !s) return s.error();
+    if (auto s = ctx_.submit_and_wait([&](VkCommandBuffer cmd) {
+          timestamps_.reset(cmd);
+          graph.execute(cmd);
+        });
+        !s)
+      return s.error();
     auto ms = timestamps_.elapsed_ms(2, 3);
     if (!ms) return ms.error();
     out.composite_gpu_ms = ms.value();
-    auto k = gpu::download(ctx_, t.composite, graph.final_layout(*composite));
+    auto k = gpu::download(ctx_, t.composite, graph.final_layout(composite));
     if (!k) return k.error();
     out.composite = std::move(k.value());
   }
+  auto c = gpu::download(ctx_, t.color, VK_IMAGE_LAYOUT_GENERAL);
+  if (!c) return c.error();
+  out.color = std::move(c.value());
+  auto d = gpu::download(ctx_, t.linear_depth, VK_IMAGE_LAYOUT_GENERAL);
+  if (!d) return d.error();
+  out.depth = std::move(d.value());
   return out;
 }
 

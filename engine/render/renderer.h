@@ -22,7 +22,8 @@ namespace mrfs::render {
 
 struct RenderedView {
   image::Image color;      // premultiplied RGBA, linear light; alpha 0 where nothing virtual
-  image::Image depth;      // 1 channel, metres along the view axis; +inf where nothing drawn
+  image::Image depth;      // 1 channel, metres to the nearest surface drawn (blended ones too);
+                           // +inf where nothing was drawn
   image::Image composite;  // RGBA over the background (alpha 1); empty without a background
   double raster_gpu_ms = 0;
   double composite_gpu_ms = 0;
@@ -31,6 +32,14 @@ struct RenderedView {
 struct Light {
   glm::vec3 direction_world{-0.35f, -1.0f, -0.55f};  // the direction the light travels
   float ambient = 0.35f;
+};
+
+// The raster targets of the last rasterize() call, on the GPU in VK_IMAGE_LAYOUT_GENERAL so that
+// compute passes read them as storage images. Valid until the next rasterize() at that size.
+struct RasterTargets {
+  const gpu::Image2D* color;         // RGBA32F premultiplied
+  const gpu::Image2D* linear_depth;  // R32F metres, +inf where nothing was drawn
+  double gpu_ms = 0;
 };
 
 class Renderer {
@@ -42,6 +51,10 @@ class Renderer {
   // cover-cropping, then composited under the render.
   core::Result<RenderedView> render(scene::Scene& scene, scene::AssetCache& assets,
                                     const ViewCamera& camera, const image::Image* background);
+
+  // Rasterizes the view and leaves the result on the GPU (for passes that consume it there).
+  core::Result<RasterTargets> rasterize(scene::Scene& scene, scene::AssetCache& assets,
+                                        const ViewCamera& camera);
 
   Light light;
 

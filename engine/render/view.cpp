@@ -1,5 +1,7 @@
 #include "engine/render/view.h"
 
+#include <cmath>
+
 #include <glm/gtc/matrix_transform.hpp>
 
 namespace mrfs::render {
@@ -21,6 +23,24 @@ core::Result<ViewCamera> camera_view(scene::Scene& scene, core::Entity camera, i
   v.projection = glm::perspectiveRH_ZO(glm::radians(rig->fov_y_deg),
                                        float(v.width_px) / float(v.height_px), v.near_m, v.far_m);
   v.projection[1][1] *= -1.0f;  // Vulkan's clip space has y pointing down
+  return v;
+}
+
+double focal_length_px(const ViewCamera& camera) {
+  return std::abs(double(camera.projection[1][1])) * camera.height_px / 2.0;
+}
+
+ViewCamera offset_view(const ViewCamera& centre, glm::vec2 offset_m, double focus_D) {
+  ViewCamera v = centre;
+  v.view = glm::translate(glm::mat4(1.0f), glm::vec3(-offset_m, 0.0f)) * centre.view;
+  // A point at depth z moves by -f * offset / z pixels (y flipped: image y points down);
+  // shifting the image back by f * offset * focus_D pins the focus plane. Adding d to the
+  // projection's z column moves x_ndc by -d, as clip w = -z_camera.
+  const double f = focal_length_px(centre);
+  const double shift_x_px = f * offset_m.x * focus_D;
+  const double shift_y_px = -f * offset_m.y * focus_D;
+  v.projection[2][0] -= float(2.0 * shift_x_px / centre.width_px);
+  v.projection[2][1] -= float(2.0 * shift_y_px / centre.height_px);
   return v;
 }
 

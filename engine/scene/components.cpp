@@ -49,6 +49,21 @@ core::TypeRegistry make_types() {
   types.add<CaptureBackground>("CaptureBackground")
       .field("capture", &CaptureBackground::capture, "capture folder relative to the scene")
       .field("frame", &CaptureBackground::frame, "frame index shown", Range{0, 1e9});
+  types.add<FocalStackSettings>("FocalStackSettings")
+      .enumeration("method", &FocalStackSettings::method, "how the focal stack is rendered",
+                   {"five", "stereo", "ddc", "accum"})
+      .enumeration("filter", &FocalStackSettings::filter, "CoC filtering of the MPI",
+                   {"sorted", "naive"})
+      .field("mpi_planes", &FocalStackSettings::mpi_planes, "MPI planes", Range{2, 256})
+      .field("mpi_near_D", &FocalStackSettings::mpi_near_D, "nearest MPI plane, D",
+             Range{0.01, 100})
+      .field("mpi_far_D", &FocalStackSettings::mpi_far_D, "farthest MPI plane, D", Range{0, 100})
+      .field("dilation_iterations", &FocalStackSettings::dilation_iterations,
+             "edge dilation passes", Range{0, 64})
+      .field("dilation_size", &FocalStackSettings::dilation_size, "edge dilation kernel width",
+             Range{1, 31})
+      .field("accum_grid", &FocalStackSettings::accum_grid,
+             "accum: views per side of the aperture grid", Range{1, 255});
   return types;
 }
 }  // namespace

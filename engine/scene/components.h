@@ -89,6 +89,29 @@ struct CaptureBackground {
   int32_t frame = 0;
 };
 
+// How virtual content is rendered as a focal stack (paper section 5.1). One per scene; a scene
+// without it renders with these defaults.
+enum class FocalStackMethod {
+  five,    // MPI filled from the camera centre view and four views on the aperture rim
+  stereo,  // MPI filled from the camera centre view and the other eye's centre view
+  ddc,     // depth-dependent convolution of the centre view: the fast, lower-quality fallback
+  accum,   // accumulation over a grid of views across the aperture: the offline ground truth
+};
+enum class CocFilter {
+  sorted,  // per plane, CoCs of all focal images in ascending order, each reusing the last sum
+  naive,   // every plane blurred separately for every focal image
+};
+struct FocalStackSettings {
+  FocalStackMethod method = FocalStackMethod::five;
+  CocFilter filter = CocFilter::sorted;
+  int32_t mpi_planes = 32;
+  float mpi_near_D = 5.0f;  // planes equally spaced in diopters from mpi_far_D to mpi_near_D
+  float mpi_far_D = 0.1f;
+  int32_t dilation_iterations = 3;
+  int32_t dilation_size = 5;  // odd kernel width in pixels
+  int32_t accum_grid = 31;    // accum: grid x grid views over the aperture's bounding square
+};
+
 // Every reflected component type, in serialization order.
 const core::TypeRegistry& component_types();
 

@@ -104,7 +104,7 @@ TEST(Raster, BlendedSurfacesAreComposedPremultiplied) {
   EXPECT_NEAR(v.color.at(64, 38, 3), 1.0f, 1e-5f);
   EXPECT_GT(v.color.at(64, 38, 0), 0.1f);
   EXPECT_GT(v.color.at(64, 38, 2), 0.1f);
-  EXPECT_NEAR(v.depth.at(64, 38, 0), 3.0f, 1e-3f) << "blended surfaces do not write depth";
+  EXPECT_NEAR(v.depth.at(64, 38, 0), 1.0f, 1e-3f) << "the nearest surface, blended too, gives depth";
   test::expect_no_validation_errors();
 }
 

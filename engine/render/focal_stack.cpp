@@ -1,0 +1,824 @@
+#include "engine/render/focal_stack.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "engine/core/log.h"
+#include "engine/gpu/frame_graph.h"
+#include "engine/optics/diopter.h"
+#include "shaders/accumulate_comp.h"
+#include "shaders/coc_filter_comp.h"
+#include "shaders/ddc_comp.h"
+#include "shaders/mpi_dilate_comp.h"
+#include "shaders/mpi_occupancy_comp.h"
+#include "shaders/mpi_primary_comp.h"
+#include "shaders/mpi_warp_comp.h"
+
+namespace mrfs::render {
+using core::make_error;
+using gpu::Usage;
+
+namespace {
+constexpr int tile_px = 16;  // coc_filter.comp and mpi_occupancy.comp work in 16x16 tiles
+constexpr VkImageUsageFlags atlas_usage =
+    VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
+
+struct MpiParams {  // mpi_primary.comp; mpi_warp.comp adds the shift
+  glm::ivec2 size;
+  int32_t columns, planes;
+  float far_D, step_D;
+};
+struct WarpParams {
+  MpiParams mpi;
+  glm::vec2 shift_px_per_D;
+};
+struct DilateParams {
+  glm::ivec2 size;
+  int32_t columns, planes, radius;
+};
+struct OccupancyParams {
+  glm::ivec2 size;
+  int32_t columns, planes;
+  glm::ivec2 tiles;
+};
+struct FilterParams {
+  glm::ivec2 size;
+  int32_t mpi_columns, focal_columns;
+  glm::ivec2 tiles;
+  int32_t plane, first_blur, blur_count, reach_tiles;
+};
+struct DdcParams {
+  glm::ivec2 size;
+  int32_t focal_columns, focal_image;
+  float focus_D, coc_px_per_D, near_D, far_D;
+  int32_t tap_count;
+};
+struct AccumulateParams {
+  glm::ivec2 size;
+  int32_t focal_columns, focal_image;
+  float weight;
+};
+// One disk blur of a plane for one focal image (coc_filter.comp's Blur, std430).
+struct Blur {
+  int32_t focal_image, interior_end, rim_end;
+  float radius, inv_weight, unused[3];
+};
+
+gpu::DescriptorBinding storage_image() {
+  return {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
+}
+gpu::DescriptorBinding storage_buffer() {
+  return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
+}
+
+struct AtlasShape {
+  int columns, rows;
+};
+
+core::Result<AtlasShape> atlas_shape(int images, int width, int height, uint32_t max_dim,
+                                     const char* what) {
+  const int fit = int(max_dim) / width;
+  int columns = std::min({images, fit, int(std::ceil(std::sqrt(double(images))))});
+  if (columns < 1) columns = 1;
+  const int rows = (images + columns - 1) / columns;
+  if (width > int(max_dim) || int64_t(rows) * height > max_dim)
+    return make_error(std::string(what) + ": " + std::to_string(images) + " images of " +
+                      std::to_string(width) + "x" + std::to_string(height) +
+                      " px do not fit the device's largest image (" + std::to_string(max_dim) +
+                      " px per side); use fewer images or a lower resolution");
+  return AtlasShape{columns, rows};
+}
+
+std::vector<image::Image> split_atlas(const image::Image& atlas, int count, int columns, int width,
+                                      int height) {
+  std::vector<image::Image> out;
+  for (int i = 0; i < count; ++i) {
+    image::Image img(width, height, atlas.channels);
+    const int x0 = (i % columns) * width, y0 = (i / columns) * height;
+    for (int y = 0; y < height; ++y)
+      std::copy_n(&atlas.pixels[(size_t(y0 + y) * atlas.width + x0) * atlas.channels],
+                  size_t(width) * atlas.channels, &img.pixels[size_t(y) * width * img.channels]);
+    out.push_back(std::move(img));
+  }
+  return out;
+}
+
+bool has_visible_content(scene::Scene& scene) {
+  bool found = false;
+  scene.registry.view<scene::Mesh, scene::VirtualContent>().each(
+      [&](core::Entity, scene::Mesh&, scene::VirtualContent& c) { found = found || c.visible; });
+  return found;
+}
+
+const char* eye_name(scene::Eye eye) { return eye == scene::Eye::left ? "left" : "right"; }
+}  // namespace
+
+double mpi_plane_D(const scene::FocalStackSettings& s, int plane) {
+  return s.mpi_far_D + plane * double(s.mpi_near_D - s.mpi_far_D) / (s.mpi_planes - 1);
+}
+
+double coc_radius_px(const optics::LensModel& lens, double focus_D, double object_D) {
+  return 0.5 * optics::coc_diameter_px(lens, focus_D, object_D);
+}
+
+std::vector<glm::vec4> disk_taps(double max_radius_px) {
+  const float reach = float(max_radius_px) + 0.5f;
+  const int n = int(std::ceil(reach));
+  std::vector<glm::vec4> taps;
+  for (int dy = -n; dy <= n; ++dy)
+    for (int dx = -n; dx <= n; ++dx) {
+      const float d = std::sqrt(float(dx * dx + dy * dy));
+      if (d < reach) taps.emplace_back(float(dx), float(dy), d, 0.0f);
+    }
+  std::stable_sort(taps.begin(), taps.end(),
+                   [](const glm::vec4& a, const glm::vec4& b) { return a.z < b.z; });
+  return taps;
+}
+
+core::Status validate(const FocalStackSetup& setup) {
+  const auto& s = setup.settings;
+  if (setup.width_px < 1 || setup.height_px < 1)
+    return make_error("focal stack resolution must be at least 1x1, got " +
+                      std::to_string(setup.width_px) + "x" + std::to_string(setup.height_px));
+  if (!(setup.lens.aperture_m > 0) || !std::isfinite(setup.lens.aperture_m))
+    return make_error("RigCamera.aperture_mm must be positive for a focal stack, got " +
+                      std::to_string(setup.lens.aperture_m * 1000.0));
+  if (s.mpi_planes < 2)
+    return make_error("FocalStackSettings.mpi_planes must be at least 2, got " +
+                      std::to_string(s.mpi_planes));
+  if (!(s.mpi_far_D >= 0) || !(s.mpi_near_D > s.mpi_far_D))
+    return make_error("FocalStackSettings needs 0 <= mpi_far_D < mpi_near_D, got " +
+                      std::to_string(s.mpi_far_D) + " and " + std::to_string(s.mpi_near_D));
+  if (s.dilation_iterations < 0 || s.dilation_size < 1 || s.dilation_size % 2 == 0)
+    return make_error("FocalStackSettings.dilation_size must be odd and positive, got " +
+                      std::to_string(s.dilation_size));
+  if (s.accum_grid < 1)
+    return make_error("FocalStackSettings.accum_grid must be at least 1, got " +
+                      std::to_string(s.accum_grid));
+  if (setup.focus_D.empty()) return make_error("a focal stack needs at least one focus distance");
+  for (size_t i = 0; i < setup.focus_D.size(); ++i) {
+    const double d = setup.focus_D[i];
+    if (!(d >= s.mpi_far_D - 1e-6 && d <= s.mpi_near_D + 1e-6))
+      return make_error("focus distance " + std::to_string(i) + " (" + std::to_string(d) +
+                        " D) is outside the MPI range " + std::to_string(s.mpi_far_D) + "-" +
+                        std::to_string(s.mpi_near_D) + " D");
+  }
+  return core::ok_status();
+}
+
+struct FocalStackRenderer::Frame {
+  FocalStackSetup setup;
+  AtlasShape mpi_shape{}, focal_shape{};
+  glm::ivec2 size{0}, tiles{0};
+  gpu::Image2D mpi[2], primary_plane, focal;
+  gpu::Buffer occupancy, taps, blurs;
+  int tap_count = 0;
+  int result = 0;  // which mpi[] holds the MPI after dilation
+  std::vector<Blur> blur_table;  // per plane, the focal images by ascending radius
+  VkDescriptorSet dilate_sets[2]{}, occupancy_sets[2]{}, filter_sets[2]{};
+  std::map<std::pair<const gpu::ComputePipeline*, VkImageView>, VkDescriptorSet> view_sets;
+
+  int planes() const { return setup.settings.mpi_planes; }
+  int focal_images() const { return int(setup.focus_D.size()); }
+  MpiParams mpi_params() const {
+    const auto& s = setup.settings;
+    return {size, mpi_shape.columns, s.mpi_planes, s.mpi_far_D,
+            (s.mpi_near_D - s.mpi_far_D) / float(s.mpi_planes - 1)};
+  }
+};
+
+core::Result<std::unique_ptr<FocalStackRenderer>> FocalStackRenderer::create(gpu::Context& ctx,
+                                                                             Renderer& renderer) {
+  std::unique_ptr<FocalStackRenderer> r(new FocalStackRenderer(ctx, renderer));
+  if (auto s = r->init(); !s) return s.error();
+  return r;
+}
+
+FocalStackRenderer::FocalStackRenderer(gpu::Context& ctx, Renderer& renderer)
+    : ctx_(ctx), renderer_(renderer) {}
+
+FocalStackRenderer::~FocalStackRenderer() { vkDeviceWaitIdle(ctx_.device()); }
+
+core::Status FocalStackRenderer::init() {
+  const auto img = storage_image();
+  const auto buf = storage_buffer();
+  const gpu::DescriptorBinding four_images[4] = {img, img, img, img};
+  const gpu::DescriptorBinding three_images[3] = {img, img, img};
+  const gpu::DescriptorBinding occupancy[2] = {img, buf};
+  const gpu::DescriptorBinding filter[5] = {img, img, buf, buf, buf};
+  const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
+  const gpu::DescriptorBinding accumulate[2] = {img, img};
+  struct Spec {
+    gpu::ComputePipeline* pipeline;
+    std::span<const uint32_t> spirv;
+    std::span<const gpu::DescriptorBinding> bindings;
+    uint32_t push_bytes;
+  };
+  const Spec specs[] = {
+      {&primary_, shaders::mpi_primary_comp, four_images, sizeof(MpiParams)},
+      {&warp_, shaders::mpi_warp_comp, four_images, sizeof(WarpParams)},
+      {&dilate_, shaders::mpi_dilate_comp, three_images, sizeof(DilateParams)},
+      {&occupancy_, shaders::mpi_occupancy_comp, occupancy, sizeof(OccupancyParams)},
+      {&filter_, shaders::coc_filter_comp, filter, sizeof(FilterParams)},
+      {&ddc_, shaders::ddc_comp, ddc, sizeof(DdcParams)},
+      {&accumulate_, shaders::accumulate_comp, accumulate, sizeof(AccumulateParams)},
+  };
+  for (const Spec& s : specs) {
+    auto p = gpu::ComputePipeline::create(ctx_, s.spirv, s.bindings, s.push_bytes, 64);
+    if (!p) return p.error();
+    *s.pipeline = std::move(p.value());
+  }
+  auto ts = gpu::TimestampQueries::create(ctx_, 2);
+  if (!ts) return ts.error();
+  timestamps_ = std::move(ts.value());
+  return core::ok_status();
+}
+
+core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
+    const FocalStackSetup& setup) {
+  const auto& s = setup.settings;
+  const bool same_shape = frame_ && frame_->size == glm::ivec2(setup.width_px, setup.height_px) &&
+                          frame_->planes() == s.mpi_planes &&
+                          frame_->focal_images() == int(setup.focus_D.size());
+  if (!same_shape) {
+    frame_.reset();
+    for (auto* p : {&primary_, &warp_, &dilate_, &occupancy_, &filter_, &ddc_, &accumulate_})
+      p->descriptors().reset();
+    VkPhysicalDeviceProperties props;
+    vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
+    const uint32_t max_dim = props.limits.maxImageDimension2D;
+    auto mpi_shape =
+        atlas_shape(s.mpi_planes, setup.width_px, setup.height_px, max_dim, "MPI planes");
+    if (!mpi_shape) return mpi_shape.error();
+    auto focal_shape = atlas_shape(int(setup.focus_D.size()), setup.width_px, setup.height_px,
+                                   max_dim, "focal images");
+    if (!focal_shape) return focal_shape.error();
+    // Two MPI atlases (dilation ping-pongs), the focal atlas, the primary plane map.
+    const double pixels = double(setup.width_px) * setup.height_px;
+    const double bytes = pixels * 16.0 *
+                             (2.0 * mpi_shape.value().columns * mpi_shape.value().rows +
+                              focal_shape.value().columns * focal_shape.value().rows) +
+                         pixels * 4.0;
+    VkPhysicalDeviceMemoryProperties memory;
+    vkGetPhysicalDeviceMemoryProperties(ctx_.physical_device(), &memory);
+    double heap = 0;
+    for (uint32_t i = 0; i < memory.memoryHeapCount; ++i)
+      if (memory.memoryHeaps[i].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT)
+        heap = std::max(heap, double(memory.memoryHeaps[i].size));
+    if (bytes > 0.8 * heap)
+      return make_error("a focal stack of " + std::to_string(setup.focus_D.size()) +
+                        " images with " + std::to_string(s.mpi_planes) + " MPI planes at " +
+                        std::to_string(setup.width_px) + "x" + std::to_string(setup.height_px) +
+                        " needs " + std::to_string(int64_t(bytes / 1048576)) +
+                        " MiB of GPU memory; the device has " +
+                        std::to_string(int64_t(heap / 1048576)) + " MiB");
+
+    auto f = std::make_unique<Frame>();
+    f->mpi_shape = mpi_shape.value();
+    f->focal_shape = focal_shape.value();
+    f->size = {setup.width_px, setup.height_px};
+    f->tiles = (f->size + tile_px - 1) / tile_px;
+    const auto w = uint32_t(setup.width_px), h = uint32_t(setup.height_px);
+    for (auto& m : f->mpi) {
+      auto a = gpu::Image2D::create(ctx_, w * f->mpi_shape.columns, h * f->mpi_shape.rows,
+                                    VK_FORMAT_R32G32B32A32_SFLOAT, atlas_usage);
+      if (!a) return a.error();
+      m = std::move(a.value());
+    }
+    auto plane = gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT);
+    auto focal = gpu::Image2D::create(ctx_, w * f->focal_shape.columns, h * f->focal_shape.rows,
+                                      VK_FORMAT_R32G32B32A32_SFLOAT, atlas_usage);
+    auto occ = gpu::Buffer::create(
+        ctx_, sizeof(uint32_t) * size_t(f->tiles.x) * f->tiles.y * s.mpi_planes,
+        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    if (!plane) return plane.error();
+    if (!focal) return focal.error();
+    if (!occ) return occ.error();
+    f->primary_plane = std::move(plane.value());
+    f->focal = std::move(focal.value());
+    f->occupancy = std::move(occ.value());
+    for (int i = 0; i < 2; ++i) {
+      auto d = dilate_.descriptors().allocate();
+      auto o = occupancy_.descriptors().allocate();
+      auto k = filter_.descriptors().allocate();
+      if (!d || !o || !k) return make_error("out of focal-stack descriptor sets");
+      f->dilate_sets[i] = d.value();
+      f->occupancy_sets[i] = o.value();
+      f->filter_sets[i] = k.value();
+      gpu::DescriptorWriter()
+          .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
+          .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[1 - i].view(), VK_IMAGE_LAYOUT_GENERAL)
+          .image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->primary_plane.view(),
+                 VK_IMAGE_LAYOUT_GENERAL)
+          .update(ctx_, f->dilate_sets[i]);
+      gpu::DescriptorWriter()
+          .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
+          .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
+          .update(ctx_, f->occupancy_sets[i]);
+    }
+    frame_ = std::move(f);
+  }
+  Frame& f = *frame_;
+  f.setup = setup;
+
+  // The blur table and taps depend on the lens and focus distances: rebuilt every call.
+  f.blur_table.clear();
+  double max_radius = 0;
+  for (int p = 0; p < s.mpi_planes; ++p)
+    for (double focus : setup.focus_D)
+      max_radius = std::max(max_radius, coc_radius_px(setup.lens, focus, mpi_plane_D(s, p)));
+  const std::vector<glm::vec4> taps = disk_taps(max_radius);
+  f.tap_count = int(taps.size());
+  for (int p = 0; p < s.mpi_planes; ++p) {
+    std::vector<Blur> blurs;
+    for (int i = 0; i < f.focal_images(); ++i) {
+      Blur b{i, 0, 0, float(coc_radius_px(setup.lens, setup.focus_D[size_t(i)], mpi_plane_D(s, p))),
+             0, {}};
+      float weight = 0;
+      for (const glm::vec4& t : taps) {
+        const float w = std::clamp(b.radius + 0.5f - t.z, 0.0f, 1.0f);
+        if (w <= 0) break;
+        if (w >= 1) ++b.interior_end;
+        ++b.rim_end;
+        weight += w;
+      }
+      b.inv_weight = 1.0f / weight;
+      blurs.push_back(b);
+    }
+    std::stable_sort(blurs.begin(), blurs.end(),
+                     [](const Blur& a, const Blur& b) { return a.radius < b.radius; });
+    f.blur_table.insert(f.blur_table.end(), blurs.begin(), blurs.end());
+  }
+  auto tap_buffer =
+      gpu::Buffer::create(ctx_, taps.size() * sizeof(glm::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  auto blur_buffer = gpu::Buffer::create(ctx_, f.blur_table.size() * sizeof(Blur),
+                                         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  if (!tap_buffer) return tap_buffer.error();
+  if (!blur_buffer) return blur_buffer.error();
+  f.taps = std::move(tap_buffer.value());
+  f.blurs = std::move(blur_buffer.value());
+  f.taps.write(taps.data(), taps.size() * sizeof(glm::vec4));
+  f.blurs.write(f.blur_table.data(), f.blur_table.size() * sizeof(Blur));
+  for (int i = 0; i < 2; ++i)
+    gpu::DescriptorWriter()
+        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
+        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
+        .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle())
+        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.occupancy.handle())
+        .update(ctx_, f.filter_sets[i]);
+  // DDC sets point at the taps buffer just replaced.
+  f.view_sets.clear();
+  ddc_.descriptors().reset();
+  primary_.descriptors().reset();
+  warp_.descriptors().reset();
+  accumulate_.descriptors().reset();
+  return &f;
+}
+
+// Descriptor sets for passes that read a view: (view colour, view depth, target...) per
+// pipeline, cached per view images for the frame.
+VkDescriptorSet FocalStackRenderer::view_set(gpu::ComputePipeline& pipeline, ViewImages view,
+                                             Frame& f) {
+  const auto key = std::make_pair(&pipeline, view.color->view());
+  auto it = f.view_sets.find(key);
+  if (it != f.view_sets.end()) return it->second;
+  auto set = pipeline.descriptors().allocate();
+  MRFS_ASSERT(set, "focal-stack view descriptor sets exhausted");
+  gpu::DescriptorWriter w;
+  w.image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, view.color->view(), VK_IMAGE_LAYOUT_GENERAL);
+  if (&pipeline == &accumulate_) {
+    w.image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL);
+  } else {
+    w.image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, view.depth->view(), VK_IMAGE_LAYOUT_GENERAL);
+    if (&pipeline == &ddc_) {
+      w.image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL);
+      w.buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle());
+    } else {  // mpi_primary / mpi_warp
+      w.image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[0].view(), VK_IMAGE_LAYOUT_GENERAL);
+      w.image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.primary_plane.view(), VK_IMAGE_LAYOUT_GENERAL);
+    }
+  }
+  w.update(ctx_, set.value());
+  return f.view_sets[key] = set.value();
+}
+
+namespace {
+// Runs a compiled graph with timestamps around all of it; returns the GPU milliseconds.
+core::Result<double> run_timed(gpu::Context& ctx, gpu::FrameGraph& graph,
+                               gpu::TimestampQueries& ts) {
+  if (auto s = graph.compile(); !s) return s.error();
+  if (auto s = ctx.submit_and_wait([&](VkCommandBuffer cmd) {
+        ts.reset(cmd);
+        ts.write(cmd, 0, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
+        graph.execute(cmd);
+        ts.write(cmd, 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
+      });
+      !s)
+    return s.error();
+  return ts.elapsed_ms(0, 1);
+}
+
+void clear_image(VkCommandBuffer cmd, const gpu::Image2D& image) {
+  const VkClearColorValue zero{{0.0f, 0.0f, 0.0f, 0.0f}};
+  const VkImageSubresourceRange range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+  vkCmdClearColorImage(cmd, image.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &zero, 1, &range);
+}
+}  // namespace
+
+core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalStackTimings& t) {
+  gpu::FrameGraph g;
+  const auto color = g.import_image("view_color", primary.color->handle(),
+                                    primary.color->aspect(), VK_IMAGE_LAYOUT_GENERAL);
+  const auto depth = g.import_image("view_depth", primary.depth->handle(),
+                                    primary.depth->aspect(), VK_IMAGE_LAYOUT_GENERAL);
+  const auto mpi = g.import_image("mpi", f.mpi[0].handle(), f.mpi[0].aspect());
+  const auto focal = g.import_image("focal", f.focal.handle(), f.focal.aspect());
+  const auto plane = g.import_image("primary_plane", f.primary_plane.handle(),
+                                    f.primary_plane.aspect());
+  g.add_pass("clear", {{mpi, Usage::transfer_dst}, {focal, Usage::transfer_dst}},
+             [&](VkCommandBuffer cmd) {
+               clear_image(cmd, f.mpi[0]);
+               clear_image(cmd, f.focal);
+             });
+  const MpiParams params = f.mpi_params();
+  const VkDescriptorSet set = view_set(primary_, primary, f);
+  g.add_pass("mpi_primary",
+             {{color, Usage::compute_read},
+              {depth, Usage::compute_read},
+              {mpi, Usage::compute_write},
+              {plane, Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               primary_.dispatch(cmd, set, &params, sizeof params, uint32_t(f.size.x),
+                                 uint32_t(f.size.y), 8, 8);
+             });
+  for (auto r : {mpi, plane, focal}) g.mark_output(r, Usage::compute_read_write);
+  auto ms = run_timed(ctx_, g, timestamps_);
+  if (!ms) return ms.error();
+  t.mpi_ms += ms.value();
+  return core::ok_status();
+}
+
+core::Status FocalStackRenderer::warp_into_mpi(Frame& f, ViewImages secondary,
+                                               glm::vec2 offset_m, FocalStackTimings& t) {
+  gpu::FrameGraph g;
+  const auto color = g.import_image("view_color", secondary.color->handle(),
+                                    secondary.color->aspect(), VK_IMAGE_LAYOUT_GENERAL);
+  const auto depth = g.import_image("view_depth", secondary.depth->handle(),
+                                    secondary.depth->aspect(), VK_IMAGE_LAYOUT_GENERAL);
+  const auto mpi =
+      g.import_image("mpi", f.mpi[0].handle(), f.mpi[0].aspect(), VK_IMAGE_LAYOUT_GENERAL);
+  const auto plane = g.import_image("primary_plane", f.primary_plane.handle(),
+                                    f.primary_plane.aspect(), VK_IMAGE_LAYOUT_GENERAL);
+  // A point at D diopters seen by the primary at p is at p + (-f u, f v) * D in a view
+  // displaced by (u, v) (image y points down).
+  const float focal_px = float(f.setup.lens.focal_length_px());
+  const WarpParams params{f.mpi_params(), {-focal_px * offset_m.x, focal_px * offset_m.y}};
+  const VkDescriptorSet set = view_set(warp_, secondary, f);
+  g.add_pass("mpi_warp",
+             {{color, Usage::compute_read},
+              {depth, Usage::compute_read},
+              {plane, Usage::compute_read},
+              {mpi, Usage::compute_read_write}},
+             [&](VkCommandBuffer cmd) {
+               warp_.dispatch(cmd, set, &params, sizeof params, uint32_t(f.size.x),
+                              uint32_t(f.size.y), 8, 8);
+             });
+  g.mark_output(mpi, Usage::compute_read_write);
+  auto ms = run_timed(ctx_, g, timestamps_);
+  if (!ms) return ms.error();
+  t.mpi_ms += ms.value();
+  return core::ok_status();
+}
+
+core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& t) {
+  const auto& s = f.setup.settings;
+  gpu::FrameGraph g;
+  gpu::ResourceId mpi[2];
+  for (int i = 0; i < 2; ++i)
+    mpi[i] = g.import_image(i == 0 ? "mpi_a" : "mpi_b", f.mpi[i].handle(), f.mpi[i].aspect(),
+                            i == 0 ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_UNDEFINED);
+  const auto plane = g.import_image("primary_plane", f.primary_plane.handle(),
+                                    f.primary_plane.aspect(), VK_IMAGE_LAYOUT_GENERAL);
+  const DilateParams dilate{f.size, f.mpi_shape.columns, s.mpi_planes, s.dilation_size / 2};
+  const uint32_t atlas_w = f.mpi[0].width(), atlas_h = f.mpi[0].height();
+  for (int i = 0; i < s.dilation_iterations; ++i) {
+    const int from = i % 2;
+    g.add_pass("dilate", {{mpi[from], Usage::compute_read}, {plane, Usage::compute_read},
+                          {mpi[1 - from], Usage::compute_write}},
+               [&, from](VkCommandBuffer cmd) {
+                 dilate_.dispatch(cmd, f.dilate_sets[from], &dilate, sizeof dilate, atlas_w,
+                                  atlas_h, 8, 8);
+               });
+  }
+  f.result = s.dilation_iterations % 2;
+  // Dilation alone is timed by its own submit so that the stages can be reported apart.
+  if (s.dilation_iterations > 0) {
+    g.mark_output(mpi[f.result], Usage::compute_read);
+    auto ms = run_timed(ctx_, g, timestamps_);
+    if (!ms) return ms.error();
+    t.dilate_ms += ms.value();
+  }
+
+  gpu::FrameGraph k;
+  const auto source = k.import_image("mpi", f.mpi[f.result].handle(), f.mpi[f.result].aspect(),
+                                     VK_IMAGE_LAYOUT_GENERAL);
+  const auto focal =
+      k.import_image("focal", f.focal.handle(), f.focal.aspect(), VK_IMAGE_LAYOUT_GENERAL);
+  const auto occupancy = k.import_buffer("occupancy", f.occupancy.handle());
+  const OccupancyParams occ{f.size, f.mpi_shape.columns, s.mpi_planes, f.tiles};
+  k.add_pass("occupancy", {{source, Usage::compute_read}, {occupancy, Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               occupancy_.dispatch(cmd, f.occupancy_sets[f.result], &occ, sizeof occ,
+                                   uint32_t(f.tiles.x * tile_px),
+                                   uint32_t(f.tiles.y * tile_px * s.mpi_planes), tile_px, tile_px);
+             });
+  // Sorted: one dispatch per plane covering every focal image; naive: one per plane and image.
+  std::vector<FilterParams> dispatches;
+  const int n = f.focal_images();
+  auto add = [&](int plane_index, int first, int count) {
+    const Blur& widest = f.blur_table[size_t(first + count - 1)];
+    const int reach = int(std::ceil((widest.radius + 0.5f) / tile_px));
+    dispatches.push_back({f.size, f.mpi_shape.columns, f.focal_shape.columns, f.tiles,
+                          plane_index, first, count, reach});
+  };
+  if (s.filter == scene::CocFilter::sorted) {
+    for (int p = 0; p < s.mpi_planes; ++p) add(p, p * n, n);
+  } else {
+    for (int image_index = 0; image_index < n; ++image_index)
+      for (int p = 0; p < s.mpi_planes; ++p)
+        for (int j = 0; j < n; ++j)
+          if (f.blur_table[size_t(p * n + j)].focal_image == image_index) add(p, p * n + j, 1);
+  }
+  for (const FilterParams& d : dispatches)
+    k.add_pass("coc_filter",
+               {{source, Usage::compute_read},
+                {occupancy, Usage::compute_read},
+                {focal, Usage::compute_read_write}},
+               [&, d](VkCommandBuffer cmd) {
+                 filter_.dispatch(cmd, f.filter_sets[f.result], &d, sizeof d, uint32_t(f.size.x),
+                                  uint32_t(f.size.y), tile_px, tile_px);
+               });
+  k.mark_output(focal, Usage::compute_read_write);
+  auto ms = run_timed(ctx_, k, timestamps_);
+  if (!ms) return ms.error();
+  t.filter_ms += ms.value();
+  return core::ok_status();
+}
+
+core::Status FocalStackRenderer::ddc(Frame& f, ViewImages view, FocalStackTimings& t) {
+  const auto& s = f.setup.settings;
+  gpu::FrameGraph g;
+  const auto color = g.import_image("view_color", view.color->handle(), view.color->aspect(),
+                                    VK_IMAGE_LAYOUT_GENERAL);
+  const auto depth = g.import_image("view_depth", view.depth->handle(), view.depth->aspect(),
+                                    VK_IMAGE_LAYOUT_GENERAL);
+  const auto focal = g.import_image("focal", f.focal.handle(), f.focal.aspect());
+  const VkDescriptorSet set = view_set(ddc_, view, f);
+  const float coc_px_per_D =
+      float(2.0 * coc_radius_px(f.setup.lens, 0.0, 1.0));  // diameter for 1 D of defocus
+  std::vector<DdcParams> params;
+  for (int i = 0; i < f.focal_images(); ++i)
+    params.push_back({f.size, f.focal_shape.columns, i, float(f.setup.focus_D[size_t(i)]),
+                      coc_px_per_D, s.mpi_near_D, s.mpi_far_D, f.tap_count});
+  for (const DdcParams& p : params)
+    g.add_pass("ddc",
+               {{color, Usage::compute_read},
+                {depth, Usage::compute_read},
+                {focal, Usage::compute_write}},
+               [&, p](VkCommandBuffer cmd) {
+                 ddc_.dispatch(cmd, set, &p, sizeof p, uint32_t(f.size.x), uint32_t(f.size.y), 8,
+                               8);
+               });
+  g.mark_output(focal, Usage::compute_read_write);
+  auto ms = run_timed(ctx_, g, timestamps_);
+  if (!ms) return ms.error();
+  t.filter_ms += ms.value();
+  return core::ok_status();
+}
+
+core::Result<RenderedFocalStack> FocalStackRenderer::finish(Frame& f, FocalStackTimings t) {
+  RenderedFocalStack out;
+  out.gpu = t;
+  auto atlas = gpu::download(ctx_, f.focal, VK_IMAGE_LAYOUT_GENERAL);
+  if (!atlas) return atlas.error();
+  auto images =
+      split_atlas(atlas.value(), f.focal_images(), f.focal_shape.columns, f.size.x, f.size.y);
+  out.stack.images = std::move(images);
+  out.stack.focus_D = f.setup.focus_D;
+  if (f.setup.keep_mpi) {
+    auto mpi = gpu::download(ctx_, f.mpi[f.result], VK_IMAGE_LAYOUT_GENERAL);
+    if (!mpi) return mpi.error();
+    out.mpi = split_atlas(mpi.value(), f.planes(), f.mpi_shape.columns, f.size.x, f.size.y);
+  }
+  return out;
+}
+
+core::Result<FocalStackRenderer::ViewImages> FocalStackRenderer::upload_view(
+    size_t slot, const HostView& view, Frame& f) {
+  if (slot >= std::size(host_color_))
+    return make_error("at most " + std::to_string(std::size(host_color_)) + " host views");
+  const auto& setup = f.setup;
+  if (view.color.width != setup.width_px || view.color.height != setup.height_px ||
+      view.color.channels != 4 || view.depth.width != setup.width_px ||
+      view.depth.height != setup.height_px || view.depth.channels != 1)
+    return make_error("view " + std::to_string(slot) +
+                      " must be RGBA colour and 1-channel depth of " +
+                      std::to_string(setup.width_px) + "x" + std::to_string(setup.height_px));
+  for (auto [target, host, format] :
+       {std::tuple{&host_color_[slot], &view.color, VK_FORMAT_R32G32B32A32_SFLOAT},
+        std::tuple{&host_depth_[slot], &view.depth, VK_FORMAT_R32_SFLOAT}}) {
+    if (target->width() != uint32_t(host->width) || target->height() != uint32_t(host->height)) {
+      auto img = gpu::Image2D::create(ctx_, uint32_t(host->width), uint32_t(host->height), format,
+                                      VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+      if (!img) return img.error();
+      *target = std::move(img.value());
+      f.view_sets.clear();
+    }
+    if (auto s = gpu::upload(ctx_, *target, *host, VK_IMAGE_LAYOUT_GENERAL); !s) return s.error();
+  }
+  return ViewImages{&host_color_[slot], &host_depth_[slot]};
+}
+
+core::Result<RenderedFocalStack> FocalStackRenderer::render_views(std::span<const HostView> views,
+                                                                  const FocalStackSetup& setup) {
+  if (auto s = validate(setup); !s) return s.error();
+  if (views.empty()) return make_error("render_views needs at least the primary view");
+  auto frame = frame_for(setup);
+  if (!frame) return frame.error();
+  Frame& f = *frame.value();
+  FocalStackTimings t;
+  for (size_t i = 0; i < views.size(); ++i) {
+    auto images = upload_view(i, views[i], f);
+    if (!images) return images.error();
+    auto s = i == 0 ? begin_mpi(f, images.value(), t)
+                    : warp_into_mpi(f, images.value(), views[i].offset_m, t);
+    if (!s) return s.error();
+  }
+  if (auto s = dilate_and_filter(f, t); !s) return s.error();
+  return finish(f, t);
+}
+
+core::Result<RenderedFocalStack> FocalStackRenderer::render_ddc(const HostView& view,
+                                                                const FocalStackSetup& setup) {
+  if (auto s = validate(setup); !s) return s.error();
+  auto frame = frame_for(setup);
+  if (!frame) return frame.error();
+  Frame& f = *frame.value();
+  auto images = upload_view(0, view, f);
+  if (!images) return images.error();
+  FocalStackTimings t;
+  if (auto s = ddc(f, images.value(), t); !s) return s.error();
+  return finish(f, t);
+}
+
+core::Result<RenderedFocalStack> FocalStackRenderer::render(scene::Scene& scene,
+                                                            scene::AssetCache& assets,
+                                                            scene::Eye eye,
+                                                            std::span<const double> focus_D,
+                                                            int width_px, int height_px,
+                                                            bool keep_mpi) {
+  const core::Entity camera = find_camera(scene, eye);
+  if (camera.is_null())
+    return make_error(std::string("the scene has no RigCamera for the ") + eye_name(eye) + " eye");
+  const auto& rig = scene.registry.get<scene::RigCamera>(camera);
+  FocalStackSetup setup;
+  setup.width_px = width_px > 0 ? width_px : rig.width_px;
+  setup.height_px = height_px > 0 ? height_px : rig.height_px;
+  setup.lens = {rig.aperture_mm / 1000.0, rig.fov_y_deg, setup.height_px};
+  setup.focus_D.assign(focus_D.begin(), focus_D.end());
+  setup.keep_mpi = keep_mpi;
+  scene.registry.view<scene::FocalStackSettings>().each(
+      [&](core::Entity, scene::FocalStackSettings& s) { setup.settings = s; });
+  return render(scene, assets, eye, setup);
+}
+
+core::Result<RenderedFocalStack> FocalStackRenderer::render(scene::Scene& scene,
+                                                            scene::AssetCache& assets,
+                                                            scene::Eye eye,
+                                                            const FocalStackSetup& setup) {
+  if (auto s = validate(setup); !s) return s.error();
+  if (!has_visible_content(scene))
+    return make_error("nothing to render: the scene has no visible VirtualContent with a Mesh");
+  const core::Entity camera_entity = find_camera(scene, eye);
+  if (camera_entity.is_null())
+    return make_error(std::string("the scene has no RigCamera for the ") + eye_name(eye) + " eye");
+  auto camera = camera_view(scene, camera_entity, setup.width_px, setup.height_px);
+  if (!camera) return camera.error();
+  auto frame = frame_for(setup);
+  if (!frame) return frame.error();
+  Frame& f = *frame.value();
+  const ViewCamera& centre = camera.value();
+
+  std::vector<glm::vec2> secondary;
+  switch (setup.settings.method) {
+    case scene::FocalStackMethod::five: {
+      // The aperture rim's diagonal points: the widest baseline inside the aperture.
+      const float a = float(setup.lens.aperture_m / 2.0 / std::sqrt(2.0));
+      secondary = {{-a, a}, {a, a}, {-a, -a}, {a, -a}};
+      break;
+    }
+    case scene::FocalStackMethod::stereo: {
+      const scene::Eye other = eye == scene::Eye::left ? scene::Eye::right : scene::Eye::left;
+      const core::Entity other_camera = find_camera(scene, other);
+      if (other_camera.is_null())
+        return make_error(std::string("the stereo method needs a RigCamera for the ") +
+                          eye_name(other) + " eye");
+      // Rendered with this camera's orientation and intrinsics from the other eye's centre.
+      const glm::vec4 position = scene::world_matrix(scene.registry, other_camera)[3];
+      secondary = {glm::vec2(centre.view * position)};
+      break;
+    }
+    case scene::FocalStackMethod::ddc: {
+      auto raster = renderer_.rasterize(scene, assets, centre);
+      if (!raster) return raster.error();
+      FocalStackTimings t;
+      t.views = 1;
+      t.views_ms = raster.value().gpu_ms;
+      if (auto s = ddc(f, {raster.value().color, raster.value().linear_depth}, t); !s)
+        return s.error();
+      return finish(f, t);
+    }
+    case scene::FocalStackMethod::accum:
+      return render_accum(scene, assets, centre, f);
+  }
+  FocalStackTimings t;
+  for (size_t i = 0; i <= secondary.size(); ++i) {
+    const ViewCamera view = i == 0 ? centre : offset_view(centre, secondary[i - 1]);
+    auto raster = renderer_.rasterize(scene, assets, view);
+    if (!raster) return raster.error();
+    ++t.views;
+    t.views_ms += raster.value().gpu_ms;
+    const ViewImages images{raster.value().color, raster.value().linear_depth};
+    auto s = i == 0 ? begin_mpi(f, images, t) : warp_into_mpi(f, images, secondary[i - 1], t);
+    if (!s) return s.error();
+  }
+  if (auto s = dilate_and_filter(f, t); !s) return s.error();
+  return finish(f, t);
+}
+
+std::vector<glm::vec2> aperture_grid(double aperture_m, int grid) {
+  std::vector<glm::vec2> points;
+  const double radius = aperture_m / 2.0;
+  for (int j = 0; j < grid; ++j)
+    for (int i = 0; i < grid; ++i) {
+      const double u = ((i + 0.5) / grid - 0.5) * aperture_m;
+      const double v = ((j + 0.5) / grid - 0.5) * aperture_m;
+      if (u * u + v * v <= radius * radius || grid == 1) points.emplace_back(float(u), float(v));
+    }
+  return points;
+}
+
+core::Result<RenderedFocalStack> FocalStackRenderer::render_accum(scene::Scene& scene,
+                                                                  scene::AssetCache& assets,
+                                                                  const ViewCamera& centre,
+                                                                  Frame& f) {
+  FocalStackTimings t;
+  {
+    gpu::FrameGraph g;
+    const auto focal = g.import_image("focal", f.focal.handle(), f.focal.aspect());
+    g.add_pass("clear", {{focal, Usage::transfer_dst}},
+               [&](VkCommandBuffer cmd) { clear_image(cmd, f.focal); });
+    g.mark_output(focal, Usage::compute_read_write);
+    auto ms = run_timed(ctx_, g, timestamps_);
+    if (!ms) return ms.error();
+  }
+  const std::vector<glm::vec2> grid = aperture_grid(f.setup.lens.aperture_m,
+                                                    f.setup.settings.accum_grid);
+  const int total = int(grid.size()) * f.focal_images();
+  core::log_info("accum: " + std::to_string(grid.size()) + " views x " +
+                 std::to_string(f.focal_images()) + " focal images");
+  for (int i = 0; i < f.focal_images(); ++i) {
+    for (const glm::vec2& offset : grid) {
+      auto raster =
+          renderer_.rasterize(scene, assets, offset_view(centre, offset, f.setup.focus_D[size_t(i)]));
+      if (!raster) return raster.error();
+      ++t.views;
+      t.views_ms += raster.value().gpu_ms;
+      const ViewImages view{raster.value().color, raster.value().linear_depth};
+      const AccumulateParams params{f.size, f.focal_shape.columns, i, 1.0f / float(grid.size())};
+      const VkDescriptorSet set = view_set(accumulate_, view, f);
+      gpu::FrameGraph g;
+      const auto color = g.import_image("view_color", view.color->handle(), view.color->aspect(),
+                                        VK_IMAGE_LAYOUT_GENERAL);
+      const auto focal =
+          g.import_image("focal", f.focal.handle(), f.focal.aspect(), VK_IMAGE_LAYOUT_GENERAL);
+      g.add_pass("accumulate", {{color, Usage::compute_read}, {focal, Usage::compute_read_write}},
+                 [&](VkCommandBuffer cmd) {
+                   accumulate_.dispatch(cmd, set, &params, sizeof params, uint32_t(f.size.x),
+                                        uint32_t(f.size.y), 8, 8);
+                 });
+      g.mark_output(focal, Usage::compute_read_write);
+      auto ms = run_timed(ctx_, g, timestamps_);
+      if (!ms) return ms.error();
+      t.views_ms += ms.value();
+      if (t.views % 500 == 0)
+        core::log_info("accum: " + std::to_string(t.views) + " / " + std::to_string(total) +
+                       " views");
+    }
+  }
+  return finish(f, t);
+}
+
+}  // namespace mrfs::render

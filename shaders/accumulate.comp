@@ -1,0 +1,21 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Accumulation buffer: adds weight x one aperture view into its focal image.
+#include "mpi_common.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D view_color;
+layout(set = 0, binding = 1, rgba32f) uniform image2D focal;
+layout(push_constant) uniform Params {
+  ivec2 size;
+  int focal_columns;
+  int focal_image;
+  float weight;
+} pc;
+
+void main() {
+  ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+  if (!inside(p, pc.size)) return;
+  ivec2 q = atlas_pixel(pc.focal_image, p, pc.focal_columns, pc.size);
+  imageStore(focal, q, imageLoad(focal, q) + pc.weight * imageLoad(view_color, p));
+}

@@ -1,0 +1,66 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// CoC filtering of one MPI plane into one or more focal images, composited "over" what the
+// planes behind it left there. The blurs of a dispatch are sorted by radius: the taps are
+// ordered by distance, so each blur's full-weight interior extends the running sum of the
+// previous one and only its anti-aliased rim is gathered on its own. The sorted method passes
+// all focal images of a plane at once; the naive one dispatches each blur separately.
+#include "mpi_common.glsl"
+
+layout(local_size_x = 16, local_size_y = 16) in;
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D mpi;
+layout(set = 0, binding = 1, rgba32f) uniform image2D focal;
+layout(std430, set = 0, binding = 2) readonly buffer Taps { vec4 taps[]; };  // dx, dy, distance
+struct Blur {
+  int focal_image;
+  int interior_end;  // taps [0, interior_end) have weight 1
+  int rim_end;       // taps [interior_end, rim_end) are weighted by disk_weight
+  float radius;
+  float inv_weight;  // 1 / total weight of the disk
+  float unused0, unused1, unused2;
+};
+layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
+layout(std430, set = 0, binding = 4) readonly buffer Occupancy { uint occupied[]; };
+layout(push_constant) uniform Params {
+  ivec2 size;
+  int mpi_columns;
+  int focal_columns;
+  ivec2 tiles;
+  int plane;
+  int first_blur;
+  int blur_count;
+  int reach_tiles;  // how many tiles the widest blur of the dispatch reaches
+} pc;
+
+vec4 tap(ivec2 p) {
+  return inside(p, pc.size) ? imageLoad(mpi, atlas_pixel(pc.plane, p, pc.mpi_columns, pc.size))
+                            : vec4(0.0);
+}
+
+bool reaches_content(ivec2 tile) {
+  ivec2 lo = max(tile - pc.reach_tiles, ivec2(0));
+  ivec2 hi = min(tile + pc.reach_tiles, pc.tiles - 1);
+  int base = pc.plane * pc.tiles.x * pc.tiles.y;
+  for (int y = lo.y; y <= hi.y; ++y)
+    for (int x = lo.x; x <= hi.x; ++x)
+      if (occupied[base + y * pc.tiles.x + x] != 0u) return true;
+  return false;
+}
+
+void main() {
+  ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+  // Over with an empty layer changes nothing: tiles no kernel reaches content from cost nothing.
+  if (!inside(p, pc.size) || !reaches_content(ivec2(gl_WorkGroupID.xy))) return;
+  vec4 interior = vec4(0.0);
+  int next = 0;
+  for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b) {
+    Blur blur = blurs[b];
+    for (; next < blur.interior_end; ++next) interior += tap(p + ivec2(taps[next].xy));
+    vec4 sum = interior;
+    for (int i = next; i < blur.rim_end; ++i)
+      sum += disk_weight(blur.radius, taps[i].z) * tap(p + ivec2(taps[i].xy));
+    vec4 layer = sum * blur.inv_weight;
+    ivec2 q = atlas_pixel(blur.focal_image, p, pc.focal_columns, pc.size);
+    imageStore(focal, q, layer + (1.0 - layer.a) * imageLoad(focal, q));
+  }
+}

@@ -1,0 +1,21 @@
+// Shared by the focal-stack passes. An atlas holds the planes (or focal images) of a stack side
+// by side in one 2D image: image i sits at column i % columns, row i / columns.
+
+ivec2 atlas_pixel(int image_index, ivec2 p, int columns, ivec2 size) {
+  return p + ivec2(image_index % columns, image_index / columns) * size;
+}
+
+bool inside(ivec2 p, ivec2 size) {
+  return all(greaterThanEqual(p, ivec2(0))) && all(lessThan(p, size));
+}
+
+// MPI planes are equally spaced in diopters from far_D (plane 0) to the nearest plane.
+int plane_of(float depth_m, float far_D, float step_D, int planes) {
+  return clamp(int(floor((1.0 / depth_m - far_D) / step_D + 0.5)), 0, planes - 1);
+}
+
+// Weight of a tap at `distance` pixels from the centre in a disk of `radius` pixels: 1 inside,
+// a linear ramp over the pixel that straddles the rim (anti-aliased edge), 0 outside.
+float disk_weight(float radius, float distance) {
+  return clamp(radius + 0.5 - distance, 0.0, 1.0);
+}

@@ -1,0 +1,32 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// MPI generation, primary view: every pixel with colour goes to the plane nearest its depth.
+// Also records per pixel the plane of the visible primary surface (-1 where there is none, or
+// only a phantom occluder), from which later passes tell which plane pixels are occluded.
+#include "mpi_common.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D view_color;
+layout(set = 0, binding = 1, r32f) uniform readonly image2D view_depth;
+layout(set = 0, binding = 2, rgba32f) uniform writeonly image2D mpi;  // cleared to 0 before
+layout(set = 0, binding = 3, r32f) uniform writeonly image2D primary_plane;
+layout(push_constant) uniform Params {
+  ivec2 size;
+  int columns;
+  int planes;
+  float far_D;
+  float step_D;
+} pc;
+
+void main() {
+  ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+  if (!inside(p, pc.size)) return;
+  vec4 c = imageLoad(view_color, p);
+  float z = imageLoad(view_depth, p).r;
+  int plane = -1;
+  if (c.a > 0.0 && !isinf(z)) {
+    plane = plane_of(z, pc.far_D, pc.step_D, pc.planes);
+    imageStore(mpi, atlas_pixel(plane, p, pc.columns, pc.size), c);
+  }
+  imageStore(primary_plane, p, vec4(float(plane)));
+}
