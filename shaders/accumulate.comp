@@ -16,6 +16,6 @@ layout(push_constant) uniform Params {
 void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   if (!inside(p, pc.size)) return;
-  ivec2 q = atlas_pixel(pc.focal_image, p, pc.focal_columns, pc.size);
+  ivec2 q = atlas_origin(pc.focal_image, pc.focal_columns, pc.size) + p;
   imageStore(focal, q, imageLoad(focal, q) + pc.weight * imageLoad(view_color, p));
 }

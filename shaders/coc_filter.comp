@@ -20,7 +20,7 @@ struct Blur {
   float unused0, unused1, unused2;
 };
 layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
-layout(std430, set = 0, binding = 4) readonly buffer Occupancy { uint occupied[]; };
+layout(std430, set = 0, binding = 4) readonly buffer TileLists { uint tile_list[]; };
 layout(push_constant) uniform Params {
   ivec2 size;
   int mpi_columns;
@@ -29,28 +29,23 @@ layout(push_constant) uniform Params {
   int plane;
   int first_blur;
   int blur_count;
-  int reach_tiles;  // how many tiles the widest blur of the dispatch reaches
 } pc;
 
-vec4 tap(ivec2 p) {
-  return inside(p, pc.size) ? imageLoad(mpi, atlas_pixel(pc.plane, p, pc.mpi_columns, pc.size))
-                            : vec4(0.0);
-}
+ivec2 plane_origin;
 
-bool reaches_content(ivec2 tile) {
-  ivec2 lo = max(tile - pc.reach_tiles, ivec2(0));
-  ivec2 hi = min(tile + pc.reach_tiles, pc.tiles - 1);
-  int base = pc.plane * pc.tiles.x * pc.tiles.y;
-  for (int y = lo.y; y <= hi.y; ++y)
-    for (int x = lo.x; x <= hi.x; ++x)
-      if (occupied[base + y * pc.tiles.x + x] != 0u) return true;
-  return false;
+vec4 tap(ivec2 p) {
+  return inside(p, pc.size) ? imageLoad(mpi, plane_origin + p) : vec4(0.0);
 }
 
 void main() {
-  ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-  // Over with an empty layer changes nothing: tiles no kernel reaches content from cost nothing.
-  if (!inside(p, pc.size) || !reaches_content(ivec2(gl_WorkGroupID.xy))) return;
+  // Over with an empty layer changes nothing: only the tiles that a kernel of this plane can
+  // reach content from are dispatched (mpi_tile_reach.comp), one workgroup each.
+  int per_plane = pc.tiles.x * pc.tiles.y;
+  int tile_index = int(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]);
+  ivec2 p = ivec2(tile_index % pc.tiles.x, tile_index / pc.tiles.x) * 16 +
+            ivec2(gl_LocalInvocationID.xy);
+  if (!inside(p, pc.size)) return;
+  plane_origin = atlas_origin(pc.plane, pc.mpi_columns, pc.size);
   vec4 interior = vec4(0.0);
   int next = 0;
   for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b) {
@@ -60,7 +55,8 @@ void main() {
     for (int i = next; i < blur.rim_end; ++i)
       sum += disk_weight(blur.radius, taps[i].z) * tap(p + ivec2(taps[i].xy));
     vec4 layer = sum * blur.inv_weight;
-    ivec2 q = atlas_pixel(blur.focal_image, p, pc.focal_columns, pc.size);
+    if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
+    ivec2 q = atlas_origin(blur.focal_image, pc.focal_columns, pc.size) + p;
     imageStore(focal, q, layer + (1.0 - layer.a) * imageLoad(focal, q));
   }
 }

@@ -34,5 +34,5 @@ void main() {
     if (inside(q, pc.size)) sum += w * imageLoad(view_color, q);
     total += w;
   }
-  imageStore(focal, atlas_pixel(pc.focal_image, p, pc.focal_columns, pc.size), sum / total);
+  imageStore(focal, atlas_origin(pc.focal_image, pc.focal_columns, pc.size) + p, sum / total);
 }

@@ -1,8 +1,10 @@
 // Shared by the focal-stack passes. An atlas holds the planes (or focal images) of a stack side
 // by side in one 2D image: image i sits at column i % columns, row i / columns.
 
-ivec2 atlas_pixel(int image_index, ivec2 p, int columns, ivec2 size) {
-  return p + ivec2(image_index % columns, image_index / columns) * size;
+// Where image image_index starts in the atlas; passes compute it once per invocation (integer
+// division is slow on CPU implementations such as lavapipe).
+ivec2 atlas_origin(int image_index, int columns, ivec2 size) {
+  return ivec2(image_index % columns, image_index / columns) * size;
 }
 
 bool inside(ivec2 p, ivec2 size) {

@@ -1,36 +1,42 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Edge dilation, one iteration: every empty, occluded plane pixel takes the average colour and
-// alpha of the non-empty pixels of its plane within a size x size window; all other pixels are
-// copied, so the destination atlas is the whole MPI after the iteration.
+// Edge dilation, one iteration over one plane: every empty, occluded plane pixel takes the
+// average colour and alpha of the non-empty pixels of its plane within a size x size window;
+// all other pixels are copied. Runs only over the tiles that content can reach in all
+// iterations (mpi_tile_reach.comp, from the occupancy before dilation); the others are empty in
+// both atlases, which are cleared when the MPI is begun.
 #include "mpi_common.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = 16, local_size_y = 16) in;
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D source;
 layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D destination;
 layout(set = 0, binding = 2, r32f) uniform readonly image2D primary_plane;
+layout(std430, set = 0, binding = 3) readonly buffer TileLists { uint tile_list[]; };
 layout(push_constant) uniform Params {
   ivec2 size;
   int columns;
-  int planes;
+  int plane;
   int radius;  // (size - 1) / 2
+  int unused;
+  ivec2 tiles;
 } pc;
 
 void main() {
-  ivec2 a = ivec2(gl_GlobalInvocationID.xy);
-  ivec2 cell = a / pc.size;
-  int plane = cell.x + cell.y * pc.columns;
-  if (cell.x >= pc.columns || plane >= pc.planes) return;
-  ivec2 p = a - cell * pc.size;
-  vec4 v = imageLoad(source, a);
-  if (v.a == 0.0 && int(imageLoad(primary_plane, p).r) > plane) {
+  int per_plane = pc.tiles.x * pc.tiles.y;
+  int tile_index = int(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]);
+  ivec2 tile = ivec2(tile_index % pc.tiles.x, tile_index / pc.tiles.x);
+  ivec2 p = tile * 16 + ivec2(gl_LocalInvocationID.xy);
+  if (!inside(p, pc.size)) return;
+  ivec2 origin = atlas_origin(pc.plane, pc.columns, pc.size);
+  vec4 v = imageLoad(source, origin + p);
+  if (v.a == 0.0 && int(imageLoad(primary_plane, p).r) > pc.plane) {
     vec4 sum = vec4(0.0);
     float count = 0.0;
     for (int dy = -pc.radius; dy <= pc.radius; ++dy)
       for (int dx = -pc.radius; dx <= pc.radius; ++dx) {
         ivec2 q = p + ivec2(dx, dy);
         if (!inside(q, pc.size)) continue;
-        vec4 s = imageLoad(source, atlas_pixel(plane, q, pc.columns, pc.size));
+        vec4 s = imageLoad(source, origin + q);
         if (s.a > 0.0) {
           sum += s;
           count += 1.0;
@@ -38,5 +44,5 @@ void main() {
       }
     if (count > 0.0) v = sum / count;
   }
-  imageStore(destination, a, v);
+  imageStore(destination, origin + p, v);
 }

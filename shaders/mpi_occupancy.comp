@@ -23,7 +23,7 @@ void main() {
   ivec2 tile = ivec2(gl_WorkGroupID.x, int(gl_WorkGroupID.y) % pc.tiles.y);
   ivec2 p = tile * 16 + ivec2(gl_LocalInvocationID.xy);
   if (plane < pc.planes && inside(p, pc.size) &&
-      imageLoad(mpi, atlas_pixel(plane, p, pc.columns, pc.size)).a > 0.0)
+      imageLoad(mpi, atlas_origin(plane, pc.columns, pc.size) + p).a > 0.0)
     atomicOr(any_content, 1u);
   barrier();
   if (gl_LocalInvocationIndex == 0 && plane < pc.planes)

@@ -26,7 +26,7 @@ void main() {
   int plane = -1;
   if (c.a > 0.0 && !isinf(z)) {
     plane = plane_of(z, pc.far_D, pc.step_D, pc.planes);
-    imageStore(mpi, atlas_pixel(plane, p, pc.columns, pc.size), c);
+    imageStore(mpi, atlas_origin(plane, pc.columns, pc.size) + p, c);
   }
   imageStore(primary_plane, p, vec4(float(plane)));
 }

@@ -25,7 +25,7 @@ void main() {
   if (!inside(p, pc.size)) return;
   int front = int(imageLoad(primary_plane, p).r);
   for (int plane = 0; plane < front; ++plane) {
-    ivec2 target = atlas_pixel(plane, p, pc.columns, pc.size);
+    ivec2 target = atlas_origin(plane, pc.columns, pc.size) + p;
     if (imageLoad(mpi, target).a > 0.0) continue;
     float plane_D = pc.far_D + float(plane) * pc.step_D;
     ivec2 q = ivec2(floor(vec2(p) + 0.5 + pc.shift_px_per_D * plane_D));

@@ -29,6 +29,7 @@ enum class Usage {
   color_attachment,
   depth_attachment,
   vertex_buffer,
+  indirect_read,  // dispatch/draw arguments read by vkCmd*Indirect
   transfer_src,
   transfer_dst,
 };

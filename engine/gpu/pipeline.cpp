@@ -188,6 +188,17 @@ void ComputePipeline::dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const v
   vkCmdDispatch(cmd, (width + local_x - 1) / local_x, (height + local_y - 1) / local_y, 1);
 }
 
+void ComputePipeline::dispatch_indirect(VkCommandBuffer cmd, VkDescriptorSet set,
+                                        const void* push_constants, uint32_t push_bytes,
+                                        VkBuffer args, VkDeviceSize offset) const {
+  MRFS_ASSERT(push_bytes == push_constant_bytes_, "push constant size does not match");
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set, 0, nullptr);
+  if (push_bytes)
+    vkCmdPushConstants(cmd, layout_, VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push_constants);
+  vkCmdDispatchIndirect(cmd, args, offset);
+}
+
 core::Result<TimestampQueries> TimestampQueries::create(Context& ctx, uint32_t count) {
   TimestampQueries q;
   q.device_ = ctx.device();

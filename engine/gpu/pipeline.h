@@ -81,6 +81,9 @@ class ComputePipeline {
   void dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push_constants,
                 uint32_t push_bytes, uint32_t width, uint32_t height, uint32_t local_x,
                 uint32_t local_y) const;
+  // The same with the group counts read from `args` (VkDispatchIndirectCommand at offset).
+  void dispatch_indirect(VkCommandBuffer cmd, VkDescriptorSet set, const void* push_constants,
+                         uint32_t push_bytes, VkBuffer args, VkDeviceSize offset) const;
 
  private:
   void release();

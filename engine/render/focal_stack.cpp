@@ -13,6 +13,7 @@
 #include "shaders/mpi_dilate_comp.h"
 #include "shaders/mpi_occupancy_comp.h"
 #include "shaders/mpi_primary_comp.h"
+#include "shaders/mpi_tile_reach_comp.h"
 #include "shaders/mpi_warp_comp.h"
 
 namespace mrfs::render {
@@ -35,7 +36,13 @@ struct WarpParams {
 };
 struct DilateParams {
   glm::ivec2 size;
-  int32_t columns, planes, radius;
+  int32_t columns, plane, radius;
+  int32_t std430_padding;  // the ivec2 below is 8-byte aligned in GLSL
+  glm::ivec2 tiles;
+};
+struct TileReachParams {
+  glm::ivec2 tiles;
+  int32_t planes;
 };
 struct OccupancyParams {
   glm::ivec2 size;
@@ -46,7 +53,7 @@ struct FilterParams {
   glm::ivec2 size;
   int32_t mpi_columns, focal_columns;
   glm::ivec2 tiles;
-  int32_t plane, first_blur, blur_count, reach_tiles;
+  int32_t plane, first_blur, blur_count;
 };
 struct DdcParams {
   glm::ivec2 size;
@@ -173,6 +180,10 @@ struct FocalStackRenderer::Frame {
   glm::ivec2 size{0}, tiles{0};
   gpu::Image2D mpi[2], primary_plane, focal;
   gpu::Buffer occupancy, taps, blurs;
+  // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
+  gpu::Buffer tile_args, tile_list;
+  gpu::Buffer dilate_reach, filter_reach;  // per plane, in tiles (mpi_tile_reach.comp)
+  VkDescriptorSet dilate_reach_set{}, filter_reach_set{};
   int tap_count = 0;
   int result = 0;  // which mpi[] holds the MPI after dilation
   std::vector<Blur> blur_table;  // per plane, the focal images by ascending radius
@@ -204,11 +215,12 @@ core::Status FocalStackRenderer::init() {
   const auto img = storage_image();
   const auto buf = storage_buffer();
   const gpu::DescriptorBinding four_images[4] = {img, img, img, img};
-  const gpu::DescriptorBinding three_images[3] = {img, img, img};
+  const gpu::DescriptorBinding dilate[4] = {img, img, img, buf};
   const gpu::DescriptorBinding occupancy[2] = {img, buf};
   const gpu::DescriptorBinding filter[5] = {img, img, buf, buf, buf};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
+  const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
   struct Spec {
     gpu::ComputePipeline* pipeline;
     std::span<const uint32_t> spirv;
@@ -218,11 +230,12 @@ core::Status FocalStackRenderer::init() {
   const Spec specs[] = {
       {&primary_, shaders::mpi_primary_comp, four_images, sizeof(MpiParams)},
       {&warp_, shaders::mpi_warp_comp, four_images, sizeof(WarpParams)},
-      {&dilate_, shaders::mpi_dilate_comp, three_images, sizeof(DilateParams)},
+      {&dilate_, shaders::mpi_dilate_comp, dilate, sizeof(DilateParams)},
       {&occupancy_, shaders::mpi_occupancy_comp, occupancy, sizeof(OccupancyParams)},
       {&filter_, shaders::coc_filter_comp, filter, sizeof(FilterParams)},
       {&ddc_, shaders::ddc_comp, ddc, sizeof(DdcParams)},
       {&accumulate_, shaders::accumulate_comp, accumulate, sizeof(AccumulateParams)},
+      {&tile_reach_, shaders::mpi_tile_reach_comp, tile_reach, sizeof(TileReachParams)},
   };
   for (const Spec& s : specs) {
     auto p = gpu::ComputePipeline::create(ctx_, s.spirv, s.bindings, s.push_bytes, 64);
@@ -243,7 +256,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                           frame_->focal_images() == int(setup.focus_D.size());
   if (!same_shape) {
     frame_.reset();
-    for (auto* p : {&primary_, &warp_, &dilate_, &occupancy_, &filter_, &ddc_, &accumulate_})
+    for (auto* p : {&primary_, &warp_, &dilate_, &occupancy_, &filter_, &ddc_, &accumulate_,
+                    &tile_reach_})
       p->descriptors().reset();
     VkPhysicalDeviceProperties props;
     vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
@@ -289,15 +303,41 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto plane = gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT);
     auto focal = gpu::Image2D::create(ctx_, w * f->focal_shape.columns, h * f->focal_shape.rows,
                                       VK_FORMAT_R32G32B32A32_SFLOAT, atlas_usage);
-    auto occ = gpu::Buffer::create(
-        ctx_, sizeof(uint32_t) * size_t(f->tiles.x) * f->tiles.y * s.mpi_planes,
-        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    const size_t plane_tiles = size_t(f->tiles.x) * f->tiles.y * s.mpi_planes;
+    auto occ = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles,
+                                   VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    auto tile_args =
+        gpu::Buffer::create(ctx_, 4 * sizeof(uint32_t) * size_t(s.mpi_planes),  // x, y, z, pad
+                            VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
+    auto tile_list = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles,
+                                         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    auto dilate_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
+                                            VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    auto filter_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
+                                            VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
     if (!plane) return plane.error();
     if (!focal) return focal.error();
-    if (!occ) return occ.error();
+    for (auto* b : {&occ, &tile_args, &tile_list, &dilate_reach, &filter_reach})
+      if (!*b) return b->error();
     f->primary_plane = std::move(plane.value());
     f->focal = std::move(focal.value());
     f->occupancy = std::move(occ.value());
+    f->tile_args = std::move(tile_args.value());
+    f->tile_list = std::move(tile_list.value());
+    f->dilate_reach = std::move(dilate_reach.value());
+    f->filter_reach = std::move(filter_reach.value());
+    for (auto [set, reach] : {std::pair{&f->dilate_reach_set, &f->dilate_reach},
+                              std::pair{&f->filter_reach_set, &f->filter_reach}}) {
+      auto allocated = tile_reach_.descriptors().allocate();
+      if (!allocated) return allocated.error();
+      *set = allocated.value();
+      gpu::DescriptorWriter()
+          .buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
+          .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, reach->handle())
+          .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_args.handle())
+          .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_list.handle())
+          .update(ctx_, *set);
+    }
     for (int i = 0; i < 2; ++i) {
       auto d = dilate_.descriptors().allocate();
       auto o = occupancy_.descriptors().allocate();
@@ -311,6 +351,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
           .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[1 - i].view(), VK_IMAGE_LAYOUT_GENERAL)
           .image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->primary_plane.view(),
                  VK_IMAGE_LAYOUT_GENERAL)
+          .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_list.handle())
           .update(ctx_, f->dilate_sets[i]);
       gpu::DescriptorWriter()
           .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
@@ -366,8 +407,19 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
         .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
         .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle())
-        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.occupancy.handle())
+        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
         .update(ctx_, f.filter_sets[i]);
+  // How far content spreads, in tiles: dilation over all its iterations; the filter by the
+  // widest blur of each plane.
+  std::vector<int32_t> dilate_reach(size_t(s.mpi_planes),
+                                    (s.dilation_size / 2 * s.dilation_iterations + tile_px - 1) /
+                                        tile_px);
+  std::vector<int32_t> filter_reach;
+  for (int p = 0; p < s.mpi_planes; ++p)
+    filter_reach.push_back(int32_t(std::ceil(
+        (f.blur_table[size_t((p + 1) * f.focal_images() - 1)].radius + 0.5f) / tile_px)));
+  f.dilate_reach.write(dilate_reach.data(), dilate_reach.size() * sizeof(int32_t));
+  f.filter_reach.write(filter_reach.data(), filter_reach.size() * sizeof(int32_t));
   // DDC sets point at the taps buffer just replaced.
   f.view_sets.clear();
   ddc_.descriptors().reset();
@@ -434,12 +486,18 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
   const auto depth = g.import_image("view_depth", primary.depth->handle(),
                                     primary.depth->aspect(), VK_IMAGE_LAYOUT_GENERAL);
   const auto mpi = g.import_image("mpi", f.mpi[0].handle(), f.mpi[0].aspect());
+  const auto scratch = g.import_image("mpi_scratch", f.mpi[1].handle(), f.mpi[1].aspect());
   const auto focal = g.import_image("focal", f.focal.handle(), f.focal.aspect());
   const auto plane = g.import_image("primary_plane", f.primary_plane.handle(),
                                     f.primary_plane.aspect());
-  g.add_pass("clear", {{mpi, Usage::transfer_dst}, {focal, Usage::transfer_dst}},
+  // Dilation leaves tiles that content cannot reach alone, so both atlases start empty.
+  g.add_pass("clear",
+             {{mpi, Usage::transfer_dst},
+              {scratch, Usage::transfer_dst},
+              {focal, Usage::transfer_dst}},
              [&](VkCommandBuffer cmd) {
                clear_image(cmd, f.mpi[0]);
+               clear_image(cmd, f.mpi[1]);
                clear_image(cmd, f.focal);
              });
   const MpiParams params = f.mpi_params();
@@ -453,7 +511,7 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
                primary_.dispatch(cmd, set, &params, sizeof params, uint32_t(f.size.x),
                                  uint32_t(f.size.y), 8, 8);
              });
-  for (auto r : {mpi, plane, focal}) g.mark_output(r, Usage::compute_read_write);
+  for (auto r : {mpi, scratch, plane, focal}) g.mark_output(r, Usage::compute_read_write);
   auto ms = run_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
   t.mpi_ms += ms.value();
@@ -494,27 +552,67 @@ core::Status FocalStackRenderer::warp_into_mpi(Frame& f, ViewImages secondary,
 
 core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& t) {
   const auto& s = f.setup.settings;
-  gpu::FrameGraph g;
-  gpu::ResourceId mpi[2];
-  for (int i = 0; i < 2; ++i)
-    mpi[i] = g.import_image(i == 0 ? "mpi_a" : "mpi_b", f.mpi[i].handle(), f.mpi[i].aspect(),
-                            i == 0 ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_UNDEFINED);
-  const auto plane = g.import_image("primary_plane", f.primary_plane.handle(),
-                                    f.primary_plane.aspect(), VK_IMAGE_LAYOUT_GENERAL);
-  const DilateParams dilate{f.size, f.mpi_shape.columns, s.mpi_planes, s.dilation_size / 2};
-  const uint32_t atlas_w = f.mpi[0].width(), atlas_h = f.mpi[0].height();
-  for (int i = 0; i < s.dilation_iterations; ++i) {
-    const int from = i % 2;
-    g.add_pass("dilate", {{mpi[from], Usage::compute_read}, {plane, Usage::compute_read},
-                          {mpi[1 - from], Usage::compute_write}},
-               [&, from](VkCommandBuffer cmd) {
-                 dilate_.dispatch(cmd, f.dilate_sets[from], &dilate, sizeof dilate, atlas_w,
-                                  atlas_h, 8, 8);
+  const OccupancyParams occ{f.size, f.mpi_shape.columns, s.mpi_planes, f.tiles};
+  const TileReachParams reach{f.tiles, s.mpi_planes};
+  const uint32_t plane_tiles = uint32_t(f.tiles.x * f.tiles.y * s.mpi_planes);
+  // Occupancy of the atlas, then the lists of tiles its content reaches (reach_set: dilation or
+  // filter). The host zeroes the tile counts before the submit.
+  auto add_tile_lists = [&](gpu::FrameGraph& g, gpu::ResourceId mpi, gpu::ResourceId occupancy,
+                            gpu::ResourceId args, gpu::ResourceId list, int atlas,
+                            VkDescriptorSet reach_set) {
+    std::vector<uint32_t> zero(size_t(s.mpi_planes) * 4, 0);
+    for (size_t p = 0; p < zero.size(); p += 4) zero[p + 1] = zero[p + 2] = 1;
+    f.tile_args.write(zero.data(), zero.size() * sizeof(uint32_t));
+    g.add_pass("occupancy", {{mpi, Usage::compute_read}, {occupancy, Usage::compute_write}},
+               [&, atlas](VkCommandBuffer cmd) {
+                 occupancy_.dispatch(cmd, f.occupancy_sets[atlas], &occ, sizeof occ,
+                                     uint32_t(f.tiles.x * tile_px),
+                                     uint32_t(f.tiles.y * tile_px * s.mpi_planes), tile_px,
+                                     tile_px);
                });
-  }
+    g.add_pass("tile_reach",
+               {{occupancy, Usage::compute_read},
+                {args, Usage::compute_read_write},
+                {list, Usage::compute_write}},
+               [&, reach_set](VkCommandBuffer cmd) {
+                 tile_reach_.dispatch(cmd, reach_set, &reach, sizeof reach, plane_tiles, 1, 64,
+                                      1);
+               });
+  };
   f.result = s.dilation_iterations % 2;
-  // Dilation alone is timed by its own submit so that the stages can be reported apart.
+  // Dilation (with the occupancy it is gated by) is timed by its own submit so that the
+  // stages can be reported apart.
   if (s.dilation_iterations > 0) {
+    gpu::FrameGraph g;
+    gpu::ResourceId mpi[2];
+    for (int i = 0; i < 2; ++i)
+      mpi[i] = g.import_image(i == 0 ? "mpi_a" : "mpi_b", f.mpi[i].handle(), f.mpi[i].aspect(),
+                              i == 0 ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_UNDEFINED);
+    const auto plane = g.import_image("primary_plane", f.primary_plane.handle(),
+                                      f.primary_plane.aspect(), VK_IMAGE_LAYOUT_GENERAL);
+    const auto occupancy = g.import_buffer("occupancy", f.occupancy.handle());
+    const auto args = g.import_buffer("tile_args", f.tile_args.handle());
+    const auto list = g.import_buffer("tile_list", f.tile_list.handle());
+    add_tile_lists(g, mpi[0], occupancy, args, list, 0, f.dilate_reach_set);
+    for (int i = 0; i < s.dilation_iterations; ++i) {
+      const int from = i % 2;
+      // Planes are independent: one pass dispatches them all.
+      g.add_pass("dilate",
+                 {{mpi[from], Usage::compute_read},
+                  {plane, Usage::compute_read},
+                  {args, Usage::indirect_read},
+                  {list, Usage::compute_read},
+                  {mpi[1 - from], Usage::compute_write}},
+                 [&, from](VkCommandBuffer cmd) {
+                   for (int p = 0; p < s.mpi_planes; ++p) {
+                     const DilateParams d{f.size,  f.mpi_shape.columns, p, s.dilation_size / 2,
+                                          0,       f.tiles};
+                     dilate_.dispatch_indirect(cmd, f.dilate_sets[from], &d, sizeof d,
+                                               f.tile_args.handle(),
+                                               VkDeviceSize(p) * 4 * sizeof(uint32_t));
+                   }
+                 });
+    }
     g.mark_output(mpi[f.result], Usage::compute_read);
     auto ms = run_timed(ctx_, g, timestamps_);
     if (!ms) return ms.error();
@@ -527,21 +625,15 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   const auto focal =
       k.import_image("focal", f.focal.handle(), f.focal.aspect(), VK_IMAGE_LAYOUT_GENERAL);
   const auto occupancy = k.import_buffer("occupancy", f.occupancy.handle());
-  const OccupancyParams occ{f.size, f.mpi_shape.columns, s.mpi_planes, f.tiles};
-  k.add_pass("occupancy", {{source, Usage::compute_read}, {occupancy, Usage::compute_write}},
-             [&](VkCommandBuffer cmd) {
-               occupancy_.dispatch(cmd, f.occupancy_sets[f.result], &occ, sizeof occ,
-                                   uint32_t(f.tiles.x * tile_px),
-                                   uint32_t(f.tiles.y * tile_px * s.mpi_planes), tile_px, tile_px);
-             });
+  const auto args = k.import_buffer("tile_args", f.tile_args.handle());
+  const auto list = k.import_buffer("tile_list", f.tile_list.handle());
+  add_tile_lists(k, source, occupancy, args, list, f.result, f.filter_reach_set);
   // Sorted: one dispatch per plane covering every focal image; naive: one per plane and image.
   std::vector<FilterParams> dispatches;
   const int n = f.focal_images();
   auto add = [&](int plane_index, int first, int count) {
-    const Blur& widest = f.blur_table[size_t(first + count - 1)];
-    const int reach = int(std::ceil((widest.radius + 0.5f) / tile_px));
-    dispatches.push_back({f.size, f.mpi_shape.columns, f.focal_shape.columns, f.tiles,
-                          plane_index, first, count, reach});
+    dispatches.push_back(
+        {f.size, f.mpi_shape.columns, f.focal_shape.columns, f.tiles, plane_index, first, count});
   };
   if (s.filter == scene::CocFilter::sorted) {
     for (int p = 0; p < s.mpi_planes; ++p) add(p, p * n, n);
@@ -554,11 +646,13 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   for (const FilterParams& d : dispatches)
     k.add_pass("coc_filter",
                {{source, Usage::compute_read},
-                {occupancy, Usage::compute_read},
+                {args, Usage::indirect_read},
+                {list, Usage::compute_read},
                 {focal, Usage::compute_read_write}},
                [&, d](VkCommandBuffer cmd) {
-                 filter_.dispatch(cmd, f.filter_sets[f.result], &d, sizeof d, uint32_t(f.size.x),
-                                  uint32_t(f.size.y), tile_px, tile_px);
+                 filter_.dispatch_indirect(cmd, f.filter_sets[f.result], &d, sizeof d,
+                                           f.tile_args.handle(),
+                                           VkDeviceSize(d.plane) * 4 * sizeof(uint32_t));
                });
   k.mark_output(focal, Usage::compute_read_write);
   auto ms = run_timed(ctx_, k, timestamps_);

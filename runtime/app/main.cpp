@@ -2,7 +2,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cmath>
 #include <cstring>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -15,6 +17,7 @@
 #include "engine/scene/gltf_loader.h"
 #include "engine/scene/scene_file.h"
 #include "runtime/pipeline/play.h"
+#include "runtime/pipeline/render_eval.h"
 #include "runtime/rig/capture_folder.h"
 
 namespace fs = std::filesystem;
@@ -35,6 +38,17 @@ usage:
       Turns a focal sweep of still images into a capture folder (capture.json + EXR frames).
   mrfs bench raster <scene.mrscene> [--json <file>] [--frames N] [--size WxH]
       GPU time of the raster pass (timestamp queries), median over N frames, as JSON.
+  mrfs bench render [<scene.mrscene>] [--json <file>] [--frames N] [--size WxH]
+                    [--focal-images N]
+      Focal-stack rendering per method (ddc, five and stereo, sorted and naive): median GPU
+      time of each stage and peak GPU memory, as JSON. Default scene:
+      content/eval/scene_a_slats.mrscene; 1024x602, 7 focal images.
+  mrfs eval render [<scene.mrscene>...] [--json <file>] [--report <dir>] [--size WxH]
+                   [--focal-images N] [--focus-range <near_D>:<far_D>] [--accum-grid N]
+      Table 1 of the paper: PSNR/SSIM of DDC, five and stereo against the accumulation-buffer
+      ground truth (grid N x N over the aperture, default 31), all composited over the scene's
+      capture, and their GPU times. Default scenes: content/eval/*.mrscene; 1024x602, 7 focal
+      images over 4-0.67 D. The report folder gets report.md and crops per scene.
 
 environment: MRFS_VALIDATION=1 enables the Vulkan validation layers.
 )";
@@ -215,6 +229,67 @@ int cmd_bench_raster(const Args& a) {
   std::fputs(text.c_str(), stdout);
   return 0;
 }
+bool parse_count(const Args& a, const char* option, int& out) {
+  if (!a.options.count(option)) return true;
+  double v;
+  if (!parse_number(a.options.at(option), v) || v < 1 || v != std::floor(v)) return false;
+  out = int(v);
+  return true;
+}
+
+// Runs a verb body that needs a GPU context and prints its JSON; fails on validation errors.
+int run_with_context(const std::function<core::Result<std::string>(gpu::Context&)>& body) {
+  auto ctx = make_context();
+  if (!ctx) return fail(ctx.error().message);
+  auto text = body(*ctx.value());
+  if (!text) return fail(text.error().message);
+  std::fputs(text.value().c_str(), stdout);
+  if (ctx.value()->validation_error_count() > 0) return fail("Vulkan validation reported errors");
+  return 0;
+}
+
+int cmd_bench_render(const Args& a) {
+  pipeline::RenderBenchOptions o;
+  o.scene = a.positional.empty() ? fs::path("content/eval/scene_a_slats.mrscene")
+                                 : fs::path(a.positional[0]);
+  if (a.positional.size() > 1) return fail("usage: mrfs bench render [<scene>] [--json <file>]");
+  if (a.options.count("--json")) o.json = a.options.at("--json");
+  if (!parse_count(a, "--frames", o.frames)) return fail("--frames: expected a count");
+  if (!parse_count(a, "--focal-images", o.focal_images))
+    return fail("--focal-images: expected a count");
+  if (a.options.count("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
+    return fail("--size: expected WxH");
+  return run_with_context([&](gpu::Context& ctx) { return pipeline::bench_render(ctx, o); });
+}
+
+int cmd_eval_render(const Args& a) {
+  pipeline::RenderEvalOptions o;
+  for (const auto& p : a.positional) o.scenes.emplace_back(p);
+  if (o.scenes.empty()) {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator("content/eval", ec))
+      if (e.path().extension() == ".mrscene") o.scenes.push_back(e.path());
+    std::sort(o.scenes.begin(), o.scenes.end());
+    if (o.scenes.empty())
+      return fail("eval render: no scenes given and none in content/eval (run from the "
+                  "repository root or name the scenes)");
+  }
+  if (a.options.count("--json")) o.json = a.options.at("--json");
+  if (a.options.count("--report")) o.report = a.options.at("--report");
+  if (a.options.count("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
+    return fail("--size: expected WxH");
+  if (!parse_count(a, "--focal-images", o.focal_images))
+    return fail("--focal-images: expected a count");
+  if (!parse_count(a, "--accum-grid", o.accum_grid)) return fail("--accum-grid: expected a count");
+  if (a.options.count("--focus-range")) {
+    const std::string range = a.options.at("--focus-range");
+    const size_t colon = range.find(':');
+    if (colon == std::string::npos || !parse_number(range.substr(0, colon), o.near_D) ||
+        !parse_number(range.substr(colon + 1), o.far_D))
+      return fail("--focus-range: expected <near_D>:<far_D>, e.g. 4:0.67");
+  }
+  return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_render(ctx, o); });
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -229,12 +304,14 @@ int main(int argc, char** argv) {
       Args a = parse(argc, argv, 2);
       return a.error.empty() ? cmd_play(a) : fail(a.error);
     }
-    if ((verb == "scene" || verb == "capture" || verb == "bench") && argc > 2) {
+    if ((verb == "scene" || verb == "capture" || verb == "bench" || verb == "eval") && argc > 2) {
       Args a = parse(argc, argv, 3);
       if (!a.error.empty()) return fail(a.error);
       if (verb == "scene" && sub == "import") return cmd_scene_import(a);
       if (verb == "capture" && sub == "import") return cmd_capture_import(a);
       if (verb == "bench" && sub == "raster") return cmd_bench_raster(a);
+      if (verb == "bench" && sub == "render") return cmd_bench_render(a);
+      if (verb == "eval" && sub == "render") return cmd_eval_render(a);
     }
   } catch (const std::exception& e) {
     return fail(std::string("internal error: ") + e.what());

@@ -1,0 +1,374 @@
+#include "runtime/pipeline/render_eval.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sys/resource.h>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
+#include "engine/core/log.h"
+#include "engine/image/metrics.h"
+#include "engine/image/png_io.h"
+#include "engine/render/focal_stack.h"
+#include "engine/scene/scene_file.h"
+#include "runtime/rig/capture_folder.h"
+
+namespace mrfs::pipeline {
+namespace fs = std::filesystem;
+using core::make_error;
+using nlohmann::ordered_json;
+using scene::CocFilter;
+using scene::FocalStackMethod;
+
+std::vector<double> focus_sweep(double near_D, double far_D, int count) {
+  std::vector<double> focus;
+  for (int i = 0; i < count; ++i)
+    focus.push_back(count == 1 ? near_D : near_D + (far_D - near_D) * i / (count - 1));
+  return focus;
+}
+
+namespace {
+struct Renderers {
+  std::unique_ptr<render::Renderer> raster;
+  std::unique_ptr<render::FocalStackRenderer> focal;
+};
+
+core::Result<Renderers> make_renderers(gpu::Context& ctx) {
+  Renderers r;
+  auto raster = render::Renderer::create(ctx);
+  if (!raster) return raster.error();
+  r.raster = std::move(raster.value());
+  auto focal = render::FocalStackRenderer::create(ctx, *r.raster);
+  if (!focal) return focal.error();
+  r.focal = std::move(focal.value());
+  return r;
+}
+
+// The setup for the scene's left camera, the scene's FocalStackSettings, and `method`/`filter`.
+core::Result<render::FocalStackSetup> scene_setup(scene::Scene& s, int width, int height,
+                                                  const std::vector<double>& focus,
+                                                  FocalStackMethod method, CocFilter filter) {
+  const core::Entity cam = render::find_camera(s, scene::Eye::left);
+  if (cam.is_null()) return make_error("the scene has no RigCamera for the left eye");
+  const auto& rig = s.registry.get<scene::RigCamera>(cam);
+  render::FocalStackSetup setup;
+  setup.width_px = width;
+  setup.height_px = height;
+  setup.lens = {rig.aperture_mm / 1000.0, rig.fov_y_deg, height};
+  setup.focus_D = focus;
+  s.registry.view<scene::FocalStackSettings>().each(
+      [&](core::Entity, scene::FocalStackSettings& fs) { setup.settings = fs; });
+  setup.settings.method = method;
+  setup.settings.filter = filter;
+  return setup;
+}
+
+// The capture frame nearest each focus distance, cover-fitted to width x height (RGB).
+core::Result<std::vector<image::Image>> capture_backgrounds(scene::Scene& s,
+                                                            const std::vector<double>& focus,
+                                                            int width, int height) {
+  const scene::CaptureBackground* bg = nullptr;
+  s.registry.view<scene::CaptureBackground>().each(
+      [&](core::Entity, scene::CaptureBackground& c) { bg = bg ? bg : &c; });
+  if (!bg) return make_error("the scene has no CaptureBackground to judge the render against");
+  auto capture = rig::load_capture(s.resolve(bg->capture));
+  if (!capture)
+    return make_error("CaptureBackground.capture: " + capture.error().message +
+                      " (import it first, e.g. `mrfs capture import`, see the README)");
+  std::vector<image::Image> out;
+  for (double f : focus) {
+    size_t best = 0;
+    for (size_t i = 0; i < capture.value().frames.size(); ++i)
+      if (std::abs(capture.value().frames[i].focus_D - f) <
+          std::abs(capture.value().frames[best].focus_D - f))
+        best = i;
+    auto frame = rig::read_capture_frame(capture.value(), best);
+    if (!frame) return frame.error();
+    out.push_back(image::resize_cover(frame.value(), width, height));
+  }
+  return out;
+}
+
+// The render composited over the captured background, sRGB-encoded in [0, 1]: what is judged.
+image::Image mr_frame(const image::Image& premultiplied, const image::Image& background) {
+  image::Image out(premultiplied.width, premultiplied.height, 3);
+  for (int y = 0; y < out.height; ++y)
+    for (int x = 0; x < out.width; ++x) {
+      const float a = premultiplied.at(x, y, 3);
+      for (int c = 0; c < 3; ++c) {
+        const float linear = premultiplied.at(x, y, c) + (1 - a) * background.at(x, y, c);
+        out.at(x, y, c) = image::linear_to_srgb(std::clamp(linear, 0.0f, 1.0f));
+      }
+    }
+  return out;
+}
+
+std::vector<image::Image> mr_frames(const image::FocalStack& stack,
+                                    const std::vector<image::Image>& backgrounds) {
+  std::vector<image::Image> out;
+  for (size_t i = 0; i < stack.size(); ++i) out.push_back(mr_frame(stack.images[i], backgrounds[i]));
+  return out;
+}
+
+image::Image crop(const image::Image& img, int x0, int y0, int w, int h) {
+  image::Image out(w, h, img.channels);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < img.channels; ++c) out.at(x, y, c) = img.at(x0 + x, y0 + y, c);
+  return out;
+}
+
+// Rows of equally sized images side by side, 4 px white gaps.
+image::Image grid(const std::vector<std::vector<image::Image>>& rows) {
+  const int gap = 4, w = rows[0][0].width, h = rows[0][0].height;
+  const int columns = int(rows[0].size());
+  image::Image out(columns * w + (columns - 1) * gap, int(rows.size()) * h + int(rows.size() - 1) * gap,
+                   3);
+  std::fill(out.pixels.begin(), out.pixels.end(), 1.0f);
+  for (size_t r = 0; r < rows.size(); ++r)
+    for (size_t c = 0; c < rows[r].size(); ++c)
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          for (int k = 0; k < 3; ++k)
+            out.at(int(c) * (w + gap) + x, int(r) * (h + gap) + y, k) = rows[r][c].at(x, y, k);
+  return out;
+}
+
+struct Quality {
+  double psnr = 0, ssim = 0;
+  std::vector<double> psnr_per_image;
+};
+
+Quality quality(const std::vector<image::Image>& frames, const std::vector<image::Image>& truth) {
+  Quality q;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const double p = image::psnr(frames[i], truth[i], 1.0);
+    q.psnr_per_image.push_back(p);
+    q.psnr += p / double(frames.size());
+    q.ssim += image::ssim(frames[i], truth[i], 1.0) / double(frames.size());
+  }
+  return q;
+}
+
+std::string fixed(double v, int digits) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+core::Result<render::RenderedFocalStack> run_method(Renderers& r, scene::Scene& s,
+                                                    scene::AssetCache& assets, int width,
+                                                    int height, const std::vector<double>& focus,
+                                                    FocalStackMethod method, CocFilter filter,
+                                                    int accum_grid = 0) {
+  auto setup = scene_setup(s, width, height, focus, method, filter);
+  if (!setup) return setup.error();
+  if (accum_grid > 0) setup.value().settings.accum_grid = accum_grid;
+  return r.focal->render(s, assets, scene::Eye::left, setup.value());
+}
+}  // namespace
+
+core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions& o) {
+  if (o.scenes.empty()) return make_error("eval render: no scenes given");
+  auto renderers = make_renderers(ctx);
+  if (!renderers) return renderers.error();
+  Renderers& r = renderers.value();
+  const std::vector<double> focus = focus_sweep(o.near_D, o.far_D, o.focal_images);
+  if (!o.report.empty()) {
+    std::error_code ec;
+    fs::create_directories(o.report, ec);
+    if (ec) return make_error(o.report.string() + ": " + ec.message());
+  }
+  ordered_json doc = {{"eval", "render"},
+                      {"device", ctx.device_name()},
+                      {"width_px", o.width_px},
+                      {"height_px", o.height_px},
+                      {"focus_D", focus},
+                      {"accum_grid", o.accum_grid},
+                      {"accum_views", 0},
+                      {"metric_space", "sRGB-encoded composite over the capture frame"},
+                      {"scenes", ordered_json::array()}};
+  std::string table =
+      "| scene | metric | DDC | Five | Stereo |\n|---|---|---|---|---|\n";
+  std::string crops_md;
+  for (const fs::path& path : o.scenes) {
+    auto loaded = scene::load_scene(path);
+    if (!loaded) return loaded.error();
+    scene::Scene& s = loaded.value();
+    scene::AssetCache assets;
+    const std::string name = path.stem().string();
+    core::log_info("eval render: " + name + ": capture backgrounds");
+    auto backgrounds = capture_backgrounds(s, focus, o.width_px, o.height_px);
+    if (!backgrounds) return make_error(path.string() + ": " + backgrounds.error().message);
+
+    core::log_info("eval render: " + name + ": ground truth (accumulation buffer)");
+    auto truth = run_method(r, s, assets, o.width_px, o.height_px, focus, FocalStackMethod::accum,
+                            CocFilter::sorted, o.accum_grid);
+    if (!truth) return make_error(path.string() + ": " + truth.error().message);
+    doc["accum_views"] = truth.value().gpu.views / o.focal_images;
+    const auto truth_frames = mr_frames(truth.value().stack, backgrounds.value());
+
+    ordered_json methods;
+    std::map<std::string, std::vector<image::Image>> frames_of;
+    std::map<std::string, Quality> quality_of;
+    for (auto [method, method_name] :
+         {std::pair{FocalStackMethod::ddc, "ddc"}, std::pair{FocalStackMethod::five, "five"},
+          std::pair{FocalStackMethod::stereo, "stereo"}}) {
+      core::log_info(std::string("eval render: ") + name + ": " + method_name);
+      auto sorted =
+          run_method(r, s, assets, o.width_px, o.height_px, focus, method, CocFilter::sorted);
+      if (!sorted) return make_error(path.string() + ": " + sorted.error().message);
+      frames_of[method_name] = mr_frames(sorted.value().stack, backgrounds.value());
+      const Quality q = quality(frames_of[method_name], truth_frames);
+      quality_of[method_name] = q;
+      ordered_json m = {{"psnr", q.psnr},
+                        {"ssim", q.ssim},
+                        {"psnr_per_image", q.psnr_per_image},
+                        {"views", sorted.value().gpu.views},
+                        {"ms_views", sorted.value().gpu.views_ms}};
+      if (method == FocalStackMethod::ddc) {
+        m["ms_filter"] = sorted.value().gpu.filter_ms;
+      } else {
+        auto naive =
+            run_method(r, s, assets, o.width_px, o.height_px, focus, method, CocFilter::naive);
+        if (!naive) return make_error(path.string() + ": " + naive.error().message);
+        m["ms_naive"] = naive.value().gpu.stack_ms();
+        m["ms_sorted"] = sorted.value().gpu.stack_ms();
+        m["ms_stages_sorted"] = {{"mpi", sorted.value().gpu.mpi_ms},
+                                 {"dilate", sorted.value().gpu.dilate_ms},
+                                 {"filter", sorted.value().gpu.filter_ms}};
+        m["ms_stages_naive"] = {{"mpi", naive.value().gpu.mpi_ms},
+                                {"dilate", naive.value().gpu.dilate_ms},
+                                {"filter", naive.value().gpu.filter_ms}};
+      }
+      methods[method_name] = m;
+    }
+    doc["scenes"].push_back({{"name", name}, {"methods", methods}});
+    table += "| " + name + " | PSNR dB | " + fixed(quality_of["ddc"].psnr, 2) + " | " +
+             fixed(quality_of["five"].psnr, 2) + " | " + fixed(quality_of["stereo"].psnr, 2) +
+             " |\n| | SSIM | " + fixed(quality_of["ddc"].ssim, 4) + " | " +
+             fixed(quality_of["five"].ssim, 4) + " | " + fixed(quality_of["stereo"].ssim, 4) +
+             " |\n| | GPU ms views + stack | " +
+             fixed(methods["ddc"]["ms_views"], 1) + " + " + fixed(methods["ddc"]["ms_filter"], 1) +
+             " | " + fixed(methods["five"]["ms_views"], 1) + " + " +
+             fixed(methods["five"]["ms_naive"], 1) + " / " +
+             fixed(methods["five"]["ms_sorted"], 1) + " | " +
+             fixed(methods["stereo"]["ms_views"], 1) + " + " +
+             fixed(methods["stereo"]["ms_naive"], 1) + " / " +
+             fixed(methods["stereo"]["ms_sorted"], 1) + " |\n";
+
+    if (!o.report.empty()) {
+      // Centre crops at the nearest and farthest focus: ground truth, DDC, ours (five).
+      const int w = std::max(1, o.width_px * 2 / 5), h = std::max(1, o.height_px * 2 / 5);
+      const int x0 = (o.width_px - w) / 2, y0 = (o.height_px - h) / 2;
+      std::vector<std::vector<image::Image>> rows;
+      for (size_t i : {size_t(0), focus.size() - 1})
+        rows.push_back({crop(truth_frames[i], x0, y0, w, h),
+                        crop(frames_of["ddc"][i], x0, y0, w, h),
+                        crop(frames_of["five"][i], x0, y0, w, h)});
+      const fs::path crops = o.report / (name + "_crops.png");
+      if (auto st = image::write_png(crops, grid(rows), image::PngEncoding::raw); !st)
+        return st.error();
+      crops_md += "### " + name + "\n\n![" + name + "](" + crops.filename().string() +
+                  ")\n\nRows: focus " + fixed(focus.front(), 2) + " D (near), " +
+                  fixed(focus.back(), 2) + " D (far). Columns: ground truth (" +
+                  std::to_string(truth.value().gpu.views / o.focal_images) +
+                  " views), DDC, ours (five views, sorted). Centre crop " + std::to_string(w) +
+                  "x" + std::to_string(h) + " px.\n\n";
+    }
+  }
+  const std::string text = doc.dump(2) + "\n";
+  if (!o.json.empty())
+    if (auto s = core::write_text_file_atomically(o.json, text); !s) return s.error();
+  if (!o.report.empty()) {
+    const std::string md =
+        "# Render evaluation (Table 1)\n\nDevice: " + ctx.device_name() + "; " +
+        std::to_string(o.focal_images) + " focal images at " + std::to_string(o.width_px) + "x" +
+        std::to_string(o.height_px) + ", focus " + fixed(o.near_D, 2) + "-" + fixed(o.far_D, 2) +
+        " D; ground truth: accumulation over " + std::to_string(int(doc["accum_views"])) +
+        " views (grid " + std::to_string(o.accum_grid) +
+        ") each composited over the capture frame nearest its focus. PSNR/SSIM on sRGB "
+        "values, averaged over the focal images. Times: GPU ms (timestamp queries), all-in-focus "
+        "views + focal stack (naive / sorted CoC filtering).\n\n" +
+        table +
+        "\nThe paper (RTX 2080Ti, its own scenes): PSNR DDC 25.3-35.3 dB, ours 32.1-42.5 dB; "
+        "SSIM DDC 0.889-0.984, ours 0.965-0.996.\n\n" +
+        crops_md;
+    if (auto s = core::write_text_file_atomically(o.report / "report.md", md); !s)
+      return s.error();
+  }
+  return text;
+}
+
+core::Result<std::string> bench_render(gpu::Context& ctx, const RenderBenchOptions& o) {
+  auto loaded = scene::load_scene(o.scene);
+  if (!loaded) return loaded.error();
+  scene::Scene& s = loaded.value();
+  scene::AssetCache assets;
+  auto raster = render::Renderer::create(ctx);
+  if (!raster) return raster.error();
+  const std::vector<double> focus = focus_sweep(4.0, 0.67, o.focal_images);
+  ordered_json doc = {{"bench", "render"},
+                      {"scene", o.scene.string()},
+                      {"device", ctx.device_name()},
+                      {"width_px", o.width_px},
+                      {"height_px", o.height_px},
+                      {"focal_images", o.focal_images},
+                      {"frames", o.frames},
+                      {"methods", ordered_json::array()}};
+  struct Config {
+    FocalStackMethod method;
+    CocFilter filter;
+    const char* name;
+  };
+  const Config configs[] = {{FocalStackMethod::ddc, CocFilter::sorted, "ddc"},
+                            {FocalStackMethod::five, CocFilter::sorted, "five_sorted"},
+                            {FocalStackMethod::five, CocFilter::naive, "five_naive"},
+                            {FocalStackMethod::stereo, CocFilter::sorted, "stereo_sorted"},
+                            {FocalStackMethod::stereo, CocFilter::naive, "stereo_naive"}};
+  for (const Config& c : configs) {
+    // A fresh focal-stack renderer per method, so its allocations fall inside the measurement.
+    const uint64_t before = gpu::memory_stats().allocated_bytes;
+    gpu::reset_peak_memory();
+    auto focal = render::FocalStackRenderer::create(ctx, *raster.value());
+    if (!focal) return focal.error();
+    auto setup = scene_setup(s, o.width_px, o.height_px, focus, c.method, c.filter);
+    if (!setup) return setup.error();
+    std::vector<render::FocalStackTimings> runs;
+    for (int i = 0; i < o.frames; ++i) {
+      auto r = focal.value()->render(s, assets, scene::Eye::left, setup.value());
+      if (!r) return r.error();
+      runs.push_back(r.value().gpu);
+      core::log_info(std::string("bench render: ") + c.name + " run " + std::to_string(i + 1) +
+                     "/" + std::to_string(o.frames));
+    }
+    auto median = [&](auto field) {
+      std::vector<double> v;
+      for (const auto& t : runs) v.push_back(field(t));
+      std::sort(v.begin(), v.end());
+      return v[v.size() / 2];
+    };
+    const auto memory = gpu::memory_stats();
+    doc["methods"].push_back(
+        {{"name", c.name},
+         {"planes", setup.value().settings.mpi_planes},
+         {"views", runs[0].views},
+         {"ms_views", median([](const auto& t) { return t.views_ms; })},
+         {"ms_mpi", median([](const auto& t) { return t.mpi_ms; })},
+         {"ms_dilate", median([](const auto& t) { return t.dilate_ms; })},
+         {"ms_filter", median([](const auto& t) { return t.filter_ms; })},
+         {"ms_stack", median([](const auto& t) { return t.stack_ms(); })},
+         {"peak_gpu_mib", double(memory.peak_allocated_bytes) / 1048576.0},
+         {"focal_stack_gpu_mib", double(memory.peak_allocated_bytes - before) / 1048576.0}});
+  }
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  doc["peak_host_rss_mib"] = double(usage.ru_maxrss) / 1024.0;
+  const std::string text = doc.dump(2) + "\n";
+  if (!o.json.empty())
+    if (auto st = core::write_text_file_atomically(o.json, text); !st) return st.error();
+  return text;
+}
+
+}  // namespace mrfs::pipeline
