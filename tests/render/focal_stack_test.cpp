@@ -170,8 +170,21 @@ TEST(FocalStack, SortedAndNaiveFilteringMatchTheCpuReference) {
     EXPECT_LT(max_difference(naive.value().stack.images[i], cpu.images[i]), 1e-4) << i;
     EXPECT_EQ(sorted.value().stack.focus_D[i], setup.focus_D[i]);
   }
-  // Focused on the front (4 D... 3.5 D plane) vs the back: the front edge is sharper at 4 D.
   EXPECT_GT(sorted.value().gpu.filter_ms, 0.0);
+  test::expect_no_validation_errors();
+}
+
+TEST(FocalStack, SortedFilteringOfElevenFocalImagesMatchesTheCpuReference) {
+  FocalStackSetup setup = small_setup();
+  setup.keep_mpi = true;
+  setup.focus_D.clear();
+  for (int i = 0; i < 11; ++i) setup.focus_D.push_back(0.5 + 0.35 * i);
+  auto sorted = focal_renderer().render_views(five_views(setup), setup);
+  ASSERT_TRUE(sorted) << sorted.error().message;
+  const image::FocalStack cpu = test::reference_filter(sorted.value().mpi, setup);
+  ASSERT_EQ(sorted.value().stack.size(), size_t(11));
+  for (size_t i = 0; i < cpu.size(); ++i)
+    EXPECT_LT(max_difference(sorted.value().stack.images[i], cpu.images[i]), 1e-4) << i;
   test::expect_no_validation_errors();
 }
 
