@@ -1,23 +1,24 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // CoC filtering of one MPI plane into one or more focal images, composited "over" what the
-// planes behind it left there. The blurs of a dispatch are sorted by radius: the taps are
-// ordered by distance, so each blur's full-weight interior extends the running sum of the
-// previous one and only its anti-aliased rim is gathered on its own. The sorted method passes
-// all focal images of a plane at once; the naive one dispatches each blur separately.
+// planes behind it left there. The blurs of a dispatch are sorted by radius and the taps by
+// distance, so each blur's whole rings extend the running sum of the previous one and only its
+// last, partial ring is gathered on its own. The sorted method passes all focal images of a
+// plane at once; the naive one dispatches each blur separately.
 #include "mpi_common.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D mpi;
 layout(set = 0, binding = 1, rgba32f) uniform image2D focal;
-layout(std430, set = 0, binding = 2) readonly buffer Taps { vec4 taps[]; };  // dx, dy, distance
+layout(std430, set = 0, binding = 2) readonly buffer Taps { vec4 taps[]; };  // dx, dy, ...
 struct Blur {
   int focal_image;
-  int interior_end;  // taps [0, interior_end) have weight 1
-  int rim_end;       // taps [interior_end, rim_end) are weighted by disk_weight
+  int full_end;       // taps [0, full_end) have weight 1
+  int ring_end;       // taps [full_end, ring_end), the partial ring, have weight ring_weight
+  float ring_weight;
+  float inv_area;     // 1 / disk_area(radius)
   float radius;
-  float inv_weight;  // 1 / total weight of the disk
-  float unused0, unused1, unused2;
+  float unused0, unused1;
 };
 layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
 layout(std430, set = 0, binding = 4) readonly buffer TileLists { uint tile_list[]; };
@@ -46,15 +47,14 @@ void main() {
             ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
   plane_origin = atlas_origin(pc.plane, pc.mpi_columns, pc.size);
-  vec4 interior = vec4(0.0);
+  vec4 running = vec4(0.0);
   int next = 0;
   for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b) {
     Blur blur = blurs[b];
-    for (; next < blur.interior_end; ++next) interior += tap(p + ivec2(taps[next].xy));
-    vec4 sum = interior;
-    for (int i = next; i < blur.rim_end; ++i)
-      sum += disk_weight(blur.radius, taps[i].z) * tap(p + ivec2(taps[i].xy));
-    vec4 layer = sum * blur.inv_weight;
+    for (; next < blur.full_end; ++next) running += tap(p + ivec2(taps[next].xy));
+    vec4 ring = vec4(0.0);
+    for (int i = next; i < blur.ring_end; ++i) ring += tap(p + ivec2(taps[i].xy));
+    vec4 layer = (running + blur.ring_weight * ring) * blur.inv_area;
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
     ivec2 q = atlas_origin(blur.focal_image, pc.focal_columns, pc.size) + p;
     imageStore(focal, q, layer + (1.0 - layer.a) * imageLoad(focal, q));

@@ -8,7 +8,8 @@ layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D view_color;
 layout(set = 0, binding = 1, r32f) uniform readonly image2D view_depth;
 layout(set = 0, binding = 2, rgba32f) uniform writeonly image2D focal;
-layout(std430, set = 0, binding = 3) readonly buffer Taps { vec4 taps[]; };  // dx, dy, distance
+// dx, dy, distance, index one past the last tap of this tap's ring
+layout(std430, set = 0, binding = 3) readonly buffer Taps { vec4 taps[]; };
 layout(push_constant) uniform Params {
   ivec2 size;
   int focal_columns;
@@ -26,13 +27,18 @@ void main() {
   float z = imageLoad(view_depth, p).r;
   float object_D = clamp(isinf(z) ? 0.0 : 1.0 / z, pc.far_D, pc.near_D);
   float radius = 0.5 * pc.coc_px_per_D * abs(object_D - pc.focus_D);
+  float area = disk_area(radius);
   vec4 sum = vec4(0.0);
-  float total = 0.0;
-  for (int i = 0; i < pc.tap_count && taps[i].z < radius + 0.5; ++i) {
-    float w = disk_weight(radius, taps[i].z);
-    ivec2 q = p + ivec2(taps[i].xy);
-    if (inside(q, pc.size)) sum += w * imageLoad(view_color, q);
-    total += w;
+  for (int i = 0; i < pc.tap_count;) {
+    int ring_end = int(taps[i].w);
+    // Whole rings while they fit in the area, then the straddling ring's fraction.
+    float weight = min(1.0, (area - float(i)) / float(ring_end - i));
+    for (int k = i; k < ring_end; ++k) {
+      ivec2 q = p + ivec2(taps[k].xy);
+      if (inside(q, pc.size)) sum += weight * imageLoad(view_color, q);
+    }
+    if (weight < 1.0) break;
+    i = ring_end;
   }
-  imageStore(focal, atlas_origin(pc.focal_image, pc.focal_columns, pc.size) + p, sum / total);
+  imageStore(focal, atlas_origin(pc.focal_image, pc.focal_columns, pc.size) + p, sum / area);
 }

@@ -16,8 +16,9 @@ int plane_of(float depth_m, float far_D, float step_D, int planes) {
   return clamp(int(floor((1.0 / depth_m - far_D) / step_D + 0.5)), 0, planes - 1);
 }
 
-// Weight of a tap at `distance` pixels from the centre in a disk of `radius` pixels: 1 inside,
-// a linear ramp over the pixel that straddles the rim (anti-aliased edge), 0 outside.
-float disk_weight(float radius, float distance) {
-  return clamp(radius + 0.5 - distance, 0.0, 1.0);
+// Disk kernels of radius r have area max(1, pi r^2) pixels: whole rings of equally distant taps
+// (taps are ordered by distance) while they fit, and the ring that straddles the area with the
+// fraction that is left. The area, and so the blur, grows continuously with r.
+float disk_area(float radius) {
+  return max(1.0, 3.14159265 * radius * radius);
 }

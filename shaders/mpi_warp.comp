@@ -1,9 +1,11 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// MPI generation, one secondary view: fills a plane pixel only where it is still empty and
-// occluded (the primary surface at that pixel is on a nearer plane). Gathered per plane: a
-// point on plane k seen by the primary at pixel p appears in the secondary view at
-// p + shift_px_per_D * D_k, and is taken when the secondary pixel there lies on plane k.
+// MPI generation, one secondary view: each secondary pixel with colour is carried to the
+// primary view along the disparity of its plane (a point on plane k seen by the secondary view
+// at q is seen by the primary at q - shift_px_per_D * D_k, rounded to the nearest pixel) and
+// fills that plane pixel only where it is still empty and occluded (the primary surface there
+// is on a nearer plane). For one plane the shift is the same for every pixel, so no two
+// secondary pixels land on the same plane pixel: the scatter has no races.
 #include "mpi_common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
@@ -21,18 +23,15 @@ layout(push_constant) uniform Params {
 } pc;
 
 void main() {
-  ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-  if (!inside(p, pc.size)) return;
-  int front = int(imageLoad(primary_plane, p).r);
-  for (int plane = 0; plane < front; ++plane) {
-    ivec2 target = atlas_origin(plane, pc.columns, pc.size) + p;
-    if (imageLoad(mpi, target).a > 0.0) continue;
-    float plane_D = pc.far_D + float(plane) * pc.step_D;
-    ivec2 q = ivec2(floor(vec2(p) + 0.5 + pc.shift_px_per_D * plane_D));
-    if (!inside(q, pc.size)) continue;
-    vec4 c = imageLoad(view_color, q);
-    float z = imageLoad(view_depth, q).r;
-    if (c.a > 0.0 && !isinf(z) && plane_of(z, pc.far_D, pc.step_D, pc.planes) == plane)
-      imageStore(mpi, target, c);
-  }
+  ivec2 q = ivec2(gl_GlobalInvocationID.xy);
+  if (!inside(q, pc.size)) return;
+  vec4 c = imageLoad(view_color, q);
+  float z = imageLoad(view_depth, q).r;
+  if (c.a <= 0.0 || isinf(z)) return;
+  int plane = plane_of(z, pc.far_D, pc.step_D, pc.planes);
+  float plane_D = pc.far_D + float(plane) * pc.step_D;
+  ivec2 p = ivec2(floor(vec2(q) + 0.5 - pc.shift_px_per_D * plane_D));
+  if (!inside(p, pc.size) || int(imageLoad(primary_plane, p).r) <= plane) return;
+  ivec2 target = atlas_origin(plane, pc.columns, pc.size) + p;
+  if (imageLoad(mpi, target).a == 0.0) imageStore(mpi, target, c);
 }

@@ -68,8 +68,8 @@ struct AccumulateParams {
 };
 // One disk blur of a plane for one focal image (coc_filter.comp's Blur, std430).
 struct Blur {
-  int32_t focal_image, interior_end, rim_end;
-  float radius, inv_weight, unused[3];
+  int32_t focal_image, full_end, ring_end;
+  float ring_weight, inv_area, radius, unused[2];
 };
 
 gpu::DescriptorBinding storage_image() {
@@ -129,17 +129,27 @@ double coc_radius_px(const optics::LensModel& lens, double focus_D, double objec
   return 0.5 * optics::coc_diameter_px(lens, focus_D, object_D);
 }
 
+float disk_area_px(float radius_px) { return std::max(1.0f, 3.14159265f * radius_px * radius_px); }
+
 std::vector<glm::vec4> disk_taps(double max_radius_px) {
-  const float reach = float(max_radius_px) + 0.5f;
-  const int n = int(std::ceil(reach));
-  std::vector<glm::vec4> taps;
+  // Out to 1.5 px beyond the radius: more whole rings than the widest disk's area needs.
+  const int reach_sq = int(std::floor(std::pow(max_radius_px + 1.5, 2)));
+  const int n = int(std::ceil(max_radius_px + 1.5));
+  std::vector<glm::ivec3> offsets;  // dx, dy, squared distance
   for (int dy = -n; dy <= n; ++dy)
-    for (int dx = -n; dx <= n; ++dx) {
-      const float d = std::sqrt(float(dx * dx + dy * dy));
-      if (d < reach) taps.emplace_back(float(dx), float(dy), d, 0.0f);
-    }
-  std::stable_sort(taps.begin(), taps.end(),
-                   [](const glm::vec4& a, const glm::vec4& b) { return a.z < b.z; });
+    for (int dx = -n; dx <= n; ++dx)
+      if (dx * dx + dy * dy <= reach_sq) offsets.emplace_back(dx, dy, dx * dx + dy * dy);
+  std::stable_sort(offsets.begin(), offsets.end(),
+                   [](const glm::ivec3& a, const glm::ivec3& b) { return a.z < b.z; });
+  std::vector<glm::vec4> taps(offsets.size());
+  for (size_t i = 0; i < offsets.size();) {
+    size_t end = i;
+    while (end < offsets.size() && offsets[end].z == offsets[i].z) ++end;
+    for (size_t k = i; k < end; ++k)
+      taps[k] = {float(offsets[k].x), float(offsets[k].y), std::sqrt(float(offsets[k].z)),
+                 float(end)};
+    i = end;
+  }
   return taps;
 }
 
@@ -374,17 +384,20 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   for (int p = 0; p < s.mpi_planes; ++p) {
     std::vector<Blur> blurs;
     for (int i = 0; i < f.focal_images(); ++i) {
-      Blur b{i, 0, 0, float(coc_radius_px(setup.lens, setup.focus_D[size_t(i)], mpi_plane_D(s, p))),
-             0, {}};
-      float weight = 0;
-      for (const glm::vec4& t : taps) {
-        const float w = std::clamp(b.radius + 0.5f - t.z, 0.0f, 1.0f);
-        if (w <= 0) break;
-        if (w >= 1) ++b.interior_end;
-        ++b.rim_end;
-        weight += w;
+      Blur b{};
+      b.focal_image = i;
+      b.radius = float(coc_radius_px(setup.lens, setup.focus_D[size_t(i)], mpi_plane_D(s, p)));
+      const float area = disk_area_px(b.radius);
+      b.inv_area = 1.0f / area;
+      // Whole rings while they fit in the area, then the straddling ring's fraction.
+      int next = 0;
+      while (next < int(taps.size()) && taps[size_t(next)].w <= area)
+        next = int(taps[size_t(next)].w);
+      b.full_end = b.ring_end = next;
+      if (next < int(taps.size())) {
+        b.ring_end = int(taps[size_t(next)].w);
+        b.ring_weight = (area - float(next)) / float(b.ring_end - next);
       }
-      b.inv_weight = 1.0f / weight;
       blurs.push_back(b);
     }
     std::stable_sort(blurs.begin(), blurs.end(),
@@ -415,9 +428,12 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                                     (s.dilation_size / 2 * s.dilation_iterations + tile_px - 1) /
                                         tile_px);
   std::vector<int32_t> filter_reach;
-  for (int p = 0; p < s.mpi_planes; ++p)
-    filter_reach.push_back(int32_t(std::ceil(
-        (f.blur_table[size_t((p + 1) * f.focal_images() - 1)].radius + 0.5f) / tile_px)));
+  for (int p = 0; p < s.mpi_planes; ++p) {
+    float widest = 0;
+    for (double focus : setup.focus_D)
+      widest = std::max(widest, float(coc_radius_px(setup.lens, focus, mpi_plane_D(s, p))));
+    filter_reach.push_back(int32_t(std::ceil((widest + 1.5f) / tile_px)));
+  }
   f.dilate_reach.write(dilate_reach.data(), dilate_reach.size() * sizeof(int32_t));
   f.filter_reach.write(filter_reach.data(), filter_reach.size() * sizeof(int32_t));
   // DDC sets point at the taps buffer just replaced.

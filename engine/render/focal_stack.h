@@ -79,8 +79,15 @@ double coc_radius_px(const optics::LensModel& lens, double focus_D, double objec
 // the aperture (cell centres); one point, the centre, for grid 1.
 std::vector<glm::vec2> aperture_grid(double aperture_m, int grid);
 
-// Taps of a disk filter of up to max_radius_px, ordered by distance (then row, column):
-// (dx, dy, distance, 0). The same list drives the MPI filter and DDC.
+// Disk kernels (shaders/mpi_common.glsl): a disk of radius r covers disk_area_px(r) =
+// max(1, pi r^2) pixels: whole rings of equally distant taps while they fit, then the ring that
+// straddles the area with the fraction left, spread evenly over the ring. Rotationally
+// symmetric, and the blur grows continuously with r.
+float disk_area_px(float radius_px);
+
+// The taps of disks of up to max_radius_px (with a margin of whole rings), ordered by distance
+// (then row, column): (dx, dy, distance, index one past the last tap of the same distance).
+// The same list drives the MPI filter and DDC.
 std::vector<glm::vec4> disk_taps(double max_radius_px);
 
 class FocalStackRenderer {

@@ -192,6 +192,20 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
   std::string table =
       "| scene | metric | DDC | Five | Stereo |\n|---|---|---|---|---|\n";
   std::string crops_md;
+  {
+    // One untimed run of every timed configuration first, so that no timing carries one-off
+    // costs (pipeline and memory warm-up, lazily compiled shader variants).
+    auto first = scene::load_scene(o.scenes.front());
+    if (!first) return first.error();
+    scene::AssetCache assets;
+    core::log_info("eval render: warm-up");
+    for (auto method : {FocalStackMethod::ddc, FocalStackMethod::five, FocalStackMethod::stereo})
+      for (auto filter : {CocFilter::sorted, CocFilter::naive}) {
+        auto warm = run_method(r, first.value(), assets, o.width_px, o.height_px, focus, method,
+                               filter);
+        if (!warm) return make_error(o.scenes.front().string() + ": " + warm.error().message);
+      }
+  }
   for (const fs::path& path : o.scenes) {
     auto loaded = scene::load_scene(path);
     if (!loaded) return loaded.error();

@@ -108,6 +108,86 @@ TEST(Cli, PlayWithoutABackgroundAndBenchRaster) {
   EXPECT_GT(doc["raster_gpu_ms_median"].get<double>(), 0.0);
 }
 
+TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
+  const auto dir = test::temp_dir();
+  std::string out;
+  ASSERT_EQ(
+      test::run_command(
+          mrfs("capture import " + (test::shared_data_dir() / "focalstack-keyboard").string() +
+               " --focus-range 4:0.5 --out " + (dir / "captures/keyboard").string()),
+          out),
+      0)
+      << out;
+  for (const char* folder : {"demo", "eval"}) {
+    fs::create_directories(dir / folder);
+    fs::copy(test::source_dir() / "content" / folder, dir / folder, fs::copy_options::recursive);
+  }
+  const fs::path json = dir / "eval.json", report = dir / "report";
+  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " +
+                                  mrfs("eval render " + (dir / "eval/scene_b_perforated.mrscene").string() +
+                                       " --size 128x76 --focal-images 3 --accum-grid 5 --json " +
+                                       json.string() + " --report " + report.string()),
+                              out),
+            0)
+      << out;
+  auto text = core::read_text_file(json);
+  ASSERT_TRUE(text) << text.error().message;
+  const auto doc = nlohmann::json::parse(text.value());
+  ASSERT_EQ(doc["scenes"].size(), 1u);
+  EXPECT_EQ(doc["scenes"][0]["name"], "scene_b_perforated");
+  EXPECT_EQ(doc["focus_D"].size(), 3u);
+  const auto& methods = doc["scenes"][0]["methods"];
+  for (const char* m : {"ddc", "five", "stereo"}) {
+    ASSERT_TRUE(methods.contains(m)) << m;
+    EXPECT_GT(double(methods[m]["psnr"]), 20.0) << m;
+    EXPECT_GT(double(methods[m]["ssim"]), 0.5) << m;
+    EXPECT_LE(double(methods[m]["ssim"]), 1.0) << m;
+    EXPECT_GT(double(methods[m]["ms_views"]), 0.0) << m;
+  }
+  EXPECT_GT(double(methods["ddc"]["ms_filter"]), 0.0);
+  for (const char* m : {"five", "stereo"}) {
+    EXPECT_GT(double(methods[m]["ms_naive"]), 0.0) << m;
+    EXPECT_GT(double(methods[m]["ms_sorted"]), 0.0) << m;
+  }
+  EXPECT_EQ(int(methods["five"]["views"]), 5);
+  EXPECT_EQ(int(methods["stereo"]["views"]), 2);
+  EXPECT_TRUE(fs::exists(report / "report.md"));
+  auto crops = image::read_png(report / "scene_b_perforated_crops.png", image::PngEncoding::raw);
+  ASSERT_TRUE(crops) << crops.error().message;
+  EXPECT_GT(crops.value().width, 3 * 51);  // three crops of 2/5 of 128 px side by side
+
+  // Without its capture the scene cannot be judged: a clear error, not a silent result.
+  fs::remove_all(dir / "captures");
+  EXPECT_NE(test::run_command(mrfs("eval render " + (dir / "eval/scene_b_perforated.mrscene").string() +
+                                   " --size 64x40 --accum-grid 3"),
+                              out),
+            0);
+  EXPECT_NE(out.find("CaptureBackground.capture"), std::string::npos) << out;
+}
+
+TEST(Cli, BenchRenderReportsEveryMethodWithPeakMemory) {
+  const auto dir = test::temp_dir();
+  std::string out;
+  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " +
+                                  mrfs("bench render " +
+                                       (test::source_dir() / "content/eval/scene_a_slats.mrscene").string() +
+                                       " --frames 1 --size 64x40 --focal-images 3 --json " +
+                                       (dir / "bench.json").string()),
+                              out),
+            0)
+      << out;
+  auto text = core::read_text_file(dir / "bench.json");
+  ASSERT_TRUE(text) << text.error().message;
+  const auto doc = nlohmann::json::parse(text.value());
+  ASSERT_EQ(doc["methods"].size(), 5u);
+  for (const auto& m : doc["methods"]) {
+    EXPECT_GT(double(m["ms_stack"]), 0.0) << m["name"];
+    EXPECT_GT(double(m["peak_gpu_mib"]), 0.0) << m["name"];
+  }
+  EXPECT_EQ(doc["methods"][1]["name"], "five_sorted");
+  EXPECT_GT(double(doc["methods"][1]["ms_mpi"]), 0.0);
+}
+
 TEST(Cli, BadInputGivesAClearErrorAndNonZeroStatus) {
   const auto dir = test::temp_dir();
   std::string out;

@@ -19,19 +19,28 @@ void set_rgba(image::Image& img, int x, int y, const image::Image& from, int fx,
   for (int c = 0; c < 4; ++c) img.at(x, y, c) = from.at(fx, fy, c);
 }
 
-// Disk of `radius` pixels (anti-aliased rim) around (x, y), normalized by the disk's weight.
+// Disk of `radius` pixels around (x, y): area max(1, pi r^2) made of whole rings of equal
+// squared distance while they fit and the remaining fraction of the next ring; normalized by
+// the area (taps outside the image count as empty).
 void disk_average(const image::Image& src, int x, int y, float radius, float out[4]) {
-  const int n = int(std::ceil(radius + 0.5f));
-  float sum[4] = {0, 0, 0, 0}, total = 0;
-  for (int dy = -n; dy <= n; ++dy)
-    for (int dx = -n; dx <= n; ++dx) {
-      const float w = std::clamp(radius + 0.5f - std::sqrt(float(dx * dx + dy * dy)), 0.0f, 1.0f);
-      if (w <= 0) continue;
-      total += w;
-      if (!inside(x + dx, y + dy, src)) continue;
-      for (int c = 0; c < 4; ++c) sum[c] += w * src.at(x + dx, y + dy, c);
-    }
-  for (int c = 0; c < 4; ++c) out[c] = sum[c] / total;
+  const float area = std::max(1.0f, 3.14159265f * radius * radius);
+  const int n = int(std::ceil(radius)) + 2;
+  float sum[4] = {0, 0, 0, 0};
+  int covered = 0;
+  for (int d2 = 0; d2 <= 2 * n * n; ++d2) {
+    std::vector<std::pair<int, int>> ring;
+    for (int dy = -n; dy <= n; ++dy)
+      for (int dx = -n; dx <= n; ++dx)
+        if (dx * dx + dy * dy == d2) ring.emplace_back(dx, dy);
+    if (ring.empty()) continue;
+    const float w = std::min(1.0f, (area - float(covered)) / float(ring.size()));
+    for (auto [dx, dy] : ring)
+      if (inside(x + dx, y + dy, src))
+        for (int c = 0; c < 4; ++c) sum[c] += w * src.at(x + dx, y + dy, c);
+    if (w < 1.0f) break;
+    covered += int(ring.size());
+  }
+  for (int c = 0; c < 4; ++c) out[c] = sum[c] / area;
 }
 }  // namespace
 
@@ -55,19 +64,20 @@ ReferenceMpi reference_mpi(std::span<const render::HostView> views,
   const double f = setup.lens.focal_length_px();
   for (size_t v = 1; v < views.size(); ++v) {
     const render::HostView& view = views[v];
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x)
-        for (int k = 0; k < mpi.primary_plane[size_t(y) * w + x]; ++k) {
-          image::Image& plane = mpi.planes[size_t(k)];
-          if (plane.at(x, y, 3) > 0) continue;  // filled already
-          const float d = float(render::mpi_plane_D(s, k));
-          const int sx = int(std::floor(x + 0.5f - float(f) * view.offset_m.x * d));
-          const int sy = int(std::floor(y + 0.5f + float(f) * view.offset_m.y * d));
-          if (!inside(sx, sy, view.color)) continue;
-          const float z = view.depth.at(sx, sy, 0);
-          if (view.color.at(sx, sy, 3) > 0 && std::isfinite(z) && plane_of(z, s) == k)
-            set_rgba(plane, x, y, view.color, sx, sy);
-        }
+    for (int sy = 0; sy < h; ++sy)
+      for (int sx = 0; sx < w; ++sx) {
+        const float z = view.depth.at(sx, sy, 0);
+        if (!(view.color.at(sx, sy, 3) > 0) || !std::isfinite(z)) continue;
+        const int k = plane_of(z, s);
+        const float d = float(s.mpi_far_D + k * ((s.mpi_near_D - s.mpi_far_D) / float(s.mpi_planes - 1)));
+        // The primary sees the point at the secondary pixel minus the plane's disparity.
+        const int x = int(std::floor(sx + 0.5f + float(f) * view.offset_m.x * d));
+        const int y = int(std::floor(sy + 0.5f - float(f) * view.offset_m.y * d));
+        if (x < 0 || y < 0 || x >= w || y >= h) continue;
+        if (mpi.primary_plane[size_t(y) * w + x] <= k) continue;  // not occluded there
+        image::Image& plane = mpi.planes[size_t(k)];
+        if (plane.at(x, y, 3) == 0) set_rgba(plane, x, y, view.color, sx, sy);
+      }
   }
   return mpi;
 }

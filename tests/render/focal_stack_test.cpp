@@ -199,17 +199,20 @@ TEST(FocalStack, DdcMatchesTheCpuReference) {
   test::expect_no_validation_errors();
 }
 
-TEST(FocalStack, DiskTapsAreOrderedByDistanceAndCoverTheDisk) {
+TEST(FocalStack, DiskTapsAreOrderedByDistanceInWholeRings) {
   const auto taps = disk_taps(3.2);
   ASSERT_FALSE(taps.empty());
-  EXPECT_EQ(taps[0], glm::vec4(0, 0, 0, 0));
-  for (size_t i = 1; i < taps.size(); ++i) EXPECT_LE(taps[i - 1].z, taps[i].z);
-  EXPECT_LT(taps.back().z, 3.7f);
-  // Every pixel within radius + 0.5: 3.7^2 * pi ~ 43, counted exactly.
-  int expected = 0;
-  for (int y = -4; y <= 4; ++y)
-    for (int x = -4; x <= 4; ++x) expected += std::sqrt(float(x * x + y * y)) < 3.7f;
-  EXPECT_EQ(int(taps.size()), expected);
+  EXPECT_EQ(taps[0], glm::vec4(0, 0, 0, 1));  // the centre is a ring of its own
+  EXPECT_EQ(taps[1].w, 5.0f);                 // then the four at distance 1
+  for (size_t i = 1; i < taps.size(); ++i) {
+    EXPECT_LE(taps[i - 1].z, taps[i].z);
+    // Every ring ends where the distance changes.
+    EXPECT_EQ(taps[i - 1].w == float(i), taps[i - 1].z != taps[i].z) << i;
+  }
+  EXPECT_EQ(taps.back().w, float(taps.size()));
+  EXPECT_GT(float(taps.size()), disk_area_px(3.2f) + 8.0f) << "a margin of whole rings";
+  EXPECT_FLOAT_EQ(disk_area_px(0.1f), 1.0f);
+  EXPECT_FLOAT_EQ(disk_area_px(2.0f), 3.14159265f * 4.0f);
 }
 
 TEST(FocalStack, ApertureGridKeepsPointsInsideTheAperture) {
