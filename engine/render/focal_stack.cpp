@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include "engine/core/log.h"
 #include "engine/gpu/frame_graph.h"
@@ -10,6 +11,7 @@
 #include "shaders/accumulate_comp.h"
 #include "shaders/coc_filter_comp.h"
 #include "shaders/ddc_comp.h"
+#include "shaders/mpi_clear_tiles_comp.h"
 #include "shaders/mpi_dilate_comp.h"
 #include "shaders/mpi_occupancy_comp.h"
 #include "shaders/mpi_primary_comp.h"
@@ -38,6 +40,11 @@ struct DilateParams {
   glm::ivec2 size;
   int32_t columns, plane, radius;
   int32_t std430_padding;  // the ivec2 below is 8-byte aligned in GLSL
+  glm::ivec2 tiles;
+};
+struct ClearTilesParams {
+  glm::ivec2 size;
+  int32_t columns, plane;
   glm::ivec2 tiles;
 };
 struct TileReachParams {
@@ -83,18 +90,28 @@ struct AtlasShape {
   int columns, rows;
 };
 
+// The grid with the fewest unused cells that fits the device (ties: the squarest).
 core::Result<AtlasShape> atlas_shape(int images, int width, int height, uint32_t max_dim,
                                      const char* what) {
-  const int fit = int(max_dim) / width;
-  int columns = std::min({images, fit, int(std::ceil(std::sqrt(double(images))))});
-  if (columns < 1) columns = 1;
-  const int rows = (images + columns - 1) / columns;
-  if (width > int(max_dim) || int64_t(rows) * height > max_dim)
+  std::optional<AtlasShape> best;
+  for (int columns = 1; columns <= images; ++columns) {
+    const int rows = (images + columns - 1) / columns;
+    if (int64_t(columns) * width > max_dim || int64_t(rows) * height > max_dim) continue;
+    auto waste = [&](AtlasShape a) { return a.columns * a.rows - images; };
+    auto squareness = [&](AtlasShape a) {
+      return std::abs(std::log(double(a.columns) * width / (double(a.rows) * height)));
+    };
+    const AtlasShape candidate{columns, rows};
+    if (!best || waste(candidate) < waste(*best) ||
+        (waste(candidate) == waste(*best) && squareness(candidate) < squareness(*best)))
+      best = candidate;
+  }
+  if (!best)
     return make_error(std::string(what) + ": " + std::to_string(images) + " images of " +
                       std::to_string(width) + "x" + std::to_string(height) +
                       " px do not fit the device's largest image (" + std::to_string(max_dim) +
                       " px per side); use fewer images or a lower resolution");
-  return AtlasShape{columns, rows};
+  return *best;
 }
 
 std::vector<image::Image> split_atlas(const image::Image& atlas, int count, int columns, int width,
@@ -193,7 +210,10 @@ struct FocalStackRenderer::Frame {
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
   gpu::Buffer tile_args, tile_list;
   gpu::Buffer dilate_reach, filter_reach;  // per plane, in tiles (mpi_tile_reach.comp)
-  VkDescriptorSet dilate_reach_set{}, filter_reach_set{};
+  VkDescriptorSet dilate_reach_set{}, filter_reach_set{}, clear_tiles_set{};
+  // True when the tile lists hold the last filter pass's, which cover every MPI tile written
+  // since the atlases were last empty (false after a failure, or for new atlases).
+  bool lists_cover_written_tiles = false;
   int tap_count = 0;
   int result = 0;  // which mpi[] holds the MPI after dilation
   std::vector<Blur> blur_table;  // per plane, the focal images by ascending radius
@@ -231,6 +251,7 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
+  const gpu::DescriptorBinding clear_tiles[3] = {img, img, buf};
   struct Spec {
     gpu::ComputePipeline* pipeline;
     std::span<const uint32_t> spirv;
@@ -246,6 +267,7 @@ core::Status FocalStackRenderer::init() {
       {&ddc_, shaders::ddc_comp, ddc, sizeof(DdcParams)},
       {&accumulate_, shaders::accumulate_comp, accumulate, sizeof(AccumulateParams)},
       {&tile_reach_, shaders::mpi_tile_reach_comp, tile_reach, sizeof(TileReachParams)},
+      {&clear_tiles_, shaders::mpi_clear_tiles_comp, clear_tiles, sizeof(ClearTilesParams)},
   };
   for (const Spec& s : specs) {
     auto p = gpu::ComputePipeline::create(ctx_, s.spirv, s.bindings, s.push_bytes, 64);
@@ -267,7 +289,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   if (!same_shape) {
     frame_.reset();
     for (auto* p : {&primary_, &warp_, &dilate_, &occupancy_, &filter_, &ddc_, &accumulate_,
-                    &tile_reach_})
+                    &tile_reach_, &clear_tiles_})
       p->descriptors().reset();
     VkPhysicalDeviceProperties props;
     vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
@@ -336,6 +358,14 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     f->tile_list = std::move(tile_list.value());
     f->dilate_reach = std::move(dilate_reach.value());
     f->filter_reach = std::move(filter_reach.value());
+    auto clear_set = clear_tiles_.descriptors().allocate();
+    if (!clear_set) return clear_set.error();
+    f->clear_tiles_set = clear_set.value();
+    gpu::DescriptorWriter()
+        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[0].view(), VK_IMAGE_LAYOUT_GENERAL)
+        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[1].view(), VK_IMAGE_LAYOUT_GENERAL)
+        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_list.handle())
+        .update(ctx_, f->clear_tiles_set);
     for (auto [set, reach] : {std::pair{&f->dilate_reach_set, &f->dilate_reach},
                               std::pair{&f->filter_reach_set, &f->filter_reach}}) {
       auto allocated = tile_reach_.descriptors().allocate();
@@ -501,21 +531,41 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
                                     primary.color->aspect(), VK_IMAGE_LAYOUT_GENERAL);
   const auto depth = g.import_image("view_depth", primary.depth->handle(),
                                     primary.depth->aspect(), VK_IMAGE_LAYOUT_GENERAL);
-  const auto mpi = g.import_image("mpi", f.mpi[0].handle(), f.mpi[0].aspect());
-  const auto scratch = g.import_image("mpi_scratch", f.mpi[1].handle(), f.mpi[1].aspect());
+  // Both atlases start empty (dilation leaves the tiles content cannot reach alone): new ones
+  // are cleared whole, afterwards only the tiles the last frame's passes wrote.
+  const bool by_tiles = f.lists_cover_written_tiles;
+  f.lists_cover_written_tiles = false;
+  const VkImageLayout kept = by_tiles ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_UNDEFINED;
+  const auto mpi = g.import_image("mpi", f.mpi[0].handle(), f.mpi[0].aspect(), kept);
+  const auto scratch = g.import_image("mpi_scratch", f.mpi[1].handle(), f.mpi[1].aspect(), kept);
   const auto focal = g.import_image("focal", f.focal.handle(), f.focal.aspect());
   const auto plane = g.import_image("primary_plane", f.primary_plane.handle(),
                                     f.primary_plane.aspect());
-  // Dilation leaves tiles that content cannot reach alone, so both atlases start empty.
-  g.add_pass("clear",
-             {{mpi, Usage::transfer_dst},
-              {scratch, Usage::transfer_dst},
-              {focal, Usage::transfer_dst}},
-             [&](VkCommandBuffer cmd) {
-               clear_image(cmd, f.mpi[0]);
-               clear_image(cmd, f.mpi[1]);
-               clear_image(cmd, f.focal);
-             });
+  g.add_pass("clear_focal", {{focal, Usage::transfer_dst}},
+             [&](VkCommandBuffer cmd) { clear_image(cmd, f.focal); });
+  if (by_tiles) {
+    const auto args = g.import_buffer("tile_args", f.tile_args.handle());
+    const auto list = g.import_buffer("tile_list", f.tile_list.handle());
+    g.add_pass("clear_tiles",
+               {{args, Usage::indirect_read},
+                {list, Usage::compute_read},
+                {mpi, Usage::compute_write},
+                {scratch, Usage::compute_write}},
+               [&](VkCommandBuffer cmd) {
+                 for (int p = 0; p < f.planes(); ++p) {
+                   const ClearTilesParams c{f.size, f.mpi_shape.columns, p, f.tiles};
+                   clear_tiles_.dispatch_indirect(cmd, f.clear_tiles_set, &c, sizeof c,
+                                                  f.tile_args.handle(),
+                                                  VkDeviceSize(p) * 4 * sizeof(uint32_t));
+                 }
+               });
+  } else {
+    g.add_pass("clear_mpi", {{mpi, Usage::transfer_dst}, {scratch, Usage::transfer_dst}},
+               [&](VkCommandBuffer cmd) {
+                 clear_image(cmd, f.mpi[0]);
+                 clear_image(cmd, f.mpi[1]);
+               });
+  }
   const MpiParams params = f.mpi_params();
   const VkDescriptorSet set = view_set(primary_, primary, f);
   g.add_pass("mpi_primary",
@@ -674,6 +724,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   auto ms = run_timed(ctx_, k, timestamps_);
   if (!ms) return ms.error();
   t.filter_ms += ms.value();
+  f.lists_cover_written_tiles = true;
   return core::ok_status();
 }
 

@@ -143,8 +143,8 @@ class FocalStackRenderer {
 
   gpu::Context& ctx_;
   Renderer& renderer_;
-  gpu::ComputePipeline primary_, warp_, dilate_, occupancy_, tile_reach_, filter_, ddc_,
-      accumulate_;
+  gpu::ComputePipeline primary_, warp_, dilate_, occupancy_, tile_reach_, clear_tiles_, filter_,
+      ddc_, accumulate_;
   gpu::TimestampQueries timestamps_;
   std::unique_ptr<Frame> frame_;
   gpu::Image2D host_color_[8], host_depth_[8];  // render_views / render_ddc inputs

@@ -139,6 +139,24 @@ TEST(FocalStack, MpiGenerationMatchesTheCpuReference) {
   test::expect_no_validation_errors();
 }
 
+TEST(FocalStack, ConsecutiveStacksStartFromAnEmptyMpi) {
+  // The second stack reuses the atlases, emptied only where the first wrote: nothing of the
+  // first may remain.
+  FocalStackSetup setup = small_setup();
+  setup.keep_mpi = true;
+  ASSERT_TRUE(focal_renderer().render_views(five_views(setup), setup));
+  const std::vector<Layer> front_only = {two_layer_scene()[1]};
+  const std::vector<HostView> views = {cast_view(front_only, glm::vec2(0), setup)};
+  auto second = focal_renderer().render_views(views, setup);
+  ASSERT_TRUE(second) << second.error().message;
+  test::ReferenceMpi cpu = test::reference_mpi(views, setup);
+  test::reference_dilate(cpu, setup);
+  for (size_t k = 0; k < cpu.planes.size(); ++k)
+    EXPECT_LT(max_difference(second.value().mpi[k], cpu.planes[k]), 1e-6) << "plane " << k;
+  EXPECT_EQ(nonempty(second.value().mpi[0]), size_t(0)) << "the first stack's background is gone";
+  test::expect_no_validation_errors();
+}
+
 TEST(FocalStack, EdgeDilationMatchesTheCpuReference) {
   FocalStackSetup setup = small_setup();
   setup.keep_mpi = true;

@@ -1,0 +1,28 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Empties one plane's listed tiles in both MPI atlases. The last filter pass's tile lists cover
+// every tile any pass of that frame wrote, so the next frame starts from empty atlases without
+// clearing all of them.
+#include "mpi_common.glsl"
+
+layout(local_size_x = 16, local_size_y = 16) in;
+layout(set = 0, binding = 0, rgba32f) uniform writeonly image2D mpi_a;
+layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D mpi_b;
+layout(std430, set = 0, binding = 2) readonly buffer TileLists { uint tile_list[]; };
+layout(push_constant) uniform Params {
+  ivec2 size;
+  int columns;
+  int plane;
+  ivec2 tiles;
+} pc;
+
+void main() {
+  int per_plane = pc.tiles.x * pc.tiles.y;
+  int tile_index = int(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]);
+  ivec2 p = ivec2(tile_index % pc.tiles.x, tile_index / pc.tiles.x) * 16 +
+            ivec2(gl_LocalInvocationID.xy);
+  if (!inside(p, pc.size)) return;
+  ivec2 a = atlas_origin(pc.plane, pc.columns, pc.size) + p;
+  imageStore(mpi_a, a, vec4(0.0));
+  imageStore(mpi_b, a, vec4(0.0));
+}
