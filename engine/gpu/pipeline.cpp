@@ -177,25 +177,26 @@ void ComputePipeline::release() {
   device_ = VK_NULL_HANDLE;
 }
 
-void ComputePipeline::dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push_constants,
-                               uint32_t push_bytes, uint32_t width, uint32_t height,
-                               uint32_t local_x, uint32_t local_y) const {
+void ComputePipeline::bind(VkCommandBuffer cmd, VkDescriptorSet set, const void* push_constants,
+                           uint32_t push_bytes) const {
   MRFS_ASSERT(push_bytes == push_constant_bytes_, "push constant size does not match");
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set, 0, nullptr);
   if (push_bytes)
     vkCmdPushConstants(cmd, layout_, VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push_constants);
+}
+
+void ComputePipeline::dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push_constants,
+                               uint32_t push_bytes, uint32_t width, uint32_t height,
+                               uint32_t local_x, uint32_t local_y) const {
+  bind(cmd, set, push_constants, push_bytes);
   vkCmdDispatch(cmd, (width + local_x - 1) / local_x, (height + local_y - 1) / local_y, 1);
 }
 
 void ComputePipeline::dispatch_indirect(VkCommandBuffer cmd, VkDescriptorSet set,
                                         const void* push_constants, uint32_t push_bytes,
                                         VkBuffer args, VkDeviceSize offset) const {
-  MRFS_ASSERT(push_bytes == push_constant_bytes_, "push constant size does not match");
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
-  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set, 0, nullptr);
-  if (push_bytes)
-    vkCmdPushConstants(cmd, layout_, VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push_constants);
+  bind(cmd, set, push_constants, push_bytes);
   vkCmdDispatchIndirect(cmd, args, offset);
 }
 
@@ -255,6 +256,20 @@ core::Result<double> TimestampQueries::elapsed_ms(uint32_t from, uint32_t to) co
       return s.error();
   }
   return double(values[1] - values[0]) * period_ns_ * 1e-6;
+}
+
+core::Result<double> run_graph_timed(Context& ctx, FrameGraph& graph,
+                                     TimestampQueries& timestamps) {
+  if (auto s = graph.compile(); !s) return s.error();
+  if (auto s = ctx.submit_and_wait([&](VkCommandBuffer cmd) {
+        timestamps.reset(cmd);
+        timestamps.write(cmd, 0, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
+        graph.execute(cmd);
+        timestamps.write(cmd, 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
+      });
+      !s)
+    return s.error();
+  return timestamps.elapsed_ms(0, 1);
 }
 
 }  // namespace mrfs::gpu

@@ -9,6 +9,7 @@
 
 #include "engine/core/result.h"
 #include "engine/gpu/context.h"
+#include "engine/gpu/frame_graph.h"
 
 namespace mrfs::gpu {
 
@@ -86,6 +87,8 @@ class ComputePipeline {
                          uint32_t push_bytes, VkBuffer args, VkDeviceSize offset) const;
 
  private:
+  void bind(VkCommandBuffer cmd, VkDescriptorSet set, const void* push_constants,
+            uint32_t push_bytes) const;
   void release();
   VkDevice device_ = VK_NULL_HANDLE;
   DescriptorAllocator descriptors_;
@@ -115,5 +118,9 @@ class TimestampQueries {
   uint32_t count_ = 0;
   double period_ns_ = 1.0;
 };
+
+// Compiles the graph, records it between two timestamps (queries 0 and 1 of `timestamps`),
+// submits it, waits, and returns the GPU milliseconds it took.
+core::Result<double> run_graph_timed(Context& ctx, FrameGraph& graph, TimestampQueries& timestamps);
 
 }  // namespace mrfs::gpu

@@ -128,15 +128,15 @@ std::vector<image::Image> split_atlas(const image::Image& atlas, int count, int 
   return out;
 }
 
+const char* eye_name(scene::Eye eye) { return eye == scene::Eye::left ? "left" : "right"; }
+}  // namespace
+
 bool has_visible_content(scene::Scene& scene) {
   bool found = false;
   scene.registry.view<scene::Mesh, scene::VirtualContent>().each(
       [&](core::Entity, scene::Mesh&, scene::VirtualContent& c) { found = found || c.visible; });
   return found;
 }
-
-const char* eye_name(scene::Eye eye) { return eye == scene::Eye::left ? "left" : "right"; }
-}  // namespace
 
 double mpi_plane_D(const scene::FocalStackSettings& s, int plane) {
   return s.mpi_far_D + plane * double(s.mpi_near_D - s.mpi_far_D) / (s.mpi_planes - 1);
@@ -503,19 +503,9 @@ VkDescriptorSet FocalStackRenderer::view_set(gpu::ComputePipeline& pipeline, Vie
 }
 
 namespace {
-// Runs a compiled graph with timestamps around all of it; returns the GPU milliseconds.
-core::Result<double> run_timed(gpu::Context& ctx, gpu::FrameGraph& graph,
-                               gpu::TimestampQueries& ts) {
-  if (auto s = graph.compile(); !s) return s.error();
-  if (auto s = ctx.submit_and_wait([&](VkCommandBuffer cmd) {
-        ts.reset(cmd);
-        ts.write(cmd, 0, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
-        graph.execute(cmd);
-        ts.write(cmd, 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
-      });
-      !s)
-    return s.error();
-  return ts.elapsed_ms(0, 1);
+// An image that passes have left in VK_IMAGE_LAYOUT_GENERAL.
+gpu::ResourceId import_general(gpu::FrameGraph& g, const char* name, const gpu::Image2D& image) {
+  return g.import_image(name, image.handle(), image.aspect(), VK_IMAGE_LAYOUT_GENERAL);
 }
 
 void clear_image(VkCommandBuffer cmd, const gpu::Image2D& image) {
@@ -527,10 +517,8 @@ void clear_image(VkCommandBuffer cmd, const gpu::Image2D& image) {
 
 core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalStackTimings& t) {
   gpu::FrameGraph g;
-  const auto color = g.import_image("view_color", primary.color->handle(),
-                                    primary.color->aspect(), VK_IMAGE_LAYOUT_GENERAL);
-  const auto depth = g.import_image("view_depth", primary.depth->handle(),
-                                    primary.depth->aspect(), VK_IMAGE_LAYOUT_GENERAL);
+  const auto color = import_general(g, "view_color", *primary.color);
+  const auto depth = import_general(g, "view_depth", *primary.depth);
   // Both atlases start empty (dilation leaves the tiles content cannot reach alone): new ones
   // are cleared whole, afterwards only the tiles the last frame's passes wrote.
   const bool by_tiles = f.lists_cover_written_tiles;
@@ -578,7 +566,7 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
                                  uint32_t(f.size.y), 8, 8);
              });
   for (auto r : {mpi, scratch, plane, focal}) g.mark_output(r, Usage::compute_read_write);
-  auto ms = run_timed(ctx_, g, timestamps_);
+  auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
   t.mpi_ms += ms.value();
   return core::ok_status();
@@ -587,14 +575,11 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
 core::Status FocalStackRenderer::warp_into_mpi(Frame& f, ViewImages secondary,
                                                glm::vec2 offset_m, FocalStackTimings& t) {
   gpu::FrameGraph g;
-  const auto color = g.import_image("view_color", secondary.color->handle(),
-                                    secondary.color->aspect(), VK_IMAGE_LAYOUT_GENERAL);
-  const auto depth = g.import_image("view_depth", secondary.depth->handle(),
-                                    secondary.depth->aspect(), VK_IMAGE_LAYOUT_GENERAL);
+  const auto color = import_general(g, "view_color", *secondary.color);
+  const auto depth = import_general(g, "view_depth", *secondary.depth);
   const auto mpi =
-      g.import_image("mpi", f.mpi[0].handle(), f.mpi[0].aspect(), VK_IMAGE_LAYOUT_GENERAL);
-  const auto plane = g.import_image("primary_plane", f.primary_plane.handle(),
-                                    f.primary_plane.aspect(), VK_IMAGE_LAYOUT_GENERAL);
+      import_general(g, "mpi", f.mpi[0]);
+  const auto plane = import_general(g, "primary_plane", f.primary_plane);
   // A point at D diopters seen by the primary at p is at p + (-f u, f v) * D in a view
   // displaced by (u, v) (image y points down).
   const float focal_px = float(f.setup.lens.focal_length_px());
@@ -610,7 +595,7 @@ core::Status FocalStackRenderer::warp_into_mpi(Frame& f, ViewImages secondary,
                               uint32_t(f.size.y), 8, 8);
              });
   g.mark_output(mpi, Usage::compute_read_write);
-  auto ms = run_timed(ctx_, g, timestamps_);
+  auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
   t.mpi_ms += ms.value();
   return core::ok_status();
@@ -654,8 +639,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
     for (int i = 0; i < 2; ++i)
       mpi[i] = g.import_image(i == 0 ? "mpi_a" : "mpi_b", f.mpi[i].handle(), f.mpi[i].aspect(),
                               i == 0 ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_UNDEFINED);
-    const auto plane = g.import_image("primary_plane", f.primary_plane.handle(),
-                                      f.primary_plane.aspect(), VK_IMAGE_LAYOUT_GENERAL);
+    const auto plane = import_general(g, "primary_plane", f.primary_plane);
     const auto occupancy = g.import_buffer("occupancy", f.occupancy.handle());
     const auto args = g.import_buffer("tile_args", f.tile_args.handle());
     const auto list = g.import_buffer("tile_list", f.tile_list.handle());
@@ -680,16 +664,15 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                  });
     }
     g.mark_output(mpi[f.result], Usage::compute_read);
-    auto ms = run_timed(ctx_, g, timestamps_);
+    auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
     if (!ms) return ms.error();
     t.dilate_ms += ms.value();
   }
 
   gpu::FrameGraph k;
-  const auto source = k.import_image("mpi", f.mpi[f.result].handle(), f.mpi[f.result].aspect(),
-                                     VK_IMAGE_LAYOUT_GENERAL);
+  const auto source = import_general(k, "mpi", f.mpi[f.result]);
   const auto focal =
-      k.import_image("focal", f.focal.handle(), f.focal.aspect(), VK_IMAGE_LAYOUT_GENERAL);
+      import_general(k, "focal", f.focal);
   const auto occupancy = k.import_buffer("occupancy", f.occupancy.handle());
   const auto args = k.import_buffer("tile_args", f.tile_args.handle());
   const auto list = k.import_buffer("tile_list", f.tile_list.handle());
@@ -721,7 +704,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                                            VkDeviceSize(d.plane) * 4 * sizeof(uint32_t));
                });
   k.mark_output(focal, Usage::compute_read_write);
-  auto ms = run_timed(ctx_, k, timestamps_);
+  auto ms = gpu::run_graph_timed(ctx_, k, timestamps_);
   if (!ms) return ms.error();
   t.filter_ms += ms.value();
   f.lists_cover_written_tiles = true;
@@ -731,10 +714,8 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
 core::Status FocalStackRenderer::ddc(Frame& f, ViewImages view, FocalStackTimings& t) {
   const auto& s = f.setup.settings;
   gpu::FrameGraph g;
-  const auto color = g.import_image("view_color", view.color->handle(), view.color->aspect(),
-                                    VK_IMAGE_LAYOUT_GENERAL);
-  const auto depth = g.import_image("view_depth", view.depth->handle(), view.depth->aspect(),
-                                    VK_IMAGE_LAYOUT_GENERAL);
+  const auto color = import_general(g, "view_color", *view.color);
+  const auto depth = import_general(g, "view_depth", *view.depth);
   const auto focal = g.import_image("focal", f.focal.handle(), f.focal.aspect());
   const VkDescriptorSet set = view_set(ddc_, view, f);
   const float coc_px_per_D =
@@ -753,7 +734,7 @@ core::Status FocalStackRenderer::ddc(Frame& f, ViewImages view, FocalStackTiming
                                8);
                });
   g.mark_output(focal, Usage::compute_read_write);
-  auto ms = run_timed(ctx_, g, timestamps_);
+  auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
   t.filter_ms += ms.value();
   return core::ok_status();
@@ -942,7 +923,7 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_accum(scene::Scene& 
     g.add_pass("clear", {{focal, Usage::transfer_dst}},
                [&](VkCommandBuffer cmd) { clear_image(cmd, f.focal); });
     g.mark_output(focal, Usage::compute_read_write);
-    auto ms = run_timed(ctx_, g, timestamps_);
+    auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
     if (!ms) return ms.error();
   }
   const std::vector<glm::vec2> grid = aperture_grid(f.setup.lens.aperture_m,
@@ -961,17 +942,16 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_accum(scene::Scene& 
       const AccumulateParams params{f.size, f.focal_shape.columns, i, 1.0f / float(grid.size())};
       const VkDescriptorSet set = view_set(accumulate_, view, f);
       gpu::FrameGraph g;
-      const auto color = g.import_image("view_color", view.color->handle(), view.color->aspect(),
-                                        VK_IMAGE_LAYOUT_GENERAL);
+      const auto color = import_general(g, "view_color", *view.color);
       const auto focal =
-          g.import_image("focal", f.focal.handle(), f.focal.aspect(), VK_IMAGE_LAYOUT_GENERAL);
+          import_general(g, "focal", f.focal);
       g.add_pass("accumulate", {{color, Usage::compute_read}, {focal, Usage::compute_read_write}},
                  [&](VkCommandBuffer cmd) {
                    accumulate_.dispatch(cmd, set, &params, sizeof params, uint32_t(f.size.x),
                                         uint32_t(f.size.y), 8, 8);
                  });
       g.mark_output(focal, Usage::compute_read_write);
-      auto ms = run_timed(ctx_, g, timestamps_);
+      auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
       if (!ms) return ms.error();
       t.views_ms += ms.value();
       if (t.views % 500 == 0)

@@ -71,6 +71,9 @@ struct FocalStackSetup {
 // - settings in range (planes >= 2, near > far >= 0, odd dilation size, grid >= 1).
 core::Status validate(const FocalStackSetup& setup);
 
+// Whether the scene has any visible VirtualContent with a Mesh (else there is nothing to render).
+bool has_visible_content(scene::Scene& scene);
+
 // Diopters of MPI plane i (0 = far) and the CoC radius in pixels of a plane for a focal image.
 double mpi_plane_D(const scene::FocalStackSettings& s, int plane);
 double coc_radius_px(const optics::LensModel& lens, double focus_D, double object_D);

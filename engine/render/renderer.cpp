@@ -117,7 +117,7 @@ core::Status Renderer::init() {
       gpu::ComputePipeline::create(ctx_, shaders::composite_comp, composite_bindings, 0, 64);
   if (!composite) return composite.error();
   composite_ = std::move(composite.value());
-  auto timestamps = gpu::TimestampQueries::create(ctx_, 4);
+  auto timestamps = gpu::TimestampQueries::create(ctx_, 2);
   if (!timestamps) return timestamps.error();
   timestamps_ = std::move(timestamps.value());
 
@@ -463,21 +463,10 @@ core::Result<RasterTargets> Renderer::rasterize(scene::Scene& scene, scene::Asse
                  {{color, gpu::Usage::color_attachment},
                   {linear, gpu::Usage::color_attachment},
                   {depth, gpu::Usage::depth_attachment}},
-                 [&](VkCommandBuffer cmd) {
-                   timestamps_.write(cmd, 0, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
-                   record_raster(cmd, t, camera, draws.value());
-                   timestamps_.write(cmd, 1, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
-                 });
+                 [&](VkCommandBuffer cmd) { record_raster(cmd, t, camera, draws.value()); });
   graph.mark_output(color, gpu::Usage::compute_read);
   graph.mark_output(linear, gpu::Usage::compute_read);
-  if (auto s = graph.compile(); !s) return s.error();
-  if (auto s = ctx_.submit_and_wait([&](VkCommandBuffer cmd) {
-        timestamps_.reset(cmd);
-        graph.execute(cmd);
-      });
-      !s)
-    return s.error();
-  auto ms = timestamps_.elapsed_ms(0, 1);
+  auto ms = gpu::run_graph_timed(ctx_, graph, timestamps_);
   if (!ms) return ms.error();
   return RasterTargets{&t.color, &t.linear_depth, ms.value()};
 }
@@ -507,20 +496,11 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
                     {bg, gpu::Usage::compute_read},
                     {composite, gpu::Usage::compute_write}},
                    [&](VkCommandBuffer cmd) {
-                     timestamps_.write(cmd, 2, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
                      composite_.dispatch(cmd, t.composite_set, nullptr, 0, t.composite.width(),
                                          t.composite.height(), 8, 8);
-                     timestamps_.write(cmd, 3, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT);
                    });
     graph.mark_output(composite, gpu::Usage::transfer_src);
-    if (auto s = graph.compile(); !s) return s.error();
-    if (auto s = ctx_.submit_and_wait([&](VkCommandBuffer cmd) {
-          timestamps_.reset(cmd);
-          graph.execute(cmd);
-        });
-        !s)
-      return s.error();
-    auto ms = timestamps_.elapsed_ms(2, 3);
+    auto ms = gpu::run_graph_timed(ctx_, graph, timestamps_);
     if (!ms) return ms.error();
     out.composite_gpu_ms = ms.value();
     auto k = gpu::download(ctx_, t.composite, graph.final_layout(composite));

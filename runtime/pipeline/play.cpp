@@ -1,6 +1,8 @@
 #include "runtime/pipeline/play.h"
 
+#include <algorithm>
 #include <functional>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -8,6 +10,7 @@
 #include "engine/core/log.h"
 #include "engine/image/exr_io.h"
 #include "engine/image/png_io.h"
+#include "engine/render/focal_stack.h"
 #include "engine/render/renderer.h"
 #include "engine/scene/scene_file.h"
 #include "runtime/rig/capture_folder.h"
@@ -87,6 +90,28 @@ core::Result<std::vector<fs::path>> write_eye_files(const fs::path& dir, const s
   }
   return files;
 }
+// The rendered focal stack over the capture frames focused at the same distances, as one sheet
+// of thumbnails (a quarter of the size each, near focus first, row by row), sRGB.
+image::Image stack_sheet(const image::FocalStack& stack, const std::vector<image::Image>& frames) {
+  const int w = std::max(1, stack.images[0].width / 4), h = std::max(1, stack.images[0].height / 4);
+  const int columns = 4, rows = (int(stack.size()) + columns - 1) / columns;
+  image::Image sheet(columns * w, rows * h, 3);
+  for (size_t i = 0; i < stack.size(); ++i) {
+    const image::Image& c = stack.images[i];
+    image::Image mr(c.width, c.height, 3);
+    const image::Image bg = image::resize_cover(frames[i], c.width, c.height);
+    for (int y = 0; y < c.height; ++y)
+      for (int x = 0; x < c.width; ++x)
+        for (int k = 0; k < 3; ++k)
+          mr.at(x, y, k) = c.at(x, y, k) + (1 - c.at(x, y, 3)) * bg.at(x, y, k);
+    const image::Image small = image::resize_bilinear(mr, w, h);
+    const int x0 = int(i % columns) * w, y0 = int(i / columns) * h;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        for (int k = 0; k < 3; ++k) sheet.at(x0 + x, y0 + y, k) = small.at(x, y, k);
+  }
+  return sheet;
+}
 }  // namespace
 
 core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
@@ -96,6 +121,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
 
   image::Image background;
   std::string background_note = "none";
+  std::optional<rig::Capture> capture_used;
   core::Entity bg_entity = core::null_entity;
   sc.registry.view<scene::CaptureBackground>().each([&](core::Entity e, scene::CaptureBackground&) {
     if (bg_entity.is_null()) bg_entity = e;
@@ -113,6 +139,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                         std::to_string(capture.value().frames.size()) + " frames)");
     auto img = rig::read_capture_frame(capture.value(), size_t(frame));
     if (!img) return img.error();
+    capture_used = capture.value();
     background = std::move(img.value());
     background_note = capture.value().folder.string() + " frame " + std::to_string(frame) + " (" +
                       std::to_string(capture.value().frames[size_t(frame)].focus_D) + " D)";
@@ -120,6 +147,19 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
 
   auto renderer = render::Renderer::create(ctx);
   if (!renderer) return renderer.error();
+  auto focal_renderer = render::FocalStackRenderer::create(ctx, *renderer.value());
+  if (!focal_renderer) return focal_renderer.error();
+  // The rendered focal stack J_r matches the capture's focal stack: one image per capture
+  // frame, at its focus distance.
+  std::vector<double> stack_focus;
+  std::vector<image::Image> stack_frames;
+  if (capture_used && render::has_visible_content(sc))
+    for (size_t i = 0; i < capture_used->frames.size(); ++i) {
+      auto img = rig::read_capture_frame(*capture_used, i);
+      if (!img) return img.error();
+      stack_focus.push_back(capture_used->frames[i].focus_D);
+      stack_frames.push_back(std::move(img.value()));
+    }
   scene::AssetCache assets;
   PlayResult result;
   nlohmann::ordered_json summary = {{"scene", options.scene.string()},
@@ -147,6 +187,26 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     auto written = write_eye_files(options.out, base, v, attributes);
     if (!written) return written.error();
     out.files = std::move(written.value());
+    if (!stack_focus.empty()) {
+      auto stack = focal_renderer.value()->render(sc, assets, eye, stack_focus, options.width_px,
+                                                  options.height_px);
+      if (!stack)
+        return make_error(options.scene.string() + ": focal stack: " + stack.error().message);
+      const fs::path exr = options.out / (base + "_stack.exr");
+      const fs::path png = options.out / (base + "_stack.png");
+      if (auto st = image::write_exr_stack(exr, stack.value().stack, attributes); !st)
+        return st.error();
+      if (auto st = image::write_png(png, stack_sheet(stack.value().stack, stack_frames),
+                                     image::PngEncoding::srgb);
+          !st)
+        return st.error();
+      out.files.push_back(exr);
+      out.files.push_back(png);
+      out.stack_gpu_ms = stack.value().gpu.views_ms + stack.value().gpu.stack_ms();
+      core::log_info(std::string("play: ") + base + " eye focal stack of " +
+                     std::to_string(stack_focus.size()) + " images, " +
+                     std::to_string(out.stack_gpu_ms) + " ms GPU");
+    }
     core::log_info(std::string("play: ") + base + " eye rendered " + std::to_string(out.width_px) +
                    "x" + std::to_string(out.height_px) + ", raster " +
                    std::to_string(v.raster_gpu_ms) + " ms GPU");
@@ -157,6 +217,8 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                                {"height_px", out.height_px},
                                {"raster_gpu_ms", v.raster_gpu_ms},
                                {"composite_gpu_ms", v.composite_gpu_ms},
+                               {"focal_stack_gpu_ms", out.stack_gpu_ms},
+                               {"focal_stack_focus_D", stack_focus},
                                {"files", files}});
     result.eyes.push_back(std::move(out));
   }

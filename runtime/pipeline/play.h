@@ -1,5 +1,6 @@
 // `mrfs play`: one frame of the MR pipeline as far as it exists today: per eye, the
-// all-in-focus render of the scene's virtual content over a frame of its recorded capture.
+// all-in-focus render of the scene's virtual content over a frame of its recorded capture, and
+// the rendered focal stack at the focus distances of the capture's frames.
 #pragma once
 
 #include <filesystem>
@@ -26,6 +27,7 @@ struct EyeOutput {
   double raster_gpu_ms = 0;
   double composite_gpu_ms = 0;
   int width_px = 0, height_px = 0;
+  double stack_gpu_ms = 0;  // the rendered focal stack: views + MPI + filter
 };
 
 struct PlayResult {

@@ -19,10 +19,10 @@ std::string mrfs(const std::string& args) {
   return test::binary_path().string() + " " + args;
 }
 
-TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
-  const auto dir = test::temp_dir();
+// Imports the shared keyboard sweep into <dir>/captures/keyboard, where the content scenes
+// (copied into <dir>) look for it.
+void import_keyboard_capture(const fs::path& dir) {
   std::string out;
-  // The demo scene, pointed at a capture imported here (its own lives in content/captures).
   ASSERT_EQ(
       test::run_command(
           mrfs("capture import " + (test::shared_data_dir() / "focalstack-keyboard").string() +
@@ -30,6 +30,14 @@ TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
           out),
       0)
       << out;
+}
+
+TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
+  const auto dir = test::temp_dir();
+  std::string out;
+  // The demo scene, pointed at a capture imported here (its own lives in content/captures).
+  import_keyboard_capture(dir);
+  if (HasFatalFailure()) return;
   fs::create_directories(dir / "demo");
   fs::copy(test::source_dir() / "content/demo", dir / "demo", fs::copy_options::recursive);
   ASSERT_EQ(test::run_command(
@@ -52,6 +60,18 @@ TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
     auto png = image::read_png(dir / "out" / (std::string(eye) + ".png"), image::PngEncoding::raw);
     ASSERT_TRUE(png);
     EXPECT_GT(png.value().at(2, 2, 0) + png.value().at(2, 2, 1) + png.value().at(2, 2, 2), 0.05f);
+    // The rendered focal stack: one image per capture frame, at its focus distance.
+    auto stack = image::read_exr_stack(dir / "out" / (std::string(eye) + "_stack.exr"));
+    ASSERT_TRUE(stack) << stack.error().message;
+    ASSERT_EQ(stack.value().size(), 15u);
+    EXPECT_NEAR(stack.value().focus_D.front(), 4.0, 1e-6);
+    EXPECT_NEAR(stack.value().focus_D.back(), 0.5, 1e-6);
+    EXPECT_EQ(stack.value().images[0].width, 128);
+    EXPECT_EQ(stack.value().images[0].channels, 4);
+    auto sheet =
+        image::read_png(dir / "out" / (std::string(eye) + "_stack.png"), image::PngEncoding::raw);
+    ASSERT_TRUE(sheet) << sheet.error().message;
+    EXPECT_EQ(sheet.value().width, 4 * 32);
   }
   EXPECT_TRUE(fs::exists(dir / "out/play.json"));
 }
@@ -111,13 +131,8 @@ TEST(Cli, PlayWithoutABackgroundAndBenchRaster) {
 TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
   const auto dir = test::temp_dir();
   std::string out;
-  ASSERT_EQ(
-      test::run_command(
-          mrfs("capture import " + (test::shared_data_dir() / "focalstack-keyboard").string() +
-               " --focus-range 4:0.5 --out " + (dir / "captures/keyboard").string()),
-          out),
-      0)
-      << out;
+  import_keyboard_capture(dir);
+  if (HasFatalFailure()) return;
   for (const char* folder : {"demo", "eval"}) {
     fs::create_directories(dir / folder);
     fs::copy(test::source_dir() / "content" / folder, dir / folder, fs::copy_options::recursive);
