@@ -2,8 +2,8 @@
 #extension GL_GOOGLE_include_directive : require
 // CoC filtering of one MPI plane into one or more focal images, composited "over" what the
 // planes behind it left there. The blurs of a dispatch are sorted by radius and the taps by
-// distance, so each blur's whole rings extend the running sum of the previous one and only its
-// last, partial ring is gathered on its own. The sorted method passes all focal images of a
+// distance, so each blur's whole rings extend the running sum of the previous one: every tap
+// of the widest disk is loaded once. The sorted method passes all focal images of a
 // plane at once; the naive one dispatches each blur separately.
 #include "mpi_common.glsl"
 
@@ -47,14 +47,21 @@ void main() {
             ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
   plane_origin = atlas_origin(pc.plane, pc.mpi_columns, pc.size);
-  vec4 running = vec4(0.0);
-  int next = 0;
+  // running: the sum of taps [0, next). A blur's partial ring is summed once and then becomes
+  // part of the running sum, since every wider blur holds it whole (or straddles the same ring).
+  vec4 running = vec4(0.0), whole = vec4(0.0), ring = vec4(0.0);
+  int next = 0, ring_start = -1;
   for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b) {
     Blur blur = blurs[b];
-    for (; next < blur.full_end; ++next) running += tap(p + ivec2(taps[next].xy));
-    vec4 ring = vec4(0.0);
-    for (int i = next; i < blur.ring_end; ++i) ring += tap(p + ivec2(taps[i].xy));
-    vec4 layer = (running + blur.ring_weight * ring) * blur.inv_area;
+    if (blur.full_end != ring_start) {
+      for (; next < blur.full_end; ++next) running += tap(p + ivec2(taps[next].xy));
+      whole = running;
+      ring = vec4(0.0);
+      for (; next < blur.ring_end; ++next) ring += tap(p + ivec2(taps[next].xy));
+      running = whole + ring;
+      ring_start = blur.full_end;
+    }
+    vec4 layer = (whole + blur.ring_weight * ring) * blur.inv_area;
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
     ivec2 q = atlas_origin(blur.focal_image, pc.focal_columns, pc.size) + p;
     imageStore(focal, q, layer + (1.0 - layer.a) * imageLoad(focal, q));
