@@ -278,9 +278,23 @@ core::Result<const Renderer::GpuTexture*> Renderer::upload_texture(const scene::
   return &(textures_[&t] = std::move(g));
 }
 
+core::Status Renderer::use_asset_cache(const scene::AssetCache& assets) {
+  if (assets.id() == asset_cache_id_) return core::ok_status();
+  // Every submit has been waited for, so nothing in flight uses these.
+  asset_cache_id_ = assets.id();
+  primitives_.clear();
+  textures_.clear();
+  texture_descriptors_.reset();
+  auto w = upload_texture(white_texture_);
+  if (!w) return w.error();
+  white_ = w.value();
+  return core::ok_status();
+}
+
 core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& scene,
                                                                   scene::AssetCache& assets,
                                                                   const ViewCamera& camera) {
+  if (auto s = use_asset_cache(assets); !s) return s.error();
   std::vector<Draw> draws;
   std::optional<core::Error> failure;
   scene.registry.view<scene::Mesh>().each([&](core::Entity e, scene::Mesh& mesh) {

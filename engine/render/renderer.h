@@ -92,6 +92,8 @@ class Renderer {
   core::Result<const GpuPrimitive*> upload_primitive(const scene::Primitive& p);
   // Uploads once per texture (keyed by its address, stable in the asset cache).
   core::Result<const GpuTexture*> upload_texture(const scene::Texture& t);
+  // Frees the GPU copies of another asset cache's data (see AssetCache::id).
+  core::Status use_asset_cache(const scene::AssetCache& assets);
   core::Result<std::vector<Draw>> collect_draws(scene::Scene& scene, scene::AssetCache& assets,
                                                 const ViewCamera& camera);
   core::Result<Targets*> targets_for(int width, int height);
@@ -108,6 +110,7 @@ class Renderer {
   std::map<std::pair<scene::Topology, DrawKind>, VkPipeline> raster_pipelines_;
   gpu::ComputePipeline composite_;
   gpu::TimestampQueries timestamps_;
+  uint64_t asset_cache_id_ = 0;  // whose data primitives_ and textures_ hold copies of
   std::map<const void*, GpuPrimitive> primitives_;
   std::map<const void*, GpuTexture> textures_;
   // Untextured materials sample this 1x1 white texture.

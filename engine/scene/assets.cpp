@@ -1,10 +1,18 @@
 #include "engine/scene/assets.h"
 
+#include <atomic>
+
 #include <stb_image.h>
 
 #include "engine/scene/gltf_loader.h"
 
 namespace mrfs::scene {
+
+AssetCache::AssetCache() {
+  static std::atomic<uint64_t> next_id{1};
+  id_ = next_id++;
+}
+
 
 core::Result<const Model*> AssetCache::model(const std::filesystem::path& path) {
   const std::string key = path.lexically_normal().string();

@@ -1,4 +1,5 @@
 #include <cmath>
+#include <optional>
 
 #include <gtest/gtest.h>
 
@@ -105,6 +106,39 @@ TEST(Raster, BlendedSurfacesAreComposedPremultiplied) {
   EXPECT_GT(v.color.at(64, 38, 0), 0.1f);
   EXPECT_GT(v.color.at(64, 38, 2), 0.1f);
   EXPECT_NEAR(v.depth.at(64, 38, 0), 1.0f, 1e-3f) << "the nearest surface, blended too, gives depth";
+  test::expect_no_validation_errors();
+}
+
+TEST(Raster, ANewAssetCacheGetsItsOwnGpuCopies) {
+  // Two caches loading the same-sized texture files in the same order: the second likely
+  // reuses the first's addresses, which the renderer's GPU copies are keyed by.
+  const auto dir = test::temp_dir();
+  for (auto [name, color] : {std::pair{"red.png", glm::vec3(1, 0, 0)},
+                             std::pair{"blue.png", glm::vec3(0, 0, 1)}}) {
+    image::Image img(4, 4, 3);
+    for (int i = 0; i < 16; ++i)
+      for (int c = 0; c < 3; ++c) img.pixels[size_t(i * 3 + c)] = color[c];
+    ASSERT_TRUE(image::write_png(dir / name, img, image::PngEncoding::raw));
+  }
+  std::optional<scene::AssetCache> assets;
+  for (const char* name : {"red.png", "blue.png"}) {
+    Scene s;
+    s.folder = dir;
+    const core::Entity plane = add_shape(s, "plane", {0, 0, -1.0f}, {2, 2, 1}, {1, 1, 1, 1});
+    s.registry.get<scene::Material>(plane).base_color_texture = name;
+    const core::Entity cam = add_camera(s, {0, 0, 0});
+    assets.reset();
+    assets.emplace();
+    auto view = camera_view(s, cam, test_width, test_height);
+    ASSERT_TRUE(view);
+    auto r = renderer().render(s, *assets, view.value(), nullptr);
+    ASSERT_TRUE(r) << r.error().message;
+    const bool red = std::string(name) == "red.png";
+    EXPECT_EQ(r.value().color.at(64, 38, 0) > 0.1f, red) << name;
+    EXPECT_EQ(r.value().color.at(64, 38, 2) > 0.1f, !red) << name;
+  }
+  scene::AssetCache other;
+  EXPECT_NE(other.id(), assets->id());
   test::expect_no_validation_errors();
 }
 
