@@ -18,35 +18,30 @@ struct Blur {
   float ring_weight;
   float inv_area;     // 1 / disk_area(radius)
   float radius;
-  float unused0, unused1;
+  ivec2 focal_origin;  // where the focal image starts in its atlas
 };
 layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
 layout(std430, set = 0, binding = 4) readonly buffer TileLists { uint tile_list[]; };
 layout(push_constant) uniform Params {
   ivec2 size;
-  int mpi_columns;
-  int focal_columns;
   ivec2 tiles;
+  ivec2 plane_origin;  // where the plane starts in the MPI atlas
   int plane;
   int first_blur;
   int blur_count;
 } pc;
 
-ivec2 plane_origin;
-
 vec4 tap(ivec2 p) {
-  return inside(p, pc.size) ? imageLoad(mpi, plane_origin + p) : vec4(0.0);
+  return inside(p, pc.size) ? imageLoad(mpi, pc.plane_origin + p) : vec4(0.0);
 }
 
 void main() {
   // Over with an empty layer changes nothing: only the tiles that a kernel of this plane can
   // reach content from are dispatched (mpi_tile_reach.comp), one workgroup each.
   int per_plane = pc.tiles.x * pc.tiles.y;
-  int tile_index = int(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]);
-  ivec2 p = ivec2(tile_index % pc.tiles.x, tile_index / pc.tiles.x) * 16 +
+  ivec2 p = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]) * 16 +
             ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
-  plane_origin = atlas_origin(pc.plane, pc.mpi_columns, pc.size);
   // running: the sum of taps [0, next). A blur's partial ring is summed once and then becomes
   // part of the running sum, since every wider blur holds it whole (or straddles the same ring).
   vec4 running = vec4(0.0), whole = vec4(0.0), ring = vec4(0.0);
@@ -63,7 +58,7 @@ void main() {
     }
     vec4 layer = (whole + blur.ring_weight * ring) * blur.inv_area;
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
-    ivec2 q = atlas_origin(blur.focal_image, pc.focal_columns, pc.size) + p;
+    ivec2 q = blur.focal_origin + p;
     imageStore(focal, q, layer + (1.0 - layer.a) * imageLoad(focal, q));
   }
 }

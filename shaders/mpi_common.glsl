@@ -7,6 +7,11 @@ ivec2 atlas_origin(int image_index, int columns, ivec2 size) {
   return ivec2(image_index % columns, image_index / columns) * size;
 }
 
+// A tile of a mpi_tile_reach.comp list.
+ivec2 unpack_tile(uint packed) {
+  return ivec2(int(packed & 0xffffu), int(packed >> 16));
+}
+
 bool inside(ivec2 p, ivec2 size) {
   return all(greaterThanEqual(p, ivec2(0))) && all(lessThan(p, size));
 }

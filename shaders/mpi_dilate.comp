@@ -23,8 +23,7 @@ layout(push_constant) uniform Params {
 
 void main() {
   int per_plane = pc.tiles.x * pc.tiles.y;
-  int tile_index = int(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]);
-  ivec2 tile = ivec2(tile_index % pc.tiles.x, tile_index / pc.tiles.x);
+  ivec2 tile = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]);
   ivec2 p = tile * 16 + ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
   ivec2 origin = atlas_origin(pc.plane, pc.columns, pc.size);

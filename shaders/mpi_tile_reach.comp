@@ -8,7 +8,8 @@ layout(std430, set = 0, binding = 0) readonly buffer Occupancy { uint occupied[]
 layout(std430, set = 0, binding = 1) readonly buffer Reach { int reach[]; };  // per plane, tiles
 // Per plane a VkDispatchIndirectCommand (x = tile count, set to 0, 1, 1 by the host) + padding.
 layout(std430, set = 0, binding = 2) buffer TileCounts { uint tile_args[]; };
-// Per plane, tiles_per_plane slots of tile indices (x + y * tiles.x).
+// Per plane, tiles_per_plane slots of tiles, packed x | y << 16 (readers unpack with shifts:
+// integer division is slow on CPU implementations).
 layout(std430, set = 0, binding = 3) writeonly buffer TileLists { uint tile_list[]; };
 layout(push_constant) uniform Params {
   ivec2 tiles;  // per plane
@@ -31,5 +32,5 @@ void main() {
       found = occupied[plane * per_plane + y * pc.tiles.x + x] != 0u;
   if (!found) return;
   uint slot = atomicAdd(tile_args[plane * 4], 1u);
-  tile_list[plane * per_plane + int(slot)] = uint(local_index);
+  tile_list[plane * per_plane + int(slot)] = uint(tile.x) | (uint(tile.y) << 16);
 }

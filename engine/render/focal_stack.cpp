@@ -57,9 +57,7 @@ struct OccupancyParams {
   glm::ivec2 tiles;
 };
 struct FilterParams {
-  glm::ivec2 size;
-  int32_t mpi_columns, focal_columns;
-  glm::ivec2 tiles;
+  glm::ivec2 size, tiles, plane_origin;
   int32_t plane, first_blur, blur_count;
 };
 struct DdcParams {
@@ -76,7 +74,8 @@ struct AccumulateParams {
 // One disk blur of a plane for one focal image (coc_filter.comp's Blur, std430).
 struct Blur {
   int32_t focal_image, full_end, ring_end;
-  float ring_weight, inv_area, radius, unused[2];
+  float ring_weight, inv_area, radius;
+  glm::ivec2 focal_origin;
 };
 
 gpu::DescriptorBinding storage_image() {
@@ -221,6 +220,12 @@ struct FocalStackRenderer::Frame {
   std::map<std::pair<const gpu::ComputePipeline*, VkImageView>, VkDescriptorSet> view_sets;
 
   int planes() const { return setup.settings.mpi_planes; }
+  glm::ivec2 mpi_origin(int plane) const {
+    return glm::ivec2(plane % mpi_shape.columns, plane / mpi_shape.columns) * size;
+  }
+  glm::ivec2 focal_origin(int image) const {
+    return glm::ivec2(image % focal_shape.columns, image / focal_shape.columns) * size;
+  }
   int focal_images() const { return int(setup.focus_D.size()); }
   MpiParams mpi_params() const {
     const auto& s = setup.settings;
@@ -416,6 +421,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     for (int i = 0; i < f.focal_images(); ++i) {
       Blur b{};
       b.focal_image = i;
+      b.focal_origin = f.focal_origin(i);
       b.radius = float(coc_radius_px(setup.lens, setup.focus_D[size_t(i)], mpi_plane_D(s, p)));
       const float area = disk_area_px(b.radius);
       b.inv_area = 1.0f / area;
@@ -681,8 +687,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   std::vector<FilterParams> dispatches;
   const int n = f.focal_images();
   auto add = [&](int plane_index, int first, int count) {
-    dispatches.push_back(
-        {f.size, f.mpi_shape.columns, f.focal_shape.columns, f.tiles, plane_index, first, count});
+    dispatches.push_back({f.size, f.tiles, f.mpi_origin(plane_index), plane_index, first, count});
   };
   if (s.filter == scene::CocFilter::sorted) {
     for (int p = 0; p < s.mpi_planes; ++p) add(p, p * n, n);
