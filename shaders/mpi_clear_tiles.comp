@@ -11,9 +11,9 @@ layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D mpi_b;
 layout(std430, set = 0, binding = 2) readonly buffer TileLists { uint tile_list[]; };
 layout(push_constant) uniform Params {
   ivec2 size;
-  int columns;
-  int plane;
   ivec2 tiles;
+  ivec2 plane_origin;  // where the plane starts in the atlases
+  int plane;
 } pc;
 
 void main() {
@@ -21,7 +21,7 @@ void main() {
   ivec2 p = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]) * 16 +
             ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
-  ivec2 a = atlas_origin(pc.plane, pc.columns, pc.size) + p;
+  ivec2 a = pc.plane_origin + p;
   imageStore(mpi_a, a, vec4(0.0));
   imageStore(mpi_b, a, vec4(0.0));
 }

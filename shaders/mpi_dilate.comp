@@ -14,11 +14,10 @@ layout(set = 0, binding = 2, r32f) uniform readonly image2D primary_plane;
 layout(std430, set = 0, binding = 3) readonly buffer TileLists { uint tile_list[]; };
 layout(push_constant) uniform Params {
   ivec2 size;
-  int columns;
+  ivec2 tiles;
+  ivec2 plane_origin;  // where the plane starts in the atlases
   int plane;
   int radius;  // (size - 1) / 2
-  int unused;
-  ivec2 tiles;
 } pc;
 
 void main() {
@@ -26,7 +25,7 @@ void main() {
   ivec2 tile = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]);
   ivec2 p = tile * 16 + ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
-  ivec2 origin = atlas_origin(pc.plane, pc.columns, pc.size);
+  ivec2 origin = pc.plane_origin;
   vec4 v = imageLoad(source, origin + p);
   if (v.a == 0.0 && int(imageLoad(primary_plane, p).r) > pc.plane) {
     vec4 sum = vec4(0.0);

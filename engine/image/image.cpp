@@ -55,6 +55,49 @@ Image to_rgba(const Image& src) {
   return out;
 }
 
+Image over(const Image& premultiplied, const Image& background) {
+  MRFS_ASSERT(premultiplied.channels == 4 && background.channels >= 3 &&
+                  background.width == premultiplied.width &&
+                  background.height == premultiplied.height,
+              "over: RGBA over an RGB(A) background of the same size");
+  Image out(premultiplied.width, premultiplied.height, 3);
+  for (int y = 0; y < out.height; ++y)
+    for (int x = 0; x < out.width; ++x) {
+      const float a = premultiplied.at(x, y, 3);
+      for (int c = 0; c < 3; ++c)
+        out.at(x, y, c) = premultiplied.at(x, y, c) + (1 - a) * background.at(x, y, c);
+    }
+  return out;
+}
+
+Image crop(const Image& src, int x0, int y0, int w, int h) {
+  MRFS_ASSERT(x0 >= 0 && y0 >= 0 && x0 + w <= src.width && y0 + h <= src.height,
+              "crop: region outside the image");
+  Image out(w, h, src.channels);
+  for (int y = 0; y < h; ++y)
+    std::copy_n(&src.pixels[(size_t(y0 + y) * src.width + x0) * src.channels],
+                size_t(w) * src.channels, &out.pixels[size_t(y) * w * src.channels]);
+  return out;
+}
+
+Image tile(std::span<const Image> images, int columns, int gap_px, float fill) {
+  MRFS_ASSERT(!images.empty() && columns > 0, "tile: no images");
+  const int w = images[0].width, h = images[0].height, channels = images[0].channels;
+  const int rows = (int(images.size()) + columns - 1) / columns;
+  Image out(columns * w + (columns - 1) * gap_px, rows * h + (rows - 1) * gap_px, channels, fill);
+  for (size_t i = 0; i < images.size(); ++i) {
+    const Image& img = images[i];
+    MRFS_ASSERT(img.width == w && img.height == h && img.channels == channels,
+                "tile: images of one size");
+    const int x0 = int(i % size_t(columns)) * (w + gap_px),
+              y0 = int(i / size_t(columns)) * (h + gap_px);
+    for (int y = 0; y < h; ++y)
+      std::copy_n(&img.pixels[size_t(y) * w * channels], size_t(w) * channels,
+                  &out.pixels[(size_t(y0 + y) * out.width + x0) * channels]);
+  }
+  return out;
+}
+
 float srgb_to_linear(float v) {
   return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
 }

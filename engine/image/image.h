@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstddef>
+#include <span>
 #include <vector>
 
 #include "engine/core/result.h"
@@ -45,6 +46,17 @@ Image resize_cover(const Image& src, int width, int height);
 // The image as RGBA: grey is replicated to R, G, B; a missing alpha is 1; channels after the
 // fourth are dropped.
 Image to_rgba(const Image& src);
+
+// Premultiplied RGBA composited "over" a background of the same size (its first three
+// channels): RGB, linear.
+Image over(const Image& premultiplied, const Image& background);
+
+// The w x h region of src whose top-left corner is (x0, y0); it must lie inside src.
+Image crop(const Image& src, int x0, int y0, int w, int h);
+
+// Equally sized images laid out row by row, `columns` per row, `gap_px` apart; the gaps and any
+// unfilled cells hold `fill`.
+Image tile(std::span<const Image> images, int columns, int gap_px, float fill);
 
 // sRGB transfer function, per channel value in [0, 1].
 float srgb_to_linear(float encoded);

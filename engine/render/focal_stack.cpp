@@ -37,15 +37,12 @@ struct WarpParams {
   glm::vec2 shift_px_per_D;
 };
 struct DilateParams {
-  glm::ivec2 size;
-  int32_t columns, plane, radius;
-  int32_t std430_padding;  // the ivec2 below is 8-byte aligned in GLSL
-  glm::ivec2 tiles;
+  glm::ivec2 size, tiles, plane_origin;
+  int32_t plane, radius;
 };
 struct ClearTilesParams {
-  glm::ivec2 size;
-  int32_t columns, plane;
-  glm::ivec2 tiles;
+  glm::ivec2 size, tiles, plane_origin;
+  int32_t plane;
 };
 struct TileReachParams {
   glm::ivec2 tiles;
@@ -116,18 +113,11 @@ core::Result<AtlasShape> atlas_shape(int images, int width, int height, uint32_t
 std::vector<image::Image> split_atlas(const image::Image& atlas, int count, int columns, int width,
                                       int height) {
   std::vector<image::Image> out;
-  for (int i = 0; i < count; ++i) {
-    image::Image img(width, height, atlas.channels);
-    const int x0 = (i % columns) * width, y0 = (i / columns) * height;
-    for (int y = 0; y < height; ++y)
-      std::copy_n(&atlas.pixels[(size_t(y0 + y) * atlas.width + x0) * atlas.channels],
-                  size_t(width) * atlas.channels, &img.pixels[size_t(y) * width * img.channels]);
-    out.push_back(std::move(img));
-  }
+  for (int i = 0; i < count; ++i)
+    out.push_back(image::crop(atlas, (i % columns) * width, (i / columns) * height, width, height));
   return out;
 }
 
-const char* eye_name(scene::Eye eye) { return eye == scene::Eye::left ? "left" : "right"; }
 }  // namespace
 
 bool has_visible_content(scene::Scene& scene) {
@@ -145,7 +135,9 @@ double coc_radius_px(const optics::LensModel& lens, double focus_D, double objec
   return 0.5 * optics::coc_diameter_px(lens, focus_D, object_D);
 }
 
-float disk_area_px(float radius_px) { return std::max(1.0f, 3.14159265f * radius_px * radius_px); }
+float disk_area_px(float radius_px) {
+  return std::max(1.0f, 3.14159265f * radius_px * radius_px);
+}
 
 std::vector<glm::vec4> disk_taps(double max_radius_px) {
   // Out to 1.5 px beyond the radius: more whole rings than the widest disk's area needs.
@@ -167,6 +159,24 @@ std::vector<glm::vec4> disk_taps(double max_radius_px) {
     i = end;
   }
   return taps;
+}
+
+core::Result<FocalStackSetup> focal_stack_setup(scene::Scene& scene, scene::Eye eye,
+                                                std::span<const double> focus_D, int width_px,
+                                                int height_px) {
+  const core::Entity camera = find_camera(scene, eye);
+  if (camera.is_null())
+    return make_error(std::string("the scene has no RigCamera for the ") + scene::eye_name(eye) +
+                      " eye");
+  const auto& rig = scene.registry.get<scene::RigCamera>(camera);
+  FocalStackSetup setup;
+  setup.width_px = width_px > 0 ? width_px : rig.width_px;
+  setup.height_px = height_px > 0 ? height_px : rig.height_px;
+  setup.lens = {rig.aperture_mm / 1000.0, rig.fov_y_deg, setup.height_px};
+  setup.focus_D.assign(focus_D.begin(), focus_D.end());
+  scene.registry.view<scene::FocalStackSettings>().each(
+      [&](core::Entity, scene::FocalStackSettings& s) { setup.settings = s; });
+  return setup;
 }
 
 core::Status validate(const FocalStackSetup& setup) {
@@ -214,7 +224,7 @@ struct FocalStackRenderer::Frame {
   // since the atlases were last empty (false after a failure, or for new atlases).
   bool lists_cover_written_tiles = false;
   int tap_count = 0;
-  int result = 0;  // which mpi[] holds the MPI after dilation
+  int result = 0;                // which mpi[] holds the MPI after dilation
   std::vector<Blur> blur_table;  // per plane, the focal images by ascending radius
   VkDescriptorSet dilate_sets[2]{}, occupancy_sets[2]{}, filter_sets[2]{};
   std::map<std::pair<const gpu::ComputePipeline*, VkImageView>, VkDescriptorSet> view_sets;
@@ -244,7 +254,9 @@ core::Result<std::unique_ptr<FocalStackRenderer>> FocalStackRenderer::create(gpu
 FocalStackRenderer::FocalStackRenderer(gpu::Context& ctx, Renderer& renderer)
     : ctx_(ctx), renderer_(renderer) {}
 
-FocalStackRenderer::~FocalStackRenderer() { vkDeviceWaitIdle(ctx_.device()); }
+FocalStackRenderer::~FocalStackRenderer() {
+  vkDeviceWaitIdle(ctx_.device());
+}
 
 core::Status FocalStackRenderer::init() {
   const auto img = storage_image();
@@ -318,12 +330,11 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
       if (memory.memoryHeaps[i].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT)
         heap = std::max(heap, double(memory.memoryHeaps[i].size));
     if (bytes > 0.8 * heap)
-      return make_error("a focal stack of " + std::to_string(setup.focus_D.size()) +
-                        " images with " + std::to_string(s.mpi_planes) + " MPI planes at " +
-                        std::to_string(setup.width_px) + "x" + std::to_string(setup.height_px) +
-                        " needs " + std::to_string(int64_t(bytes / 1048576)) +
-                        " MiB of GPU memory; the device has " +
-                        std::to_string(int64_t(heap / 1048576)) + " MiB");
+      return make_error(
+          "a focal stack of " + std::to_string(setup.focus_D.size()) + " images with " +
+          std::to_string(s.mpi_planes) + " MPI planes at " + std::to_string(setup.width_px) + "x" +
+          std::to_string(setup.height_px) + " needs " + std::to_string(int64_t(bytes / 1048576)) +
+          " MiB of GPU memory; the device has " + std::to_string(int64_t(heap / 1048576)) + " MiB");
 
     auto f = std::make_unique<Frame>();
     f->mpi_shape = mpi_shape.value();
@@ -343,9 +354,9 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     const size_t plane_tiles = size_t(f->tiles.x) * f->tiles.y * s.mpi_planes;
     auto occ = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles,
                                    VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-    auto tile_args =
-        gpu::Buffer::create(ctx_, 4 * sizeof(uint32_t) * size_t(s.mpi_planes),  // x, y, z, pad
-                            VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
+    auto tile_args = gpu::Buffer::create(
+        ctx_, 4 * sizeof(uint32_t) * size_t(s.mpi_planes),  // x, y, z, pad
+        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
     auto tile_list = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles,
                                          VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
     auto dilate_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
@@ -409,20 +420,25 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   f.setup = setup;
 
   // The blur table and taps depend on the lens and focus distances: rebuilt every call.
-  f.blur_table.clear();
-  double max_radius = 0;
+  // CoC radius per plane and focal image, and the widest per plane.
+  const int n = f.focal_images();
+  std::vector<float> radius(size_t(s.mpi_planes) * n), widest(size_t(s.mpi_planes), 0.0f);
   for (int p = 0; p < s.mpi_planes; ++p)
-    for (double focus : setup.focus_D)
-      max_radius = std::max(max_radius, coc_radius_px(setup.lens, focus, mpi_plane_D(s, p)));
-  const std::vector<glm::vec4> taps = disk_taps(max_radius);
+    for (int i = 0; i < n; ++i) {
+      const float r = float(coc_radius_px(setup.lens, setup.focus_D[size_t(i)], mpi_plane_D(s, p)));
+      radius[size_t(p * n + i)] = r;
+      widest[size_t(p)] = std::max(widest[size_t(p)], r);
+    }
+  const std::vector<glm::vec4> taps = disk_taps(*std::max_element(widest.begin(), widest.end()));
   f.tap_count = int(taps.size());
+  f.blur_table.clear();
   for (int p = 0; p < s.mpi_planes; ++p) {
     std::vector<Blur> blurs;
-    for (int i = 0; i < f.focal_images(); ++i) {
+    for (int i = 0; i < n; ++i) {
       Blur b{};
       b.focal_image = i;
       b.focal_origin = f.focal_origin(i);
-      b.radius = float(coc_radius_px(setup.lens, setup.focus_D[size_t(i)], mpi_plane_D(s, p)));
+      b.radius = radius[size_t(p * n + i)];
       const float area = disk_area_px(b.radius);
       b.inv_area = 1.0f / area;
       // Whole rings while they fit in the area, then the straddling ring's fraction.
@@ -440,8 +456,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                      [](const Blur& a, const Blur& b) { return a.radius < b.radius; });
     f.blur_table.insert(f.blur_table.end(), blurs.begin(), blurs.end());
   }
-  auto tap_buffer =
-      gpu::Buffer::create(ctx_, taps.size() * sizeof(glm::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  auto tap_buffer = gpu::Buffer::create(ctx_, taps.size() * sizeof(glm::vec4),
+                                        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   auto blur_buffer = gpu::Buffer::create(ctx_, f.blur_table.size() * sizeof(Blur),
                                          VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   if (!tap_buffer) return tap_buffer.error();
@@ -460,16 +476,10 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         .update(ctx_, f.filter_sets[i]);
   // How far content spreads, in tiles: dilation over all its iterations; the filter by the
   // widest blur of each plane.
-  std::vector<int32_t> dilate_reach(size_t(s.mpi_planes),
-                                    (s.dilation_size / 2 * s.dilation_iterations + tile_px - 1) /
-                                        tile_px);
+  std::vector<int32_t> dilate_reach(
+      size_t(s.mpi_planes), (s.dilation_size / 2 * s.dilation_iterations + tile_px - 1) / tile_px);
   std::vector<int32_t> filter_reach;
-  for (int p = 0; p < s.mpi_planes; ++p) {
-    float widest = 0;
-    for (double focus : setup.focus_D)
-      widest = std::max(widest, float(coc_radius_px(setup.lens, focus, mpi_plane_D(s, p))));
-    filter_reach.push_back(int32_t(std::ceil((widest + 1.5f) / tile_px)));
-  }
+  for (float r : widest) filter_reach.push_back(int32_t(std::ceil((r + 1.5f) / tile_px)));
   f.dilate_reach.write(dilate_reach.data(), dilate_reach.size() * sizeof(int32_t));
   f.filter_reach.write(filter_reach.data(), filter_reach.size() * sizeof(int32_t));
   // DDC sets point at the taps buffer just replaced.
@@ -533,8 +543,8 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
   const auto mpi = g.import_image("mpi", f.mpi[0].handle(), f.mpi[0].aspect(), kept);
   const auto scratch = g.import_image("mpi_scratch", f.mpi[1].handle(), f.mpi[1].aspect(), kept);
   const auto focal = g.import_image("focal", f.focal.handle(), f.focal.aspect());
-  const auto plane = g.import_image("primary_plane", f.primary_plane.handle(),
-                                    f.primary_plane.aspect());
+  const auto plane =
+      g.import_image("primary_plane", f.primary_plane.handle(), f.primary_plane.aspect());
   g.add_pass("clear_focal", {{focal, Usage::transfer_dst}},
              [&](VkCommandBuffer cmd) { clear_image(cmd, f.focal); });
   if (by_tiles) {
@@ -547,7 +557,7 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
                 {scratch, Usage::compute_write}},
                [&](VkCommandBuffer cmd) {
                  for (int p = 0; p < f.planes(); ++p) {
-                   const ClearTilesParams c{f.size, f.mpi_shape.columns, p, f.tiles};
+                   const ClearTilesParams c{f.size, f.tiles, f.mpi_origin(p), p};
                    clear_tiles_.dispatch_indirect(cmd, f.clear_tiles_set, &c, sizeof c,
                                                   f.tile_args.handle(),
                                                   VkDeviceSize(p) * 4 * sizeof(uint32_t));
@@ -578,13 +588,12 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
   return core::ok_status();
 }
 
-core::Status FocalStackRenderer::warp_into_mpi(Frame& f, ViewImages secondary,
-                                               glm::vec2 offset_m, FocalStackTimings& t) {
+core::Status FocalStackRenderer::warp_into_mpi(Frame& f, ViewImages secondary, glm::vec2 offset_m,
+                                               FocalStackTimings& t) {
   gpu::FrameGraph g;
   const auto color = import_general(g, "view_color", *secondary.color);
   const auto depth = import_general(g, "view_depth", *secondary.depth);
-  const auto mpi =
-      import_general(g, "mpi", f.mpi[0]);
+  const auto mpi = import_general(g, "mpi", f.mpi[0]);
   const auto plane = import_general(g, "primary_plane", f.primary_plane);
   // A point at D diopters seen by the primary at p is at p + (-f u, f v) * D in a view
   // displaced by (u, v) (image y points down).
@@ -622,18 +631,16 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
     f.tile_args.write(zero.data(), zero.size() * sizeof(uint32_t));
     g.add_pass("occupancy", {{mpi, Usage::compute_read}, {occupancy, Usage::compute_write}},
                [&, atlas](VkCommandBuffer cmd) {
-                 occupancy_.dispatch(cmd, f.occupancy_sets[atlas], &occ, sizeof occ,
-                                     uint32_t(f.tiles.x * tile_px),
-                                     uint32_t(f.tiles.y * tile_px * s.mpi_planes), tile_px,
-                                     tile_px);
+                 occupancy_.dispatch(
+                     cmd, f.occupancy_sets[atlas], &occ, sizeof occ, uint32_t(f.tiles.x * tile_px),
+                     uint32_t(f.tiles.y * tile_px * s.mpi_planes), tile_px, tile_px);
                });
     g.add_pass("tile_reach",
                {{occupancy, Usage::compute_read},
                 {args, Usage::compute_read_write},
                 {list, Usage::compute_write}},
                [&, reach_set](VkCommandBuffer cmd) {
-                 tile_reach_.dispatch(cmd, reach_set, &reach, sizeof reach, plane_tiles, 1, 64,
-                                      1);
+                 tile_reach_.dispatch(cmd, reach_set, &reach, sizeof reach, plane_tiles, 1, 64, 1);
                });
   };
   f.result = s.dilation_iterations % 2;
@@ -661,8 +668,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                   {mpi[1 - from], Usage::compute_write}},
                  [&, from](VkCommandBuffer cmd) {
                    for (int p = 0; p < s.mpi_planes; ++p) {
-                     const DilateParams d{f.size,  f.mpi_shape.columns, p, s.dilation_size / 2,
-                                          0,       f.tiles};
+                     const DilateParams d{f.size, f.tiles, f.mpi_origin(p), p, s.dilation_size / 2};
                      dilate_.dispatch_indirect(cmd, f.dilate_sets[from], &d, sizeof d,
                                                f.tile_args.handle(),
                                                VkDeviceSize(p) * 4 * sizeof(uint32_t));
@@ -677,8 +683,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
 
   gpu::FrameGraph k;
   const auto source = import_general(k, "mpi", f.mpi[f.result]);
-  const auto focal =
-      import_general(k, "focal", f.focal);
+  const auto focal = import_general(k, "focal", f.focal);
   const auto occupancy = k.import_buffer("occupancy", f.occupancy.handle());
   const auto args = k.import_buffer("tile_args", f.tile_args.handle());
   const auto list = k.import_buffer("tile_list", f.tile_list.handle());
@@ -730,14 +735,12 @@ core::Status FocalStackRenderer::ddc(Frame& f, ViewImages view, FocalStackTiming
     params.push_back({f.size, f.focal_shape.columns, i, float(f.setup.focus_D[size_t(i)]),
                       coc_px_per_D, s.mpi_near_D, s.mpi_far_D, f.tap_count});
   for (const DdcParams& p : params)
-    g.add_pass("ddc",
-               {{color, Usage::compute_read},
-                {depth, Usage::compute_read},
-                {focal, Usage::compute_write}},
-               [&, p](VkCommandBuffer cmd) {
-                 ddc_.dispatch(cmd, set, &p, sizeof p, uint32_t(f.size.x), uint32_t(f.size.y), 8,
-                               8);
-               });
+    g.add_pass(
+        "ddc",
+        {{color, Usage::compute_read}, {depth, Usage::compute_read}, {focal, Usage::compute_write}},
+        [&, p](VkCommandBuffer cmd) {
+          ddc_.dispatch(cmd, set, &p, sizeof p, uint32_t(f.size.x), uint32_t(f.size.y), 8, 8);
+        });
   g.mark_output(focal, Usage::compute_read_write);
   auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
@@ -762,8 +765,9 @@ core::Result<RenderedFocalStack> FocalStackRenderer::finish(Frame& f, FocalStack
   return out;
 }
 
-core::Result<FocalStackRenderer::ViewImages> FocalStackRenderer::upload_view(
-    size_t slot, const HostView& view, Frame& f) {
+core::Result<FocalStackRenderer::ViewImages> FocalStackRenderer::upload_view(size_t slot,
+                                                                             const HostView& view,
+                                                                             Frame& f) {
   if (slot >= std::size(host_color_))
     return make_error("at most " + std::to_string(std::size(host_color_)) + " host views");
   const auto& setup = f.setup;
@@ -820,25 +824,13 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_ddc(const HostView& 
   return finish(f, t);
 }
 
-core::Result<RenderedFocalStack> FocalStackRenderer::render(scene::Scene& scene,
-                                                            scene::AssetCache& assets,
-                                                            scene::Eye eye,
-                                                            std::span<const double> focus_D,
-                                                            int width_px, int height_px,
-                                                            bool keep_mpi) {
-  const core::Entity camera = find_camera(scene, eye);
-  if (camera.is_null())
-    return make_error(std::string("the scene has no RigCamera for the ") + eye_name(eye) + " eye");
-  const auto& rig = scene.registry.get<scene::RigCamera>(camera);
-  FocalStackSetup setup;
-  setup.width_px = width_px > 0 ? width_px : rig.width_px;
-  setup.height_px = height_px > 0 ? height_px : rig.height_px;
-  setup.lens = {rig.aperture_mm / 1000.0, rig.fov_y_deg, setup.height_px};
-  setup.focus_D.assign(focus_D.begin(), focus_D.end());
-  setup.keep_mpi = keep_mpi;
-  scene.registry.view<scene::FocalStackSettings>().each(
-      [&](core::Entity, scene::FocalStackSettings& s) { setup.settings = s; });
-  return render(scene, assets, eye, setup);
+core::Result<RenderedFocalStack> FocalStackRenderer::render(
+    scene::Scene& scene, scene::AssetCache& assets, scene::Eye eye, std::span<const double> focus_D,
+    int width_px, int height_px, bool keep_mpi) {
+  auto setup = focal_stack_setup(scene, eye, focus_D, width_px, height_px);
+  if (!setup) return setup.error();
+  setup.value().keep_mpi = keep_mpi;
+  return render(scene, assets, eye, setup.value());
 }
 
 core::Result<RenderedFocalStack> FocalStackRenderer::render(scene::Scene& scene,
@@ -850,7 +842,8 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render(scene::Scene& scene,
     return make_error("nothing to render: the scene has no visible VirtualContent with a Mesh");
   const core::Entity camera_entity = find_camera(scene, eye);
   if (camera_entity.is_null())
-    return make_error(std::string("the scene has no RigCamera for the ") + eye_name(eye) + " eye");
+    return make_error(std::string("the scene has no RigCamera for the ") + scene::eye_name(eye) +
+                      " eye");
   auto camera = camera_view(scene, camera_entity, setup.width_px, setup.height_px);
   if (!camera) return camera.error();
   auto frame = frame_for(setup);
@@ -871,7 +864,7 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render(scene::Scene& scene,
       const core::Entity other_camera = find_camera(scene, other);
       if (other_camera.is_null())
         return make_error(std::string("the stereo method needs a RigCamera for the ") +
-                          eye_name(other) + " eye");
+                          scene::eye_name(other) + " eye");
       // Rendered with this camera's orientation and intrinsics from the other eye's centre.
       const glm::vec4 position = scene::world_matrix(scene.registry, other_camera)[3];
       secondary = {glm::vec2(centre.view * position)};
@@ -931,15 +924,15 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_accum(scene::Scene& 
     auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
     if (!ms) return ms.error();
   }
-  const std::vector<glm::vec2> grid = aperture_grid(f.setup.lens.aperture_m,
-                                                    f.setup.settings.accum_grid);
+  const std::vector<glm::vec2> grid =
+      aperture_grid(f.setup.lens.aperture_m, f.setup.settings.accum_grid);
   const int total = int(grid.size()) * f.focal_images();
   core::log_info("accum: " + std::to_string(grid.size()) + " views x " +
                  std::to_string(f.focal_images()) + " focal images");
   for (int i = 0; i < f.focal_images(); ++i) {
     for (const glm::vec2& offset : grid) {
-      auto raster =
-          renderer_.rasterize(scene, assets, offset_view(centre, offset, f.setup.focus_D[size_t(i)]));
+      auto raster = renderer_.rasterize(scene, assets,
+                                        offset_view(centre, offset, f.setup.focus_D[size_t(i)]));
       if (!raster) return raster.error();
       ++t.views;
       t.views_ms += raster.value().gpu_ms;
@@ -948,8 +941,7 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_accum(scene::Scene& 
       const VkDescriptorSet set = view_set(accumulate_, view, f);
       gpu::FrameGraph g;
       const auto color = import_general(g, "view_color", *view.color);
-      const auto focal =
-          import_general(g, "focal", f.focal);
+      const auto focal = import_general(g, "focal", f.focal);
       g.add_pass("accumulate", {{color, Usage::compute_read}, {focal, Usage::compute_read_write}},
                  [&](VkCommandBuffer cmd) {
                    accumulate_.dispatch(cmd, set, &params, sizeof params, uint32_t(f.size.x),

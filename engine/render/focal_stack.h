@@ -59,11 +59,17 @@ struct HostView {
 struct FocalStackSetup {
   int width_px = 1024;
   int height_px = 602;
-  optics::LensModel lens;          // aperture, field of view, height_px = height_px
-  std::vector<double> focus_D;     // one per focal image
+  optics::LensModel lens;       // aperture, field of view, height_px = height_px
+  std::vector<double> focus_D;  // one per focal image
   scene::FocalStackSettings settings;
-  bool keep_mpi = false;           // download the dilated MPI into RenderedFocalStack::mpi
+  bool keep_mpi = false;  // download the dilated MPI into RenderedFocalStack::mpi
 };
+
+// The setup for an eye of the scene: its RigCamera's lens and resolution (or width/height when
+// given), the scene's FocalStackSettings (or the defaults), and the focus distances.
+core::Result<FocalStackSetup> focal_stack_setup(scene::Scene& scene, scene::Eye eye,
+                                                std::span<const double> focus_D, int width_px = 0,
+                                                int height_px = 0);
 
 // Checks a setup against the rules below; the message names the offending value.
 // - focus distances inside the MPI range [mpi_far_D, mpi_near_D], at least one;

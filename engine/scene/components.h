@@ -56,6 +56,9 @@ struct PhantomOccluder {
 };
 
 enum class Eye { left, right };
+inline const char* eye_name(Eye eye) {
+  return eye == Eye::left ? "left" : "right";
+}
 
 // A camera of the capture rig (looks down its local -Z, +Y up). Its world pose comes from the
 // entity's Transform chain.

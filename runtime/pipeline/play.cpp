@@ -20,10 +20,6 @@ namespace fs = std::filesystem;
 using core::make_error;
 
 namespace {
-const char* eye_name(scene::Eye eye) {
-  return eye == scene::Eye::left ? "left" : "right";
-}
-
 // Straight (un-premultiplied) colour with alpha, as PNG viewers expect.
 image::Image straight_alpha(const image::Image& premultiplied) {
   image::Image out = premultiplied;
@@ -91,26 +87,14 @@ core::Result<std::vector<fs::path>> write_eye_files(const fs::path& dir, const s
   return files;
 }
 // The rendered focal stack over the capture frames focused at the same distances, as one sheet
-// of thumbnails (a quarter of the size each, near focus first, row by row), sRGB.
+// of thumbnails (a quarter of the size each, near focus first, row by row), linear RGB.
 image::Image stack_sheet(const image::FocalStack& stack, const std::vector<image::Image>& frames) {
   const int w = std::max(1, stack.images[0].width / 4), h = std::max(1, stack.images[0].height / 4);
-  const int columns = 4, rows = (int(stack.size()) + columns - 1) / columns;
-  image::Image sheet(columns * w, rows * h, 3);
-  for (size_t i = 0; i < stack.size(); ++i) {
-    const image::Image& c = stack.images[i];
-    image::Image mr(c.width, c.height, 3);
-    const image::Image bg = image::resize_cover(frames[i], c.width, c.height);
-    for (int y = 0; y < c.height; ++y)
-      for (int x = 0; x < c.width; ++x)
-        for (int k = 0; k < 3; ++k)
-          mr.at(x, y, k) = c.at(x, y, k) + (1 - c.at(x, y, 3)) * bg.at(x, y, k);
-    const image::Image small = image::resize_bilinear(mr, w, h);
-    const int x0 = int(i % columns) * w, y0 = int(i / columns) * h;
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x)
-        for (int k = 0; k < 3; ++k) sheet.at(x0 + x, y0 + y, k) = small.at(x, y, k);
-  }
-  return sheet;
+  std::vector<image::Image> thumbnails;
+  for (size_t i = 0; i < stack.size(); ++i)
+    thumbnails.push_back(image::over(image::resize_bilinear(stack.images[i], w, h),
+                                     image::resize_cover(frames[i], w, h)));
+  return image::tile(thumbnails, 4, 0, 0.0f);
 }
 }  // namespace
 
@@ -122,6 +106,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
   image::Image background;
   std::string background_note = "none";
   std::optional<rig::Capture> capture_used;
+  size_t background_frame = 0;
   core::Entity bg_entity = core::null_entity;
   sc.registry.view<scene::CaptureBackground>().each([&](core::Entity e, scene::CaptureBackground&) {
     if (bg_entity.is_null()) bg_entity = e;
@@ -140,6 +125,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     auto img = rig::read_capture_frame(capture.value(), size_t(frame));
     if (!img) return img.error();
     capture_used = capture.value();
+    background_frame = size_t(frame);
     background = std::move(img.value());
     background_note = capture.value().folder.string() + " frame " + std::to_string(frame) + " (" +
                       std::to_string(capture.value().frames[size_t(frame)].focus_D) + " D)";
@@ -155,9 +141,13 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
   std::vector<image::Image> stack_frames;
   if (capture_used && render::has_visible_content(sc))
     for (size_t i = 0; i < capture_used->frames.size(); ++i) {
+      stack_focus.push_back(capture_used->frames[i].focus_D);
+      if (i == background_frame) {
+        stack_frames.push_back(background);
+        continue;
+      }
       auto img = rig::read_capture_frame(*capture_used, i);
       if (!img) return img.error();
-      stack_focus.push_back(capture_used->frames[i].focus_D);
       stack_frames.push_back(std::move(img.value()));
     }
   scene::AssetCache assets;
@@ -180,7 +170,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                   v.composite_gpu_ms,
                   view.value().width_px,
                   view.value().height_px};
-    const std::string base = eye_name(eye);
+    const std::string base = scene::eye_name(eye);
     const image::ExrAttributes attributes = {{"mrfs.scene", options.scene.string()},
                                              {"mrfs.eye", base},
                                              {"mrfs.background", background_note}};

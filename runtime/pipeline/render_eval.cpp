@@ -1,8 +1,8 @@
 #include "runtime/pipeline/render_eval.h"
 
+#include <sys/resource.h>
 #include <algorithm>
 #include <cmath>
-#include <sys/resource.h>
 
 #include <nlohmann/json.hpp>
 
@@ -45,22 +45,14 @@ core::Result<Renderers> make_renderers(gpu::Context& ctx) {
   return r;
 }
 
-// The setup for the scene's left camera, the scene's FocalStackSettings, and `method`/`filter`.
+// The setup for the scene's left camera and settings, with `method` and `filter`.
 core::Result<render::FocalStackSetup> scene_setup(scene::Scene& s, int width, int height,
                                                   const std::vector<double>& focus,
                                                   FocalStackMethod method, CocFilter filter) {
-  const core::Entity cam = render::find_camera(s, scene::Eye::left);
-  if (cam.is_null()) return make_error("the scene has no RigCamera for the left eye");
-  const auto& rig = s.registry.get<scene::RigCamera>(cam);
-  render::FocalStackSetup setup;
-  setup.width_px = width;
-  setup.height_px = height;
-  setup.lens = {rig.aperture_mm / 1000.0, rig.fov_y_deg, height};
-  setup.focus_D = focus;
-  s.registry.view<scene::FocalStackSettings>().each(
-      [&](core::Entity, scene::FocalStackSettings& fs) { setup.settings = fs; });
-  setup.settings.method = method;
-  setup.settings.filter = filter;
+  auto setup = render::focal_stack_setup(s, scene::Eye::left, focus, width, height);
+  if (!setup) return setup.error();
+  setup.value().settings.method = method;
+  setup.value().settings.filter = filter;
   return setup;
 }
 
@@ -91,47 +83,14 @@ core::Result<std::vector<image::Image>> capture_backgrounds(scene::Scene& s,
 }
 
 // The render composited over the captured background, sRGB-encoded in [0, 1]: what is judged.
-image::Image mr_frame(const image::Image& premultiplied, const image::Image& background) {
-  image::Image out(premultiplied.width, premultiplied.height, 3);
-  for (int y = 0; y < out.height; ++y)
-    for (int x = 0; x < out.width; ++x) {
-      const float a = premultiplied.at(x, y, 3);
-      for (int c = 0; c < 3; ++c) {
-        const float linear = premultiplied.at(x, y, c) + (1 - a) * background.at(x, y, c);
-        out.at(x, y, c) = image::linear_to_srgb(std::clamp(linear, 0.0f, 1.0f));
-      }
-    }
-  return out;
-}
-
 std::vector<image::Image> mr_frames(const image::FocalStack& stack,
                                     const std::vector<image::Image>& backgrounds) {
   std::vector<image::Image> out;
-  for (size_t i = 0; i < stack.size(); ++i) out.push_back(mr_frame(stack.images[i], backgrounds[i]));
-  return out;
-}
-
-image::Image crop(const image::Image& img, int x0, int y0, int w, int h) {
-  image::Image out(w, h, img.channels);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x)
-      for (int c = 0; c < img.channels; ++c) out.at(x, y, c) = img.at(x0 + x, y0 + y, c);
-  return out;
-}
-
-// Rows of equally sized images side by side, 4 px white gaps.
-image::Image grid(const std::vector<std::vector<image::Image>>& rows) {
-  const int gap = 4, w = rows[0][0].width, h = rows[0][0].height;
-  const int columns = int(rows[0].size());
-  image::Image out(columns * w + (columns - 1) * gap, int(rows.size()) * h + int(rows.size() - 1) * gap,
-                   3);
-  std::fill(out.pixels.begin(), out.pixels.end(), 1.0f);
-  for (size_t r = 0; r < rows.size(); ++r)
-    for (size_t c = 0; c < rows[r].size(); ++c)
-      for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x)
-          for (int k = 0; k < 3; ++k)
-            out.at(int(c) * (w + gap) + x, int(r) * (h + gap) + y, k) = rows[r][c].at(x, y, k);
+  for (size_t i = 0; i < stack.size(); ++i) {
+    image::Image frame = image::over(stack.images[i], backgrounds[i]);
+    for (float& v : frame.pixels) v = image::linear_to_srgb(v);
+    out.push_back(std::move(frame));
+  }
   return out;
 }
 
@@ -189,8 +148,7 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
                       {"accum_views", 0},
                       {"metric_space", "sRGB-encoded composite over the capture frame"},
                       {"scenes", ordered_json::array()}};
-  std::string table =
-      "| scene | metric | DDC | Five | Stereo |\n|---|---|---|---|---|\n";
+  std::string table = "| scene | metric | DDC | Five | Stereo |\n|---|---|---|---|---|\n";
   std::string crops_md;
   {
     // One untimed run of every timed configuration first, so that no timing carries one-off
@@ -201,8 +159,8 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
     core::log_info("eval render: warm-up");
     for (auto method : {FocalStackMethod::ddc, FocalStackMethod::five, FocalStackMethod::stereo})
       for (auto filter : {CocFilter::sorted, CocFilter::naive}) {
-        auto warm = run_method(r, first.value(), assets, o.width_px, o.height_px, focus, method,
-                               filter);
+        auto warm =
+            run_method(r, first.value(), assets, o.width_px, o.height_px, focus, method, filter);
         if (!warm) return make_error(o.scenes.front().string() + ": " + warm.error().message);
       }
   }
@@ -263,10 +221,9 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
              fixed(quality_of["five"].psnr, 2) + " | " + fixed(quality_of["stereo"].psnr, 2) +
              " |\n| | SSIM | " + fixed(quality_of["ddc"].ssim, 4) + " | " +
              fixed(quality_of["five"].ssim, 4) + " | " + fixed(quality_of["stereo"].ssim, 4) +
-             " |\n| | GPU ms views + stack | " +
-             fixed(methods["ddc"]["ms_views"], 1) + " + " + fixed(methods["ddc"]["ms_filter"], 1) +
-             " | " + fixed(methods["five"]["ms_views"], 1) + " + " +
-             fixed(methods["five"]["ms_naive"], 1) + " / " +
+             " |\n| | GPU ms views + stack | " + fixed(methods["ddc"]["ms_views"], 1) + " + " +
+             fixed(methods["ddc"]["ms_filter"], 1) + " | " + fixed(methods["five"]["ms_views"], 1) +
+             " + " + fixed(methods["five"]["ms_naive"], 1) + " / " +
              fixed(methods["five"]["ms_sorted"], 1) + " | " +
              fixed(methods["stereo"]["ms_views"], 1) + " + " +
              fixed(methods["stereo"]["ms_naive"], 1) + " / " +
@@ -276,13 +233,15 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
       // Centre crops at the nearest and farthest focus: ground truth, DDC, ours (five).
       const int w = std::max(1, o.width_px * 2 / 5), h = std::max(1, o.height_px * 2 / 5);
       const int x0 = (o.width_px - w) / 2, y0 = (o.height_px - h) / 2;
-      std::vector<std::vector<image::Image>> rows;
+      std::vector<image::Image> cells;
+      const std::vector<image::Image>* columns[] = {&truth_frames, &frames_of["ddc"],
+                                                    &frames_of["five"]};
       for (size_t i : {size_t(0), focus.size() - 1})
-        rows.push_back({crop(truth_frames[i], x0, y0, w, h),
-                        crop(frames_of["ddc"][i], x0, y0, w, h),
-                        crop(frames_of["five"][i], x0, y0, w, h)});
+        for (const auto* frames : columns) cells.push_back(image::crop((*frames)[i], x0, y0, w, h));
       const fs::path crops = o.report / (name + "_crops.png");
-      if (auto st = image::write_png(crops, grid(rows), image::PngEncoding::raw); !st)
+      if (auto st =
+              image::write_png(crops, image::tile(cells, 3, 4, 1.0f), image::PngEncoding::raw);
+          !st)
         return st.error();
       crops_md += "### " + name + "\n\n![" + name + "](" + crops.filename().string() +
                   ")\n\nRows: focus " + fixed(focus.front(), 2) + " D (near), " +
@@ -309,8 +268,7 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
         "\nThe paper (RTX 2080Ti, its own scenes): PSNR DDC 25.3-35.3 dB, ours 32.1-42.5 dB; "
         "SSIM DDC 0.889-0.984, ours 0.965-0.996.\n\n" +
         crops_md;
-    if (auto s = core::write_text_file_atomically(o.report / "report.md", md); !s)
-      return s.error();
+    if (auto s = core::write_text_file_atomically(o.report / "report.md", md); !s) return s.error();
   }
   return text;
 }
@@ -323,14 +281,10 @@ core::Result<std::string> bench_render(gpu::Context& ctx, const RenderBenchOptio
   auto raster = render::Renderer::create(ctx);
   if (!raster) return raster.error();
   const std::vector<double> focus = focus_sweep(4.0, 0.67, o.focal_images);
-  ordered_json doc = {{"bench", "render"},
-                      {"scene", o.scene.string()},
-                      {"device", ctx.device_name()},
-                      {"width_px", o.width_px},
-                      {"height_px", o.height_px},
-                      {"focal_images", o.focal_images},
-                      {"frames", o.frames},
-                      {"methods", ordered_json::array()}};
+  ordered_json doc = {{"bench", "render"},           {"scene", o.scene.string()},
+                      {"device", ctx.device_name()}, {"width_px", o.width_px},
+                      {"height_px", o.height_px},    {"focal_images", o.focal_images},
+                      {"frames", o.frames},          {"methods", ordered_json::array()}};
   struct Config {
     FocalStackMethod method;
     CocFilter filter;
