@@ -33,6 +33,7 @@ add_subdirectory(engine/gpu)
 add_subdirectory(engine/scene)
 add_subdirectory(engine/render)
 add_subdirectory(runtime/rig)
+add_subdirectory(runtime/display)
 add_subdirectory(runtime/pipeline)
 add_subdirectory(runtime/app)
 

@@ -32,6 +32,7 @@ enum class Usage {
   indirect_read,  // dispatch/draw arguments read by vkCmd*Indirect
   transfer_src,
   transfer_dst,
+  host_read,  // read by the host through a mapped buffer after the submit's fence
 };
 
 bool is_write(Usage usage);

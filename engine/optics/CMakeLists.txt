@@ -1,1 +1,1 @@
-mrfs_module(optics SOURCES lens.cpp psf.cpp DEPS mrfs_core)
+mrfs_module(optics SOURCES lens.cpp psf.cpp perceived.cpp DEPS mrfs_core)

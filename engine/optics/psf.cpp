@@ -1,5 +1,7 @@
 #include "engine/optics/psf.h"
 
+#include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <numeric>
 
@@ -52,6 +54,39 @@ Kernel gaussian_psf(double sigma_px) {
           static_cast<float>(std::exp(-(x * x + y * y) / (2.0 * sigma_px * sigma_px)));
   normalise(k);
   return k;
+}
+
+Kernel convolve(const Kernel& a, const Kernel& b) {
+  Kernel k;
+  k.radius = a.radius + b.radius;
+  k.weights.assign(size_t(k.width()) * k.width(), 0.0f);
+  for (int ay = -a.radius; ay <= a.radius; ++ay)
+    for (int ax = -a.radius; ax <= a.radius; ++ax)
+      for (int by = -b.radius; by <= b.radius; ++by)
+        for (int bx = -b.radius; bx <= b.radius; ++bx)
+          k.weights[size_t(ay + by + k.radius) * k.width() + (ax + bx + k.radius)] +=
+              a.at(ax, ay) * b.at(bx, by);
+  return k;
+}
+
+void convolve_add(std::span<const float> src, PixelGrid grid, const Kernel& k, float scale,
+                  std::span<float> dst) {
+  assert(src.size() == grid.size() && dst.size() == grid.size());
+  const int c = grid.channels;
+  for (int y = 0; y < grid.height; ++y)
+    for (int x = 0; x < grid.width; ++x) {
+      float* out = &dst[(size_t(y) * grid.width + x) * c];
+      for (int dy = -k.radius; dy <= k.radius; ++dy) {
+        const int sy = std::clamp(y + dy, 0, grid.height - 1);
+        for (int dx = -k.radius; dx <= k.radius; ++dx) {
+          const float w = scale * k.at(dx, dy);
+          if (w == 0.0f) continue;
+          const int sx = std::clamp(x + dx, 0, grid.width - 1);
+          const float* in = &src[(size_t(sy) * grid.width + sx) * c];
+          for (int ch = 0; ch < c; ++ch) out[ch] += w * in[ch];
+        }
+      }
+    }
 }
 
 }  // namespace mrfs::optics

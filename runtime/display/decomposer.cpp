@@ -1,0 +1,349 @@
+#include "runtime/display/decomposer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "engine/gpu/frame_graph.h"
+#include "engine/optics/perceived.h"
+#include "shaders/layer_sart_comp.h"
+#include "shaders/layer_target_comp.h"
+
+namespace mrfs::display {
+using core::make_error;
+using gpu::Usage;
+
+namespace {
+struct KernelEntry {
+  int32_t offset;
+  int32_t radius;
+  float scale;
+  float unused;
+};
+struct TargetParams {
+  int32_t width, height;
+  int32_t panel;
+  int32_t focal_images;
+};
+struct SartParams {
+  int32_t width, height;
+  int32_t panel;
+  int32_t panels;
+  int32_t kernel_base;
+  float inv_beta;
+  float max_value;
+};
+
+constexpr VkBufferUsageFlags storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+
+gpu::DescriptorBinding storage_buffer() {
+  return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
+}
+
+size_t pixels_of(const Layout& l) {
+  return size_t(l.processing_width_px) * l.processing_height_px;
+}
+
+// Writes RGB of `img` into `count` vec4 pixels at dst (the fourth component is 0).
+void pack_rgb(const image::Image& img, float* dst) {
+  const size_t n = size_t(img.width) * img.height;
+  for (size_t p = 0; p < n; ++p)
+    for (int c = 0; c < 4; ++c)
+      dst[p * 4 + c] = c < 3 ? img.pixels[p * img.channels + std::min(c, img.channels - 1)] : 0.0f;
+}
+}  // namespace
+
+core::Result<std::unique_ptr<Decomposer>> Decomposer::create(gpu::Context& ctx,
+                                                             const Layout& layout) {
+  if (auto s = validate(layout); !s) return s.error();
+  std::unique_ptr<Decomposer> d(new Decomposer(ctx, layout));
+  if (auto s = d->init(); !s) return s.error();
+  return d;
+}
+
+Decomposer::~Decomposer() {
+  vkDeviceWaitIdle(ctx_.device());
+}
+
+core::Status Decomposer::init() {
+  weighted_ = make_layer_kernels(layout_, true);
+  plain_ = make_layer_kernels(layout_, false);
+  const gpu::DescriptorBinding target_bindings[4] = {storage_buffer(), storage_buffer(),
+                                                     storage_buffer(), storage_buffer()};
+  const gpu::DescriptorBinding sart_bindings[5] = {
+      storage_buffer(), storage_buffer(), storage_buffer(), storage_buffer(), storage_buffer()};
+  auto tp = gpu::ComputePipeline::create(ctx_, shaders::layer_target_comp, target_bindings,
+                                         sizeof(TargetParams), 4);
+  if (!tp) return tp.error();
+  target_pass_ = std::move(tp.value());
+  auto sp = gpu::ComputePipeline::create(ctx_, shaders::layer_sart_comp, sart_bindings,
+                                         sizeof(SartParams), 4);
+  if (!sp) return sp.error();
+  sart_pass_ = std::move(sp.value());
+  auto ts = gpu::TimestampQueries::create(ctx_, 2);
+  if (!ts) return ts.error();
+  timestamps_ = std::move(ts.value());
+
+  // Every buffer must fit one storage-buffer binding of this device.
+  VkPhysicalDeviceProperties props;
+  vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
+  const int focal_images = weighted_.focal_images;
+  const VkDeviceSize image_bytes = pixels_of(layout_) * 4 * sizeof(float);
+  const VkDeviceSize stack_bytes = image_bytes * focal_images;
+  if (stack_bytes > props.limits.maxStorageBufferRange)
+    return make_error("display: a focal stack of " + std::to_string(focal_images) + " images at " +
+                      std::to_string(layout_.processing_width_px) + "x" +
+                      std::to_string(layout_.processing_height_px) + " (" +
+                      std::to_string(stack_bytes >> 20) + " MiB) exceeds the device's " +
+                      std::to_string(props.limits.maxStorageBufferRange >> 20) +
+                      " MiB storage-buffer range; use a coarser stack_spacing_D or a smaller "
+                      "processing size");
+  auto make = [&](gpu::Buffer& b, VkDeviceSize bytes) -> core::Status {
+    auto r = gpu::Buffer::create(ctx_, bytes, storage);
+    if (!r) return r.error();
+    b = std::move(r.value());
+    return core::ok_status();
+  };
+  // The table holds F * N target entries, then N * N panel kernels; the weights buffer fits
+  // the PSFs plus the larger of the two solvers' panel kernels.
+  size_t psf_weights = 0, panel_weights = 0;
+  for (const auto& k : weighted_.stack_psfs) psf_weights += k.weights.size();
+  for (const LayerKernels* set : {&weighted_, &plain_}) {
+    size_t n = 0;
+    for (const auto& k : set->panel_kernels) n += k.weights.size();
+    panel_weights = std::max(panel_weights, n);
+  }
+  const size_t entries =
+      size_t(focal_images) * layout_.panels + size_t(layout_.panels) * layout_.panels;
+  const VkDeviceSize panel_bytes = image_bytes * layout_.panels;
+  for (auto [buffer, bytes] :
+       {std::pair{&stack_, stack_bytes},
+        {&target_, panel_bytes},
+        {&panels_[0], panel_bytes},
+        {&panels_[1], panel_bytes},
+        {&table_, VkDeviceSize(entries * sizeof(KernelEntry))},
+        {&weights_, VkDeviceSize((psf_weights + panel_weights) * sizeof(float))}})
+    if (auto s = make(*buffer, bytes); !s) return s;
+
+  auto set = target_pass_.descriptors().allocate();
+  if (!set) return set.error();
+  target_set_ = set.value();
+  gpu::DescriptorWriter()
+      .buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, stack_.handle())
+      .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, target_.handle())
+      .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, table_.handle())
+      .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, weights_.handle())
+      .update(ctx_, target_set_);
+  for (int i = 0; i < 2; ++i) {
+    auto s = sart_pass_.descriptors().allocate();
+    if (!s) return s.error();
+    sart_sets_[i] = s.value();  // reads panels_[i], writes panels_[1 - i]
+    gpu::DescriptorWriter()
+        .buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, panels_[i].handle())
+        .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, panels_[1 - i].handle())
+        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, table_.handle())
+        .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, weights_.handle())
+        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, target_.handle())
+        .update(ctx_, sart_sets_[i]);
+  }
+  return core::ok_status();
+}
+
+core::Status Decomposer::upload_kernels(const LayerKernels& k) {
+  if (active_ == &k) return core::ok_status();
+  std::vector<KernelEntry> entries;
+  std::vector<float> weights;
+  auto add = [&](const optics::Kernel& kernel, float scale) {
+    entries.push_back({int32_t(weights.size()), kernel.radius, scale, 0.0f});
+    weights.insert(weights.end(), kernel.weights.begin(), kernel.weights.end());
+  };
+  for (int j = 0; j < k.panels; ++j)  // target entries: j * F + i holds c_ij scaled by w_ij
+    for (int i = 0; i < k.focal_images; ++i) add(k.psf(i, j), k.weight(i, j));
+  for (int kk = 0; kk < k.panels; ++kk)
+    for (int j = 0; j < k.panels; ++j) add(k.panel_kernel(kk, j), 1.0f);
+  if (weights.size() * sizeof(float) > weights_.size())
+    return make_error("display: kernel buffer too small (internal)");
+  table_.write(entries.data(), entries.size() * sizeof(KernelEntry));
+  weights_.write(weights.data(), weights.size() * sizeof(float));
+  active_ = &k;
+  return core::ok_status();
+}
+
+core::Status Decomposer::check_target(const image::FocalStack& target) const {
+  const std::vector<double> focus = stack_focus_D(layout_);
+  if (target.size() != focus.size())
+    return make_error("display: the layout " + layout_name(layout_) + " needs " +
+                      std::to_string(focus.size()) + " focal images, the stack has " +
+                      std::to_string(target.size()) + " (resample it to stack_focus_D)");
+  for (size_t i = 0; i < focus.size(); ++i) {
+    if (std::abs(target.focus_D[i] - focus[i]) > 1e-4)
+      return make_error("display: focal image " + std::to_string(i) + " is focused at " +
+                        std::to_string(target.focus_D[i]) + " D, the layout needs " +
+                        std::to_string(focus[i]) + " D");
+    const image::Image& img = target.images[i];
+    if (img.width != layout_.processing_width_px || img.height != layout_.processing_height_px)
+      return make_error("display: focal image " + std::to_string(i) + " is " +
+                        std::to_string(img.width) + "x" + std::to_string(img.height) +
+                        ", the layout processes " + std::to_string(layout_.processing_width_px) +
+                        "x" + std::to_string(layout_.processing_height_px));
+    for (float v : img.pixels)
+      if (!std::isfinite(v))
+        return make_error("display: focal image " + std::to_string(i) +
+                          " has NaN or infinite pixels");
+  }
+  return core::ok_status();
+}
+
+core::Result<double> Decomposer::precompute() {
+  gpu::FrameGraph g;
+  const auto stack = g.import_buffer("stack", stack_.handle());
+  const auto target = g.import_buffer("target", target_.handle());
+  const auto table = g.import_buffer("table", table_.handle());
+  const auto weights = g.import_buffer("weights", weights_.handle());
+  const int w = layout_.processing_width_px, h = layout_.processing_height_px;
+  for (int j = 0; j < layout_.panels; ++j) {
+    const TargetParams p{w, h, j, active_->focal_images};
+    g.add_pass("display_target",
+               {{stack, Usage::compute_read},
+                {table, Usage::compute_read},
+                {weights, Usage::compute_read},
+                {target, Usage::compute_write}},
+               [this, p](VkCommandBuffer cmd) {
+                 target_pass_.dispatch(cmd, target_set_, &p, sizeof p, uint32_t(p.width),
+                                       uint32_t(p.height), 8, 8);
+               });
+  }
+  g.mark_output(target, Usage::compute_read);
+  return gpu::run_graph_timed(ctx_, g, timestamps_);
+}
+
+core::Result<double> Decomposer::iterate(int count, int& current) {
+  gpu::FrameGraph g;
+  const gpu::ResourceId panels[2] = {g.import_buffer("panels_a", panels_[0].handle()),
+                                     g.import_buffer("panels_b", panels_[1].handle())};
+  const auto target = g.import_buffer("target", target_.handle());
+  const auto table = g.import_buffer("table", table_.handle());
+  const auto weights = g.import_buffer("weights", weights_.handle());
+  const int n = layout_.panels;
+  const int kernel_base = active_->focal_images * n;
+  for (int it = 0; it < count; ++it) {
+    const int from = (current + it) % 2;
+    for (int j = 0; j < n; ++j) {
+      const SartParams p{
+          layout_.processing_width_px,  layout_.processing_height_px, j, n, kernel_base,
+          active_->inv_beta[size_t(j)], float(layout_.max_value)};
+      g.add_pass("display_sart",
+                 {{panels[from], Usage::compute_read},
+                  {target, Usage::compute_read},
+                  {table, Usage::compute_read},
+                  {weights, Usage::compute_read},
+                  {panels[1 - from], Usage::compute_write}},
+                 [this, p, from](VkCommandBuffer cmd) {
+                   sart_pass_.dispatch(cmd, sart_sets_[from], &p, sizeof p, uint32_t(p.width),
+                                       uint32_t(p.height), 8, 8);
+                 });
+    }
+  }
+  current = (current + count) % 2;
+  g.mark_output(panels[current], Usage::host_read);
+  return gpu::run_graph_timed(ctx_, g, timestamps_);
+}
+
+PanelImages Decomposer::read_panels(int current) const {
+  PanelImages out;
+  out.panel_D = panel_positions_D(layout_);
+  const size_t n = pixels_of(layout_);
+  const float* data = static_cast<const float*>(panels_[current].mapped());
+  for (int j = 0; j < layout_.panels; ++j) {
+    image::Image img(layout_.processing_width_px, layout_.processing_height_px, 3);
+    const float* src = data + size_t(j) * n * 4;
+    for (size_t p = 0; p < n; ++p)
+      for (int c = 0; c < 3; ++c) img.pixels[p * 3 + c] = src[p * 4 + c];
+    out.images.push_back(std::move(img));
+  }
+  return out;
+}
+
+core::Result<PanelImages> Decomposer::run_sart(const image::FocalStack& target, const Options& o,
+                                               bool weighted) {
+  const int iterations = o.iterations >= 0 ? o.iterations : layout_.iterations;
+  if (auto s = upload_kernels(weighted ? weighted_ : plain_); !s) return s.error();
+  const size_t n = pixels_of(layout_);
+  float* stack = static_cast<float*>(stack_.mapped());
+  for (size_t i = 0; i < target.size(); ++i) pack_rgb(target.images[i], stack + i * n * 4);
+  float* start = static_cast<float*>(panels_[0].mapped());
+  if (o.initial) {
+    if (o.initial->size() != size_t(layout_.panels))
+      return make_error("display: the initial solution has " + std::to_string(o.initial->size()) +
+                        " panels, the layout " + std::to_string(layout_.panels));
+    for (int j = 0; j < layout_.panels; ++j) {
+      const image::Image& img = (*o.initial)[size_t(j)];
+      if (img.width != layout_.processing_width_px || img.height != layout_.processing_height_px)
+        return make_error("display: the initial panel images have the wrong size");
+      pack_rgb(img, start + size_t(j) * n * 4);
+    }
+  } else {
+    std::fill(start, start + size_t(layout_.panels) * n * 4, 0.0f);
+  }
+  DecompositionTimings t;
+  auto pre = precompute();
+  if (!pre) return pre.error();
+  t.precompute_ms = pre.value();
+  int current = 0;
+  if (o.on_iteration) {
+    for (int it = 0; it < iterations; ++it) {
+      auto ms = iterate(1, current);
+      if (!ms) return ms.error();
+      t.iterations_ms += ms.value();
+      t.iterations = it + 1;
+      PanelImages p = read_panels(current);
+      p.timings = t;
+      o.on_iteration(it + 1, p);
+    }
+  } else if (iterations > 0) {
+    auto ms = iterate(iterations, current);
+    if (!ms) return ms.error();
+    t.iterations_ms = ms.value();
+    t.iterations = iterations;
+  }
+  PanelImages out = read_panels(current);
+  out.timings = t;
+  return out;
+}
+
+core::Result<PanelImages> Decomposer::decompose(const image::FocalStack& target, const Options& o) {
+  if (auto s = check_target(target); !s) return s.error();
+  if (layout_.solver != Solver::fourier)
+    return run_sart(target, o, layout_.solver == Solver::weighted_sart);
+  const auto start = std::chrono::steady_clock::now();
+  auto solved = solve_fourier(layout_, target);
+  if (!solved) return solved.error();
+  const double fourier_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  const int refine = o.iterations >= 0 ? o.iterations : layout_.iterations;
+  if (refine == 0) {
+    solved.value().timings.fourier_ms = fourier_ms;
+    return solved;
+  }
+  // Refinement minimises the same objective (equation 1, unweighted) under the clamp.
+  Options r = o;
+  r.iterations = refine;
+  r.initial = &solved.value().images;
+  auto refined = run_sart(target, r, false);
+  if (!refined) return refined.error();
+  refined.value().timings.fourier_ms = fourier_ms;
+  return refined;
+}
+
+image::Image perceive(const PanelImages& panels, const Layout& layout, double eye_focus_D) {
+  const image::Image& first = panels.images.at(0);
+  image::Image seen(first.width, first.height, first.channels);
+  std::vector<std::span<const float>> views;
+  for (const image::Image& p : panels.images) views.emplace_back(p.pixels);
+  optics::perceive(views, panels.panel_D, {first.width, first.height, first.channels},
+                   eye_model(layout), eye_focus_D, seen.pixels);
+  return seen;
+}
+
+}  // namespace mrfs::display

@@ -1,0 +1,90 @@
+// Decomposition of a focal stack onto the panels of a layered display (paper section 6.1):
+// conventional or weighted SART as Vulkan compute passes, or a per-frequency least-squares
+// solve on the CPU followed by optional SART refinement.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "engine/core/result.h"
+#include "engine/gpu/context.h"
+#include "engine/gpu/pipeline.h"
+#include "engine/gpu/resources.h"
+#include "engine/image/image.h"
+#include "runtime/display/layer_kernels.h"
+#include "runtime/display/layout.h"
+
+namespace mrfs::display {
+
+struct DecompositionTimings {
+  double precompute_ms = 0;  // GPU: the weighted, convolved focal stack (per frame)
+  double iterations_ms = 0;  // GPU: all SART iterations
+  int iterations = 0;
+  double fourier_ms = 0;  // CPU wall time of the frequency-domain solve (fourier solver only)
+  double iteration_ms() const { return iterations ? iterations_ms / iterations : 0.0; }
+};
+
+// The images of a display's panels (linear RGB, in [0, max_value]) and where they sit.
+struct PanelImages {
+  std::vector<image::Image> images;  // near panel first
+  std::vector<double> panel_D;
+  DecompositionTimings timings;
+};
+
+class Decomposer {
+ public:
+  // Builds the kernels for the layout (once: a gaze change only moves the volume) and the GPU
+  // buffers for its processing size.
+  static core::Result<std::unique_ptr<Decomposer>> create(gpu::Context& ctx, const Layout& layout);
+  ~Decomposer();
+
+  const Layout& layout() const { return layout_; }
+  // Moves the volume centre (vergence), keeping every precomputed kernel.
+  void set_center(double center_D) { layout_ = centred_at(layout_, center_D); }
+
+  struct Options {
+    int iterations = -1;  // -1: the layout's count
+    // SART starts from these panel images instead of zero (refinement of another solution).
+    const std::vector<image::Image>* initial = nullptr;
+    // Called after every iteration with the current panels (slow: reads them back each time).
+    std::function<void(int iteration, const PanelImages& panels)> on_iteration;
+  };
+
+  // `target` holds linear RGB(A) images at stack_focus_D(layout()) in the processing size; the
+  // result uses the layout's solver. Alpha is ignored.
+  core::Result<PanelImages> decompose(const image::FocalStack& target, const Options& options);
+  core::Result<PanelImages> decompose(const image::FocalStack& target) {
+    return decompose(target, Options{});
+  }
+
+ private:
+  Decomposer(gpu::Context& ctx, const Layout& layout) : ctx_(ctx), layout_(layout) {}
+  core::Status init();
+  core::Status check_target(const image::FocalStack& target) const;
+  core::Status upload_kernels(const LayerKernels& kernels);
+  core::Result<double> precompute();
+  core::Result<double> iterate(int count, int& current);
+  PanelImages read_panels(int current) const;
+  core::Result<PanelImages> run_sart(const image::FocalStack& target, const Options& options,
+                                     bool weighted);
+
+  gpu::Context& ctx_;
+  Layout layout_;
+  LayerKernels weighted_, plain_;
+  const LayerKernels* active_ = nullptr;  // whose kernels are in table_ / weights_
+  gpu::ComputePipeline target_pass_, sart_pass_;
+  gpu::TimestampQueries timestamps_;
+  gpu::Buffer stack_, target_, panels_[2], table_, weights_;
+  VkDescriptorSet target_set_ = VK_NULL_HANDLE, sart_sets_[2] = {};
+};
+
+// What an eye focused at eye_focus_D sees on the panels (the forward model of equation 1): RGB.
+image::Image perceive(const PanelImages& panels, const Layout& layout, double eye_focus_D);
+
+// The unconstrained least-squares solution of equation 1 per spatial frequency (the eye PSFs
+// are symmetric, so each frequency is a real N x N system), clamped to [0, max_value]. Images
+// are reflected at their borders to a size the FFT handles well. CPU (OpenCV's DFT).
+core::Result<PanelImages> solve_fourier(const Layout& layout, const image::FocalStack& target);
+
+}  // namespace mrfs::display
