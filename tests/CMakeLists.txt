@@ -34,4 +34,5 @@ mrfs_test(render_tests render/render_test.cpp render/raster_reference.cpp
   render/focal_stack_test.cpp render/focal_stack_reference.cpp)
 mrfs_test(rig_tests rig/capture_test.cpp)
 mrfs_test(app_tests app/cli_test.cpp)
-mrfs_test(display_tests display/display_test.cpp display/decomposition_reference.cpp)
+mrfs_test(display_tests display/display_test.cpp display/decomposition_reference.cpp
+  display/gaze_test.cpp)
