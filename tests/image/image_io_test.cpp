@@ -6,6 +6,7 @@
 #include <stb_image.h>
 
 #include "engine/image/exr_io.h"
+#include "engine/image/plot.h"
 #include "engine/image/png_io.h"
 #include "tests/support/test_support.h"
 
@@ -167,5 +168,37 @@ TEST(Image, ToRgbaExpandsGreyAndAddsOpaqueAlpha) {
       << "the fourth channel is alpha; the fifth is dropped";
 }
 
+}  // namespace
+}  // namespace mrfs::image
+
+namespace mrfs::image {
+namespace {
+TEST(Plot, TicksAreRoundAndCoverTheRange) {
+  const auto unit = nice_ticks(0, 1, 5);
+  ASSERT_EQ(unit.size(), 6u);
+  EXPECT_NEAR(unit[3], 0.6, 1e-12);
+  const auto t = nice_ticks(21.3, 38.9, 6);  // steps of 2.93 round up to 5
+  EXPECT_EQ(t, (std::vector<double>{25, 30, 35}));
+}
+
+TEST(Plot, DrawsEachSeriesWhereItsDataLies) {
+  PlotSeries red{"red", {0, 10}, {0, 0}, {1, 0, 0}};
+  PlotSeries blue{"blue", {0, 10}, {1, 1}, {0, 0, 1}};
+  PlotOptions o;
+  o.title = "t";
+  o.y_min = -0.5;
+  o.y_max = 1.5;
+  const PlotSeries both[2] = {red, blue};
+  const Image img = plot_lines(both, o);
+  ASSERT_EQ(img.width, 640);
+  // Plot area rows 34..370 map y 1.5..-0.5: y = 0 at row 286, y = 1 at row 118; the middle
+  // column is x = 5.
+  const int x = 64 + 280;
+  EXPECT_FLOAT_EQ(img.at(x, 286, 0), 1.0f);
+  EXPECT_FLOAT_EQ(img.at(x, 286, 2), 0.0f);
+  EXPECT_FLOAT_EQ(img.at(x, 118, 2), 1.0f);
+  EXPECT_FLOAT_EQ(img.at(x, 118, 0), 0.0f);
+  EXPECT_FLOAT_EQ(img.at(x, 200, 1), 1.0f);  // background between them
+}
 }  // namespace
 }  // namespace mrfs::image

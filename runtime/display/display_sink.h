@@ -1,0 +1,31 @@
+// Where panel images go: a headset's panels, a window, or files. Frames carry a sequence number
+// and timestamp, as capture frames do, and are pushed into the sink.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "engine/core/result.h"
+#include "engine/image/image.h"
+
+namespace mrfs::display {
+
+struct DisplayFrame {
+  int64_t sequence = 0;
+  int64_t t_ns = 0;
+  double vergence_D = 0;             // what the gaze controller acted on
+  std::string gaze_state;            // tracking, holding or fallback
+  std::vector<double> panel_D;       // where each panel's image appears, near first
+  std::vector<image::Image> panels;  // linear RGB, processing resolution
+};
+
+class DisplaySink {
+ public:
+  virtual ~DisplaySink() = default;
+  virtual core::Status present(const DisplayFrame& frame) = 0;
+  // Finishes whatever the sink keeps open (an index file, a window); after it, present fails.
+  virtual core::Status close() = 0;
+};
+
+}  // namespace mrfs::display

@@ -1,0 +1,70 @@
+#include "runtime/display/file_sink.h"
+
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
+#include "engine/image/exr_io.h"
+#include "engine/image/png_io.h"
+#include "runtime/display/decomposer.h"
+
+namespace mrfs::display {
+namespace fs = std::filesystem;
+
+FileSink::FileSink(fs::path folder, Layout layout, FileSinkOptions options)
+    : folder_(std::move(folder)), layout_(std::move(layout)), options_(std::move(options)) {}
+
+core::Status FileSink::present(const DisplayFrame& frame) {
+  if (closed_) return core::make_error("display sink " + folder_.string() + " is closed");
+  if (frame.panels.size() != frame.panel_D.size() || frame.panels.empty())
+    return core::make_error("display frame " + std::to_string(frame.sequence) +
+                            ": panel images and positions disagree");
+  std::error_code ec;
+  fs::create_directories(folder_, ec);
+  if (ec) return core::make_error(folder_.string() + ": " + ec.message());
+  char stem[32];
+  std::snprintf(stem, sizeof stem, "frame_%06lld", static_cast<long long>(frame.sequence));
+  nlohmann::ordered_json entry = {{"sequence", frame.sequence},
+                                  {"t_ns", frame.t_ns},
+                                  {"vergence_D", frame.vergence_D},
+                                  {"gaze_state", frame.gaze_state},
+                                  {"panel_D", frame.panel_D}};
+  auto keep = [&](const fs::path& p, const char* key) {
+    written_.push_back(p);
+    entry[key].push_back(p.filename().string());
+  };
+  if (options_.png)
+    for (size_t k = 0; k < frame.panels.size(); ++k) {
+      const fs::path p = folder_ / (std::string(stem) + "_panel" + std::to_string(k) + ".png");
+      if (auto s = image::write_png(p, frame.panels[k], image::PngEncoding::srgb); !s) return s;
+      keep(p, "panels_png");
+    }
+  if (options_.exr) {
+    image::FocalStack panels{frame.panels, frame.panel_D};
+    const fs::path p = folder_ / (std::string(stem) + "_panels.exr");
+    if (auto s = image::write_exr_stack(p, panels, {{"mrfs_content", "display panels"}}); !s)
+      return s;
+    keep(p, "panels_exr");
+  }
+  PanelImages shown{frame.panels, frame.panel_D, {}};
+  for (double f : options_.perceived_focus_D) {
+    char name[64];
+    std::snprintf(name, sizeof name, "%s_perceived_%.2fD.png", stem, f);
+    const fs::path p = folder_ / name;
+    image::Image seen = perceive(shown, layout_, f);
+    for (float& v : seen.pixels) v = std::min(v, 1.0f);
+    if (auto s = image::write_png(p, seen, image::PngEncoding::srgb); !s) return s;
+    keep(p, "perceived_png");
+  }
+  index_ += (index_.empty() ? "" : ",\n") + entry.dump();
+  return core::write_text_file_atomically(folder_ / "frames.json",
+                                          "{\"frames\": [\n" + index_ + "\n]}\n");
+}
+
+core::Status FileSink::close() {
+  closed_ = true;
+  return core::ok_status();
+}
+
+}  // namespace mrfs::display
