@@ -1,8 +1,8 @@
 // mrfs: the command line. Each verb parses its own arguments and calls into the modules.
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <map>
@@ -16,6 +16,8 @@
 #include "engine/render/renderer.h"
 #include "engine/scene/gltf_loader.h"
 #include "engine/scene/scene_file.h"
+#include "runtime/pipeline/display_eval.h"
+#include "runtime/pipeline/display_run.h"
 #include "runtime/pipeline/play.h"
 #include "runtime/pipeline/render_eval.h"
 #include "runtime/rig/capture_folder.h"
@@ -49,6 +51,28 @@ usage:
       ground truth (grid N x N over the aperture, default 31), all composited over the scene's
       capture, and their GPU times. Default scenes: content/eval/*.mrscene; 1024x602, 7 focal
       images over 4-0.67 D. The report folder gets report.md and crops per scene.
+  mrfs display <capture dir | stack.exr> --out <dir> (--vergence D | --gaze <trace.csv>)
+               [--layout <layout.json>] [--solver weighted_sart|sart|fourier] [--iterations N]
+               [--frames N] [--fps F] [--perceive D1,D2,...]
+      Decomposes the focal stack onto the panels of a layered display whose volume follows the
+      gaze (a Pupil Player gaze_positions.csv or a t_s,vergence_D CSV), frame by frame. Writes
+      per frame frame_NNNNNN_panel<k>.png, _panels.exr (focus_D = panel position), what the eye
+      sees at the vergence (_perceived_vergence.png) and at each --perceive distance, plus
+      frames.json and display.json (gaze state, volume centre, GPU times).
+  mrfs eval decompose [<scene.mrscene>] [--json <file>] [--report <dir>] [--size WxH]
+                      [--iterations N] [--vergence D] [--tracker-error D] [--timing-runs N]
+      Fig. 10 and Table 2: PSNR/SSIM of the perceived images against the target focal images
+      per iteration of SART and weighted SART (and the fourier solver), 2 panels over 0.6 D
+      centred at vergence + tracker error (default 2.0 + 0.3 D); and precompute / iteration
+      times for 2L-0.6D, 3L-0.6D and 3L-1.2D with 0.1 D focal stacks. Default scene:
+      content/eval/scene_a_slats.mrscene, 1024x602, 100 iterations.
+  mrfs eval display [<scene.mrscene>...] [--json <file>] [--report <dir>] [--size WxH]
+                    [--iterations N] [--vergence D] [--max-cpd N] [--offset-step D]
+      Fig. 11: mean perceived contrast of 1-20 cpd gratings against the offset of the volume
+      from the vergence and over a tracker error of +-e, for a varifocal display and 2L-0.6D,
+      3L-0.6D and 3L-1.2D; and PSNR/SSIM of the perceived image against the image focused at
+      the vergence for tracker errors 0.1-0.6 D. Default scenes: scene_a_slats and
+      scene_b_perforated in content/eval.
 
 environment: MRFS_VALIDATION=1 enables the Vulkan validation layers.
 )";
@@ -271,8 +295,9 @@ int cmd_eval_render(const Args& a) {
       if (e.path().extension() == ".mrscene") o.scenes.push_back(e.path());
     std::sort(o.scenes.begin(), o.scenes.end());
     if (o.scenes.empty())
-      return fail("eval render: no scenes given and none in content/eval (run from the "
-                  "repository root or name the scenes)");
+      return fail(
+          "eval render: no scenes given and none in content/eval (run from the "
+          "repository root or name the scenes)");
   }
   if (a.options.count("--json")) o.json = a.options.at("--json");
   if (a.options.count("--report")) o.report = a.options.at("--report");
@@ -290,6 +315,92 @@ int cmd_eval_render(const Args& a) {
   }
   return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_render(ctx, o); });
 }
+bool parse_list(const std::string& s, std::vector<double>& out) {
+  size_t start = 0;
+  while (start <= s.size()) {
+    const size_t comma = std::min(s.find(',', start), s.size());
+    double v;
+    if (!parse_number(s.substr(start, comma - start), v)) return false;
+    out.push_back(v);
+    start = comma + 1;
+  }
+  return !out.empty();
+}
+
+bool parse_option(const Args& a, const char* option, double& out) {
+  return !a.options.count(option) || parse_number(a.options.at(option), out);
+}
+
+int cmd_display(const Args& a) {
+  if (a.positional.size() != 1 || !a.options.count("--out"))
+    return fail(
+        "usage: mrfs display <capture dir | stack.exr> --out <dir> "
+        "(--vergence D | --gaze <trace.csv>)");
+  pipeline::DisplayRunOptions o;
+  o.input = a.positional[0];
+  o.out = a.options.at("--out");
+  if (a.options.count("--layout")) o.layout = a.options.at("--layout");
+  if (a.options.count("--gaze")) o.gaze = a.options.at("--gaze");
+  if (a.options.count("--vergence")) {
+    double v;
+    if (!parse_number(a.options.at("--vergence"), v) || v < 0)
+      return fail("--vergence: expected a distance in diopters");
+    o.vergence_D = v;
+  }
+  if (a.options.count("--solver")) o.solver = a.options.at("--solver");
+  if (a.options.count("--iterations")) {
+    double v;
+    if (!parse_number(a.options.at("--iterations"), v) || v < 0 || v != std::floor(v))
+      return fail("--iterations: expected a count");
+    o.iterations = int(v);
+  }
+  if (!parse_count(a, "--frames", o.frames)) return fail("--frames: expected a count");
+  if (!parse_option(a, "--fps", o.fps) || !(o.fps > 0)) return fail("--fps: expected a rate");
+  if (a.options.count("--perceive") && !parse_list(a.options.at("--perceive"), o.perceive_D))
+    return fail("--perceive: expected distances in diopters, e.g. 1.5,2.0");
+  auto ctx = make_context();
+  if (!ctx) return fail(ctx.error().message);
+  auto r = pipeline::run_display(*ctx.value(), o);
+  if (!r) return fail(r.error().message);
+  for (const auto& f : r.value().files) std::printf("wrote %s\n", f.string().c_str());
+  std::printf("display: %d frames on %s\n", r.value().frames, ctx.value()->device_name().c_str());
+  if (ctx.value()->validation_error_count() > 0) return fail("Vulkan validation reported errors");
+  return 0;
+}
+
+int cmd_eval_decompose(const Args& a) {
+  pipeline::DecomposeEvalOptions o;
+  if (a.positional.size() > 1) return fail("usage: mrfs eval decompose [<scene>] [--json <file>]");
+  if (!a.positional.empty()) o.scene = a.positional[0];
+  if (a.options.count("--json")) o.json = a.options.at("--json");
+  if (a.options.count("--report")) o.report = a.options.at("--report");
+  if (a.options.count("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
+    return fail("--size: expected WxH");
+  if (!parse_count(a, "--iterations", o.iterations)) return fail("--iterations: expected a count");
+  if (!parse_count(a, "--timing-runs", o.timing_runs))
+    return fail("--timing-runs: expected a count");
+  if (!parse_option(a, "--vergence", o.vergence_D)) return fail("--vergence: expected diopters");
+  if (!parse_option(a, "--tracker-error", o.tracker_error_D))
+    return fail("--tracker-error: expected diopters");
+  return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_decompose(ctx, o); });
+}
+
+int cmd_eval_display(const Args& a) {
+  pipeline::DisplayEvalOptions o;
+  for (const auto& p : a.positional) o.scenes.emplace_back(p);
+  if (o.scenes.empty())
+    o.scenes = {"content/eval/scene_a_slats.mrscene", "content/eval/scene_b_perforated.mrscene"};
+  if (a.options.count("--json")) o.json = a.options.at("--json");
+  if (a.options.count("--report")) o.report = a.options.at("--report");
+  if (a.options.count("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
+    return fail("--size: expected WxH");
+  if (!parse_count(a, "--iterations", o.iterations)) return fail("--iterations: expected a count");
+  if (!parse_option(a, "--vergence", o.vergence_D)) return fail("--vergence: expected diopters");
+  if (!parse_count(a, "--max-cpd", o.max_cpd)) return fail("--max-cpd: expected a count");
+  if (!parse_option(a, "--offset-step", o.offset_step_D))
+    return fail("--offset-step: expected diopters");
+  return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_display(ctx, o); });
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -300,9 +411,10 @@ int main(int argc, char** argv) {
   const std::string verb = argv[1];
   const std::string sub = argc > 2 ? argv[2] : "";
   try {
-    if (verb == "play") {
+    if (verb == "play" || verb == "display") {
       Args a = parse(argc, argv, 2);
-      return a.error.empty() ? cmd_play(a) : fail(a.error);
+      if (!a.error.empty()) return fail(a.error);
+      return verb == "play" ? cmd_play(a) : cmd_display(a);
     }
     if ((verb == "scene" || verb == "capture" || verb == "bench" || verb == "eval") && argc > 2) {
       Args a = parse(argc, argv, 3);
@@ -312,6 +424,8 @@ int main(int argc, char** argv) {
       if (verb == "bench" && sub == "raster") return cmd_bench_raster(a);
       if (verb == "bench" && sub == "render") return cmd_bench_render(a);
       if (verb == "eval" && sub == "render") return cmd_eval_render(a);
+      if (verb == "eval" && sub == "decompose") return cmd_eval_decompose(a);
+      if (verb == "eval" && sub == "display") return cmd_eval_display(a);
     }
   } catch (const std::exception& e) {
     return fail(std::string("internal error: ") + e.what());

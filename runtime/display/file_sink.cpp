@@ -48,9 +48,15 @@ core::Status FileSink::present(const DisplayFrame& frame) {
     keep(p, "panels_exr");
   }
   PanelImages shown{frame.panels, frame.panel_D, {}};
+  std::vector<std::pair<double, std::string>> views;
   for (double f : options_.perceived_focus_D) {
     char name[64];
     std::snprintf(name, sizeof name, "%s_perceived_%.2fD.png", stem, f);
+    views.emplace_back(f, name);
+  }
+  if (options_.perceive_at_vergence)
+    views.emplace_back(frame.vergence_D, std::string(stem) + "_perceived_vergence.png");
+  for (const auto& [f, name] : views) {
     const fs::path p = folder_ / name;
     image::Image seen = perceive(shown, layout_, f);
     for (float& v : seen.pixels) v = std::min(v, 1.0f);

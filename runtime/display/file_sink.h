@@ -16,6 +16,7 @@ struct FileSinkOptions {
   bool png = true;
   bool exr = true;
   std::vector<double> perceived_focus_D;  // simulated views: one PNG per distance and frame
+  bool perceive_at_vergence = false;      // and one where the user looks (the frame's vergence)
 };
 
 class FileSink : public DisplaySink {

@@ -9,10 +9,6 @@
 
 namespace mrfs::display {
 namespace {
-// Tikhonov weight relative to the number of focal images. Without it the system is singular at
-// zero frequency, where every PSF passes everything and only the panels' sum is determined;
-// with it that sum is split evenly, the smallest solution.
-constexpr double regularisation = 1e-3;
 
 // The kernel's transfer function on a width x height grid: the kernel centred on pixel (0, 0),
 // wrapped around. The eye PSFs are point symmetric, so it is real.
@@ -92,7 +88,7 @@ core::Result<PanelImages> solve_fourier(const Layout& layout, const image::Focal
             for (int c = 0; c < n; ++c) m[r][c] += cr * otf[size_t(i * n + c)].at<float>(y, x);
           }
         }
-        for (int r = 0; r < n; ++r) m[r][r] += regularisation * f;
+        for (int r = 0; r < n; ++r) m[r][r] += layout.fourier_regularization * f;
         solve_small(n, m, b, xs);
         for (int k = 0; k < n; ++k)
           solution[size_t(k)].at<cv::Vec2f>(y, x) = cv::Vec2f(float(xs[k][0]), float(xs[k][1]));

@@ -39,6 +39,12 @@ struct Layout {
   Solver solver = Solver::weighted_sart;
   int iterations = 4;      // SART iterations (after the fourier solve: refinement)
   double max_value = 1.0;  // panel values are clamped to [0, max_value] (linear)
+  // Fourier solver: Tikhonov weight per focal image. The system is singular at zero frequency
+  // (every PSF passes it, so only the panels' sum is fixed) and nearly so at low frequencies,
+  // where an unregularised solve puts large opposite values on the panels that the clamp then
+  // destroys. 0.02 gave the best clamped result on content/eval (0.001: 27.6 dB, 0.02: 37.5 dB,
+  // 0.1: 34.9 dB PSNR, 2L-0.6D at 1024x602).
+  double fourier_regularization = 0.02;
 };
 
 // Empty status when the layout can be used, else an error naming the field.

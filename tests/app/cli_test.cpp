@@ -138,11 +138,12 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
     fs::copy(test::source_dir() / "content" / folder, dir / folder, fs::copy_options::recursive);
   }
   const fs::path json = dir / "eval.json", report = dir / "report";
-  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " +
-                                  mrfs("eval render " + (dir / "eval/scene_b_perforated.mrscene").string() +
-                                       " --size 128x76 --focal-images 3 --accum-grid 5 --json " +
-                                       json.string() + " --report " + report.string()),
-                              out),
+  ASSERT_EQ(test::run_command(
+                "MRFS_VALIDATION=1 " +
+                    mrfs("eval render " + (dir / "eval/scene_b_perforated.mrscene").string() +
+                         " --size 128x76 --focal-images 3 --accum-grid 5 --json " + json.string() +
+                         " --report " + report.string()),
+                out),
             0)
       << out;
   auto text = core::read_text_file(json);
@@ -173,22 +174,24 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
 
   // Without its capture the scene cannot be judged: a clear error, not a silent result.
   fs::remove_all(dir / "captures");
-  EXPECT_NE(test::run_command(mrfs("eval render " + (dir / "eval/scene_b_perforated.mrscene").string() +
-                                   " --size 64x40 --accum-grid 3"),
-                              out),
-            0);
+  EXPECT_NE(
+      test::run_command(mrfs("eval render " + (dir / "eval/scene_b_perforated.mrscene").string() +
+                             " --size 64x40 --accum-grid 3"),
+                        out),
+      0);
   EXPECT_NE(out.find("CaptureBackground.capture"), std::string::npos) << out;
 }
 
 TEST(Cli, BenchRenderReportsEveryMethodWithPeakMemory) {
   const auto dir = test::temp_dir();
   std::string out;
-  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " +
-                                  mrfs("bench render " +
-                                       (test::source_dir() / "content/eval/scene_a_slats.mrscene").string() +
-                                       " --frames 1 --size 64x40 --focal-images 3 --json " +
-                                       (dir / "bench.json").string()),
-                              out),
+  ASSERT_EQ(test::run_command(
+                "MRFS_VALIDATION=1 " +
+                    mrfs("bench render " +
+                         (test::source_dir() / "content/eval/scene_a_slats.mrscene").string() +
+                         " --frames 1 --size 64x40 --focal-images 3 --json " +
+                         (dir / "bench.json").string()),
+                out),
             0)
       << out;
   auto text = core::read_text_file(dir / "bench.json");
@@ -201,6 +204,123 @@ TEST(Cli, BenchRenderReportsEveryMethodWithPeakMemory) {
   }
   EXPECT_EQ(doc["methods"][1]["name"], "five_sorted");
   EXPECT_GT(double(doc["methods"][1]["ms_mpi"]), 0.0);
+}
+
+TEST(Cli, DisplayFollowsAGazeTraceAndWritesPanelsPerFrame) {
+  const auto dir = test::temp_dir();
+  std::string out;
+  import_keyboard_capture(dir);
+  if (HasFatalFailure()) return;
+  // Vergence 2 D, then the tracker loses the eyes (held, then the default), then 3 D.
+  std::ofstream(dir / "gaze.csv") << "t_s,vergence_D\n0,2.0\n0.05,2.0\n0.06,nan\n1.0,3.0\n";
+  std::ofstream(dir / "layout.json")
+      << R"({"panels": 3, "volume_D": 1.2, "processing_width_px": 96, "processing_height_px": 64,
+            "iterations": 2})";
+  const fs::path shown = dir / "shown";
+  ASSERT_EQ(test::run_command(
+                "MRFS_VALIDATION=1 " + mrfs("display " + (dir / "captures/keyboard").string() +
+                                            " --gaze " + (dir / "gaze.csv").string() +
+                                            " --layout " + (dir / "layout.json").string() +
+                                            " --fps 5 --out " + shown.string() + " --perceive 1.5"),
+                out),
+            0)
+      << out;
+  auto text = core::read_text_file(shown / "display.json");
+  ASSERT_TRUE(text) << text.error().message;
+  const auto doc = nlohmann::json::parse(text.value());
+  const auto& frames = doc["frames"];
+  ASSERT_EQ(frames.size(), 6u);  // 1 s of trace at 5 fps, both ends included
+  EXPECT_EQ(frames[0]["gaze_state"], "tracking");
+  EXPECT_DOUBLE_EQ(double(frames[0]["center_D"]), 2.0);
+  EXPECT_EQ(frames[2]["gaze_state"], "holding");  // 0.4 s: last valid sample 0.35 s old
+  EXPECT_DOUBLE_EQ(double(frames[2]["center_D"]), 2.0);
+  EXPECT_EQ(frames[4]["gaze_state"], "fallback");
+  EXPECT_EQ(frames[5]["gaze_state"], "tracking");
+  EXPECT_DOUBLE_EQ(double(frames[5]["center_D"]), 3.0);
+  for (const char* f :
+       {"frame_000005_panel0.png", "frame_000005_panel2.png", "frame_000005_panels.exr",
+        "frame_000005_perceived_1.50D.png", "frame_000005_perceived_vergence.png", "frames.json"})
+    EXPECT_TRUE(fs::exists(shown / f)) << f;
+  auto panels = image::read_exr_stack(shown / "frame_000005_panels.exr");
+  ASSERT_TRUE(panels) << panels.error().message;
+  ASSERT_EQ(panels.value().size(), 3u);
+  EXPECT_NEAR(panels.value().focus_D[0], 3.6, 1e-6);  // the near panel of the volume at 3 D
+  EXPECT_EQ(panels.value().images[0].width, 96);
+
+  // A volume the capture (4-0.5 D) does not cover is an error that says so.
+  EXPECT_NE(test::run_command(mrfs("display " + (dir / "captures/keyboard").string() +
+                                   " --vergence 0.6 --out " + (dir / "x").string()),
+                              out),
+            0);
+  EXPECT_NE(out.find("covers"), std::string::npos) << out;
+  std::ofstream(dir / "bad.csv") << "t_s,vergence_D\n0,2\n0.5,2\n0.2,2\n";
+  EXPECT_NE(test::run_command(mrfs("display " + (dir / "captures/keyboard").string() + " --gaze " +
+                                   (dir / "bad.csv").string() + " --out " + (dir / "y").string()),
+                              out),
+            0);
+  EXPECT_NE(out.find("bad.csv:4: time 0.2"), std::string::npos) << out;
+}
+
+TEST(Cli, EvalDecomposeAndEvalDisplayWriteTheirJsonAndPlots) {
+  const auto dir = test::temp_dir();
+  std::string out;
+  import_keyboard_capture(dir);
+  if (HasFatalFailure()) return;
+  for (const char* folder : {"demo", "eval"}) {
+    fs::create_directories(dir / folder);
+    fs::copy(test::source_dir() / "content" / folder, dir / folder, fs::copy_options::recursive);
+  }
+  const fs::path scene = dir / "eval/scene_a_slats.mrscene";
+  ASSERT_EQ(
+      test::run_command("MRFS_VALIDATION=1 " +
+                            mrfs("eval decompose " + scene.string() +
+                                 " --size 96x64 --iterations 3 --timing-runs 1 --json " +
+                                 (dir / "d.json").string() + " --report " + (dir / "d").string()),
+                        out),
+      0)
+      << out;
+  auto text = core::read_text_file(dir / "d.json");
+  ASSERT_TRUE(text) << text.error().message;
+  auto doc = nlohmann::json::parse(text.value());
+  for (const char* m : {"sart", "weighted"}) {
+    ASSERT_EQ(doc["convergence"][m]["psnr"].size(), 3u) << m;
+    EXPECT_GT(double(doc["convergence"][m]["psnr"][2]), 20.0) << m;
+    EXPECT_LE(double(doc["convergence"][m]["ssim"][2]), 1.0) << m;
+  }
+  EXPECT_GT(double(doc["convergence"]["fourier"]["ms"]), 0.0);
+  ASSERT_EQ(doc["timing"].size(), 3u);
+  EXPECT_EQ(doc["timing"][2]["layout"], "3L-1.2D");
+  EXPECT_EQ(int(doc["timing"][2]["focal_images"]), 13);
+  EXPECT_GT(double(doc["timing"][0]["weighted"]["iteration_ms"]), 0.0);
+  EXPECT_TRUE(fs::exists(dir / "d/report.md"));
+  EXPECT_TRUE(fs::exists(dir / "d/fig10_convergence.png"));
+
+  ASSERT_EQ(
+      test::run_command("MRFS_VALIDATION=1 " +
+                            mrfs("eval display " + scene.string() +
+                                 " --size 96x64 --max-cpd 3 --offset-step 0.3 --json " +
+                                 (dir / "v.json").string() + " --report " + (dir / "v").string()),
+                        out),
+      0)
+      << out;
+  text = core::read_text_file(dir / "v.json");
+  ASSERT_TRUE(text) << text.error().message;
+  doc = nlohmann::json::parse(text.value());
+  const auto& layouts = doc["contrast"]["layouts"];
+  ASSERT_EQ(doc["contrast"]["offsets_D"].size(), 5u);
+  for (const char* l : {"varifocal", "2L-0.6D", "3L-0.6D", "3L-1.2D"}) {
+    ASSERT_TRUE(layouts.contains(l)) << l;
+    ASSERT_EQ(layouts[l]["contrast"].size(), 5u) << l;
+    ASSERT_EQ(layouts[l]["contrast"][0].size(), 3u) << l;
+  }
+  // The varifocal display is sharp when the tracker is right and loses contrast when it errs.
+  EXPECT_GT(double(layouts["varifocal"]["mean_contrast"][2]), 0.9);
+  EXPECT_LT(double(layouts["varifocal"]["mean_contrast"][4]),
+            double(layouts["varifocal"]["mean_contrast"][2]) - 0.1);
+  ASSERT_EQ(doc["quality"].size(), 1u);
+  EXPECT_EQ(doc["quality"][0]["layouts"]["2L-0.6D"]["psnr"].size(), 6u);
+  EXPECT_TRUE(fs::exists(dir / "v/fig11_contrast.png"));
+  EXPECT_TRUE(fs::exists(dir / "v/fig11_quality.png"));
 }
 
 TEST(Cli, BadInputGivesAClearErrorAndNonZeroStatus) {

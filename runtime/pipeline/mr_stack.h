@@ -1,0 +1,29 @@
+// The MR focal stack of a scene as the display stage receives it: the scene's virtual content
+// rendered as a focal stack (its FocalStackSettings) "over" its recorded capture, whose frames
+// are interpolated to each focus distance. (Phantom occlusion and real blur over virtual, the
+// rest of the paper's section 5.2 mixing, are not applied here.)
+#pragma once
+
+#include <span>
+
+#include "engine/core/result.h"
+#include "engine/image/image.h"
+#include "engine/render/focal_stack.h"
+#include "engine/scene/assets.h"
+#include "engine/scene/scene.h"
+
+namespace mrfs::pipeline {
+
+// Every frame of the scene's CaptureBackground, cover-fitted to width x height, as a focal
+// stack (linear RGB).
+core::Result<image::FocalStack> capture_stack(scene::Scene& scene, int width, int height);
+
+// The render of the left eye over `capture` (from capture_stack) at each focus distance:
+// linear RGB.
+core::Result<image::FocalStack> mr_focal_stack(render::FocalStackRenderer& renderer,
+                                               scene::Scene& scene, scene::AssetCache& assets,
+                                               const image::FocalStack& capture,
+                                               std::span<const double> focus_D, int width,
+                                               int height);
+
+}  // namespace mrfs::pipeline
