@@ -37,7 +37,12 @@ core::TypeRegistry make_types() {
   types.add<DisplayLayout>("DisplayLayout")
       .field("panels", &DisplayLayout::panels, "number of additive panels", Range{1, 3})
       .field("volume_D", &DisplayLayout::volume_D, "depth spanned by the panels, D", Range{0, 4})
-      .field("center_D", &DisplayLayout::center_D, "volume centre, D", Range{0, 10})
+      .field("center_D", &DisplayLayout::center_D, "volume centre before gaze moves it, D",
+             Range{0, 10})
+      .field("ftl_min_D", &DisplayLayout::ftl_min_D,
+             "lowest volume centre the display FTL reaches, D", Range{0, 10})
+      .field("ftl_max_D", &DisplayLayout::ftl_max_D, "upper bound of the volume centre, D",
+             Range{0, 10})
       .field("panel_width_px", &DisplayLayout::panel_width_px, "panel width", Range{1, 16384})
       .field("panel_height_px", &DisplayLayout::panel_height_px, "panel height", Range{1, 16384})
       .field("fov_x_deg", &DisplayLayout::fov_x_deg, "horizontal field of view, deg", Range{1, 170})
@@ -45,7 +50,14 @@ core::TypeRegistry make_types() {
       .field("processing_width_px", &DisplayLayout::processing_width_px,
              "resolution the stack is processed at", Range{1, 16384})
       .field("processing_height_px", &DisplayLayout::processing_height_px,
-             "resolution the stack is processed at", Range{1, 16384});
+             "resolution the stack is processed at", Range{1, 16384})
+      .field("pupil_mm", &DisplayLayout::pupil_mm, "the eye's pupil diameter, mm", Range{0.5, 10})
+      .field("stack_spacing_D", &DisplayLayout::stack_spacing_D,
+             "focal images every this many diopters across the volume", Range{0.01, 1})
+      .enumeration("solver", &DisplayLayout::solver, "how the stack is split onto the panels",
+                   {"weighted_sart", "sart", "fourier"})
+      .field("iterations", &DisplayLayout::iterations, "SART iterations (fourier: refinements)",
+             Range{0, 10000});
   types.add<CaptureBackground>("CaptureBackground")
       .field("capture", &CaptureBackground::capture, "capture folder relative to the scene")
       .field("frame", &CaptureBackground::frame, "frame index shown", Range{0, 1e9});

@@ -72,17 +72,30 @@ struct RigCamera {
   float far_m = 100.0f;
 };
 
-// The layered display of one eye: N panels spanning volume_D, centred at center_D.
+// The layered display (both eyes alike): N panels spanning volume_D, centred at center_D (the
+// gaze controller moves the centre to the user's vergence within the display FTL's range), and
+// how its focal stack is decomposed onto the panels. runtime/display validates it.
+enum class DisplaySolver {
+  weighted_sart,  // SART with the focal-image weights of the paper's equation 3
+  sart,           // conventional SART
+  fourier,        // least squares per spatial frequency, then `iterations` SART refinements
+};
 struct DisplayLayout {
   int32_t panels = 2;
   float volume_D = 0.6f;
   float center_D = 1.5f;
+  float ftl_min_D = 0.67f;
+  float ftl_max_D = 4.0f;
   int32_t panel_width_px = 1440;
   int32_t panel_height_px = 1440;
   float fov_x_deg = 50.0f;
   float fov_y_deg = 30.0f;
   int32_t processing_width_px = 1024;
   int32_t processing_height_px = 602;
+  float pupil_mm = 4.0f;
+  float stack_spacing_D = 0.1f;
+  DisplaySolver solver = DisplaySolver::weighted_sart;
+  int32_t iterations = 4;
 };
 
 // The recorded capture that stands in for the real world when the scene is played back:

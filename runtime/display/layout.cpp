@@ -101,8 +101,9 @@ std::vector<double> stack_focus_D(const Layout& l) {
   const double near_D = l.center_D + 0.5 * l.volume_D;
   const double far_D = l.center_D - 0.5 * l.volume_D;
   std::vector<double> f;
-  // Steps are counted, not accumulated, so that 0.6 / 0.1 gives exactly 7 distances.
-  const int steps = int(std::ceil(l.volume_D / l.stack_spacing_D - 1e-9));
+  // Steps are counted, not accumulated, and rounding (a float 0.6 / 0.1 is 6.0000001) is
+  // forgiven, so that 0.6 D in 0.1 D steps gives exactly 7 distances.
+  const int steps = int(std::ceil(l.volume_D / l.stack_spacing_D - 1e-4));
   for (int i = 0; i <= steps; ++i) f.push_back(std::max(far_D, near_D - i * l.stack_spacing_D));
   return f;
 }

@@ -33,11 +33,11 @@ core::Result<image::FocalStack> mr_focal_stack(render::FocalStackRenderer& rende
                                                scene::Scene& s, scene::AssetCache& assets,
                                                const image::FocalStack& capture,
                                                std::span<const double> focus_D, int width,
-                                               int height) {
+                                               int height, scene::Eye eye) {
   const std::vector<double> focus(focus_D.begin(), focus_D.end());
   auto backgrounds = display::resample_stack(capture, focus);
   if (!backgrounds) return make_error("capture: " + backgrounds.error().message);
-  auto rendered = renderer.render(s, assets, scene::Eye::left, focus_D, width, height);
+  auto rendered = renderer.render(s, assets, eye, focus_D, width, height);
   if (!rendered) return rendered.error();
   image::FocalStack out;
   for (size_t i = 0; i < focus.size(); ++i) {
@@ -46,6 +46,32 @@ core::Result<image::FocalStack> mr_focal_stack(render::FocalStackRenderer& rende
     out.focus_D.push_back(focus[i]);
   }
   return out;
+}
+
+core::Result<std::optional<display::Layout>> scene_display_layout(scene::Scene& s) {
+  const scene::DisplayLayout* c = nullptr;
+  s.registry.view<scene::DisplayLayout>().each(
+      [&](core::Entity, scene::DisplayLayout& d) { c = c ? c : &d; });
+  if (!c) return std::optional<display::Layout>();
+  display::Layout l;
+  l.panels = c->panels;
+  l.volume_D = c->volume_D;
+  l.center_D = c->center_D;
+  l.ftl_min_D = c->ftl_min_D;
+  l.ftl_max_D = c->ftl_max_D;
+  l.panel_width_px = c->panel_width_px;
+  l.panel_height_px = c->panel_height_px;
+  l.fov_x_deg = c->fov_x_deg;
+  l.fov_y_deg = c->fov_y_deg;
+  l.processing_width_px = c->processing_width_px;
+  l.processing_height_px = c->processing_height_px;
+  l.pupil_mm = c->pupil_mm;
+  l.stack_spacing_D = c->stack_spacing_D;
+  l.solver = display::Solver(int(c->solver));  // same order in both enums
+  l.iterations = c->iterations;
+  if (auto st = display::validate(l); !st)
+    return make_error("DisplayLayout: " + st.error().message);
+  return std::optional<display::Layout>(l);
 }
 
 }  // namespace mrfs::pipeline

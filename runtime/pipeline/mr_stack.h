@@ -11,6 +11,7 @@
 #include "engine/render/focal_stack.h"
 #include "engine/scene/assets.h"
 #include "engine/scene/scene.h"
+#include "runtime/display/layout.h"
 
 namespace mrfs::pipeline {
 
@@ -18,12 +19,15 @@ namespace mrfs::pipeline {
 // stack (linear RGB).
 core::Result<image::FocalStack> capture_stack(scene::Scene& scene, int width, int height);
 
-// The render of the left eye over `capture` (from capture_stack) at each focus distance:
-// linear RGB.
+// The render of `eye` over `capture` (from capture_stack) at each focus distance: linear RGB.
 core::Result<image::FocalStack> mr_focal_stack(render::FocalStackRenderer& renderer,
                                                scene::Scene& scene, scene::AssetCache& assets,
                                                const image::FocalStack& capture,
                                                std::span<const double> focus_D, int width,
-                                               int height);
+                                               int height, scene::Eye eye = scene::Eye::left);
+
+// The scene's DisplayLayout component as the display runtime's layout, validated (errors name
+// the component); nothing if the scene has none.
+core::Result<std::optional<display::Layout>> scene_display_layout(scene::Scene& scene);
 
 }  // namespace mrfs::pipeline

@@ -13,6 +13,8 @@
 #include "engine/render/focal_stack.h"
 #include "engine/render/renderer.h"
 #include "engine/scene/scene_file.h"
+#include "runtime/display/decomposer.h"
+#include "runtime/pipeline/mr_stack.h"
 #include "runtime/rig/capture_folder.h"
 
 namespace mrfs::pipeline {
@@ -98,6 +100,58 @@ image::Image stack_sheet(const image::FocalStack& stack, const std::vector<image
 }
 }  // namespace
 
+namespace {
+struct Shown {
+  std::vector<fs::path> files;
+  nlohmann::ordered_json summary;
+};
+
+// One eye's MR focal stack decomposed onto the display's panels: <base>_panels.exr (focus_D =
+// panel position), <base>_panels.png (the panels side by side) and <base>_perceived.png (what
+// an eye focused at the near end, centre and far end of the volume sees, left to right).
+core::Result<Shown> show_on_display(render::FocalStackRenderer& renderer,
+                                    display::Decomposer& decomposer, scene::Scene& sc,
+                                    scene::AssetCache& assets, const image::FocalStack& capture,
+                                    scene::Eye eye, const fs::path& base,
+                                    const image::ExrAttributes& attributes) {
+  const display::Layout& l = decomposer.layout();
+  const std::vector<double> focus = display::stack_focus_D(l);
+  auto target = mr_focal_stack(renderer, sc, assets, capture, focus, l.processing_width_px,
+                               l.processing_height_px, eye);
+  if (!target) return target.error();
+  auto panels = decomposer.decompose(target.value());
+  if (!panels) return panels.error();
+  const display::PanelImages& p = panels.value();
+  Shown out;
+  const fs::path exr = base.string() + "_panels.exr", png = base.string() + "_panels.png",
+                 seen = base.string() + "_perceived.png";
+  if (auto s = image::write_exr_stack(exr, {p.images, p.panel_D}, attributes); !s) return s.error();
+  if (auto s = image::write_png(png, image::tile(p.images, int(p.images.size()), 4, 1.0f),
+                                image::PngEncoding::srgb);
+      !s)
+    return s.error();
+  std::vector<image::Image> views;
+  for (double f : {focus.front(), l.center_D, focus.back()}) {
+    image::Image v = display::perceive(p, l, f);
+    for (float& x : v.pixels) x = std::min(x, 1.0f);
+    views.push_back(std::move(v));
+  }
+  if (auto s = image::write_png(seen, image::tile(views, 3, 4, 1.0f), image::PngEncoding::srgb); !s)
+    return s.error();
+  out.files = {exr, png, seen};
+  out.summary = {{"layout", display::layout_name(l)},
+                 {"center_D", l.center_D},
+                 {"panel_D", p.panel_D},
+                 {"focus_D", focus},
+                 {"solver", display::solver_name(l.solver)},
+                 {"iterations", p.timings.iterations},
+                 {"precompute_gpu_ms", p.timings.precompute_ms},
+                 {"iterations_gpu_ms", p.timings.iterations_ms},
+                 {"perceived_at_D", {focus.front(), l.center_D, focus.back()}}};
+  return out;
+}
+}  // namespace
+
 core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
   auto loaded = scene::load_scene(options.scene);
   if (!loaded) return loaded.error();
@@ -150,6 +204,28 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
       if (!img) return img.error();
       stack_frames.push_back(std::move(img.value()));
     }
+  // The layered display: the MR stack at the focus distances of the scene's DisplayLayout,
+  // decomposed onto its panels (processed at the render size).
+  std::unique_ptr<display::Decomposer> decomposer;
+  image::FocalStack capture_frames;
+  if (capture_used && render::has_visible_content(sc)) {
+    auto layout = scene_display_layout(sc);
+    if (!layout) return make_error(options.scene.string() + ": " + layout.error().message);
+    const core::Entity cam = render::find_camera(sc, scene::Eye::left);
+    if (layout.value() && !cam.is_null()) {
+      auto view = render::camera_view(sc, cam, options.width_px, options.height_px);
+      if (!view) return view.error();
+      display::Layout l = *layout.value();
+      l.processing_width_px = view.value().width_px;
+      l.processing_height_px = view.value().height_px;
+      auto d = display::Decomposer::create(ctx, l);
+      if (!d) return make_error(options.scene.string() + ": DisplayLayout: " + d.error().message);
+      decomposer = std::move(d.value());
+      auto frames = capture_stack(sc, l.processing_width_px, l.processing_height_px);
+      if (!frames) return make_error(options.scene.string() + ": " + frames.error().message);
+      capture_frames = std::move(frames.value());
+    }
+  }
   scene::AssetCache assets;
   PlayResult result;
   nlohmann::ordered_json summary = {{"scene", options.scene.string()},
@@ -197,6 +273,14 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                      std::to_string(stack_focus.size()) + " images, " +
                      std::to_string(out.stack_gpu_ms) + " ms GPU");
     }
+    nlohmann::ordered_json display_json;
+    if (decomposer) {
+      auto shown = show_on_display(*focal_renderer.value(), *decomposer, sc, assets, capture_frames,
+                                   eye, options.out / base, attributes);
+      if (!shown) return make_error(options.scene.string() + ": display: " + shown.error().message);
+      display_json = shown.value().summary;
+      for (const auto& f : shown.value().files) out.files.push_back(f);
+    }
     core::log_info(std::string("play: ") + base + " eye rendered " + std::to_string(out.width_px) +
                    "x" + std::to_string(out.height_px) + ", raster " +
                    std::to_string(v.raster_gpu_ms) + " ms GPU");
@@ -209,6 +293,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                                {"composite_gpu_ms", v.composite_gpu_ms},
                                {"focal_stack_gpu_ms", out.stack_gpu_ms},
                                {"focal_stack_focus_D", stack_focus},
+                               {"display", display_json},
                                {"files", files}});
     result.eyes.push_back(std::move(out));
   }

@@ -72,8 +72,25 @@ TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
         image::read_png(dir / "out" / (std::string(eye) + "_stack.png"), image::PngEncoding::raw);
     ASSERT_TRUE(sheet) << sheet.error().message;
     EXPECT_EQ(sheet.value().width, 4 * 32);
+    // The MR stack on the scene's layered display (2 panels over 0.6 D around 1.5 D).
+    auto panels = image::read_exr_stack(dir / "out" / (std::string(eye) + "_panels.exr"));
+    ASSERT_TRUE(panels) << panels.error().message;
+    ASSERT_EQ(panels.value().size(), 2u);
+    EXPECT_NEAR(panels.value().focus_D[0], 1.8, 1e-6);
+    EXPECT_NEAR(panels.value().focus_D[1], 1.2, 1e-6);
+    EXPECT_EQ(panels.value().images[0].width, 128);
+    for (const auto& p : panels.value().images)
+      for (float v : p.pixels) ASSERT_TRUE(v >= 0.0f && v <= 1.0f);
+    auto perceived = image::read_png(dir / "out" / (std::string(eye) + "_perceived.png"),
+                                     image::PngEncoding::raw);
+    ASSERT_TRUE(perceived) << perceived.error().message;
+    EXPECT_EQ(perceived.value().width, 3 * 128 + 2 * 4);
   }
-  EXPECT_TRUE(fs::exists(dir / "out/play.json"));
+  auto summary = core::read_text_file(dir / "out/play.json");
+  ASSERT_TRUE(summary) << summary.error().message;
+  const auto doc = nlohmann::json::parse(summary.value());
+  EXPECT_EQ(doc["eyes"][0]["display"]["layout"], "2L-0.6D");
+  EXPECT_EQ(doc["eyes"][0]["display"]["focus_D"].size(), 7u);
 }
 
 TEST(Cli, SceneImportCreatesAndExtendsAScene) {

@@ -91,6 +91,9 @@ TEST(DisplayLayout, PanelsAndFocalStackSpanTheVolume) {
   EXPECT_NEAR(focus.front(), 2.3, 1e-12);
   EXPECT_NEAR(focus[3], 2.0, 1e-12);
   EXPECT_NEAR(focus.back(), 1.7, 1e-12);
+  l.volume_D = double(0.6f);  // as a scene component's float field gives it
+  l.stack_spacing_D = double(0.1f);
+  EXPECT_EQ(stack_focus_D(l).size(), 7u);
   l = test_layout(3, 1.2);
   EXPECT_EQ(stack_focus_D(l).size(), 13u);
   EXPECT_NEAR(panel_positions_D(l)[1], 2.0, 1e-12);
