@@ -99,22 +99,6 @@ std::string fixed(double v, int digits) {
   return buf;
 }
 
-struct Renderers {
-  std::unique_ptr<render::Renderer> raster;
-  std::unique_ptr<render::FocalStackRenderer> focal;
-};
-
-core::Result<Renderers> make_renderers(gpu::Context& ctx) {
-  Renderers r;
-  auto raster = render::Renderer::create(ctx);
-  if (!raster) return raster.error();
-  r.raster = std::move(raster.value());
-  auto focal = render::FocalStackRenderer::create(ctx, *r.raster);
-  if (!focal) return focal.error();
-  r.focal = std::move(focal.value());
-  return r;
-}
-
 // The MR focal stack of a scene file at the given distances, with its capture.
 core::Result<image::FocalStack> scene_stack(Renderers& r, const fs::path& path,
                                             const std::vector<double>& focus, int width,

@@ -6,6 +6,17 @@
 namespace mrfs::pipeline {
 using core::make_error;
 
+core::Result<Renderers> make_renderers(gpu::Context& ctx) {
+  Renderers r;
+  auto raster = render::Renderer::create(ctx);
+  if (!raster) return raster.error();
+  r.raster = std::move(raster.value());
+  auto focal = render::FocalStackRenderer::create(ctx, *r.raster);
+  if (!focal) return focal.error();
+  r.focal = std::move(focal.value());
+  return r;
+}
+
 core::Result<image::FocalStack> capture_stack(scene::Scene& s, int width, int height) {
   const scene::CaptureBackground* bg = nullptr;
   s.registry.view<scene::CaptureBackground>().each(

@@ -4,16 +4,26 @@
 // rest of the paper's section 5.2 mixing, are not applied here.)
 #pragma once
 
+#include <memory>
+#include <optional>
 #include <span>
 
 #include "engine/core/result.h"
 #include "engine/image/image.h"
 #include "engine/render/focal_stack.h"
+#include "engine/render/renderer.h"
 #include "engine/scene/assets.h"
 #include "engine/scene/scene.h"
 #include "runtime/display/layout.h"
 
 namespace mrfs::pipeline {
+
+// The raster renderer and the focal-stack renderer on top of it, as the evaluations use them.
+struct Renderers {
+  std::unique_ptr<render::Renderer> raster;
+  std::unique_ptr<render::FocalStackRenderer> focal;
+};
+core::Result<Renderers> make_renderers(gpu::Context& ctx);
 
 // Every frame of the scene's CaptureBackground, cover-fitted to width x height, as a focal
 // stack (linear RGB).

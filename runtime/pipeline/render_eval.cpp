@@ -1,4 +1,5 @@
 #include "runtime/pipeline/render_eval.h"
+#include "runtime/pipeline/mr_stack.h"
 
 #include <sys/resource.h>
 #include <algorithm>
@@ -29,21 +30,6 @@ std::vector<double> focus_sweep(double near_D, double far_D, int count) {
 }
 
 namespace {
-struct Renderers {
-  std::unique_ptr<render::Renderer> raster;
-  std::unique_ptr<render::FocalStackRenderer> focal;
-};
-
-core::Result<Renderers> make_renderers(gpu::Context& ctx) {
-  Renderers r;
-  auto raster = render::Renderer::create(ctx);
-  if (!raster) return raster.error();
-  r.raster = std::move(raster.value());
-  auto focal = render::FocalStackRenderer::create(ctx, *r.raster);
-  if (!focal) return focal.error();
-  r.focal = std::move(focal.value());
-  return r;
-}
 
 // The setup for the scene's left camera and settings, with `method` and `filter`.
 core::Result<render::FocalStackSetup> scene_setup(scene::Scene& s, int width, int height,
@@ -60,24 +46,15 @@ core::Result<render::FocalStackSetup> scene_setup(scene::Scene& s, int width, in
 core::Result<std::vector<image::Image>> capture_backgrounds(scene::Scene& s,
                                                             const std::vector<double>& focus,
                                                             int width, int height) {
-  const scene::CaptureBackground* bg = nullptr;
-  s.registry.view<scene::CaptureBackground>().each(
-      [&](core::Entity, scene::CaptureBackground& c) { bg = bg ? bg : &c; });
-  if (!bg) return make_error("the scene has no CaptureBackground to judge the render against");
-  auto capture = rig::load_capture(s.resolve(bg->capture));
-  if (!capture)
-    return make_error("CaptureBackground.capture: " + capture.error().message +
-                      " (import it first, e.g. `mrfs capture import`, see the README)");
+  auto capture = capture_stack(s, width, height);
+  if (!capture) return capture.error();
+  const image::FocalStack& c = capture.value();
   std::vector<image::Image> out;
   for (double f : focus) {
     size_t best = 0;
-    for (size_t i = 0; i < capture.value().frames.size(); ++i)
-      if (std::abs(capture.value().frames[i].focus_D - f) <
-          std::abs(capture.value().frames[best].focus_D - f))
-        best = i;
-    auto frame = rig::read_capture_frame(capture.value(), best);
-    if (!frame) return frame.error();
-    out.push_back(image::resize_cover(frame.value(), width, height));
+    for (size_t i = 0; i < c.size(); ++i)
+      if (std::abs(c.focus_D[i] - f) < std::abs(c.focus_D[best] - f)) best = i;
+    out.push_back(c.images[best]);
   }
   return out;
 }
