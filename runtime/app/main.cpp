@@ -67,11 +67,13 @@ usage:
       times for 2L-0.6D, 3L-0.6D and 3L-1.2D with 0.1 D focal stacks. Default scene:
       content/eval/scene_a_slats.mrscene, 1024x602, 100 iterations.
   mrfs eval display [<scene.mrscene>...] [--json <file>] [--report <dir>] [--size WxH]
-                    [--iterations N] [--vergence D] [--max-cpd N] [--offset-step D]
+                    [--iterations N] [--grating-iterations N] [--vergence D]
+                    [--max-cpd N] [--offset-step D]
       Fig. 11: mean perceived contrast of 1-20 cpd gratings against the offset of the volume
       from the vergence and over a tracker error of +-e, for a varifocal display and 2L-0.6D,
       3L-0.6D and 3L-1.2D; and PSNR/SSIM of the perceived image against the image focused at
-      the vergence for tracker errors 0.1-0.6 D. Default scenes: scene_a_slats and
+      the vergence for tracker errors 0.1-0.6 D. Weighted SART, 20 iterations on the gratings,
+      4 (the product default) on the scenes. Default scenes: scene_a_slats and
       scene_b_perforated in content/eval.
 
 environment: MRFS_VALIDATION=1 enables the Vulkan validation layers.
@@ -397,6 +399,8 @@ int cmd_eval_display(const Args& a) {
   if (!parse_count(a, "--iterations", o.iterations)) return fail("--iterations: expected a count");
   if (!parse_option(a, "--vergence", o.vergence_D)) return fail("--vergence: expected diopters");
   if (!parse_count(a, "--max-cpd", o.max_cpd)) return fail("--max-cpd: expected a count");
+  if (!parse_count(a, "--grating-iterations", o.grating_iterations))
+    return fail("--grating-iterations: expected a count");
   if (!parse_option(a, "--offset-step", o.offset_step_D))
     return fail("--offset-step: expected diopters");
   return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_display(ctx, o); });

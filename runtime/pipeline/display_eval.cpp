@@ -388,7 +388,7 @@ core::Result<ContrastResult> contrast_curves(gpu::Context& ctx, const DisplayEva
   for (Layout l : paper_layouts(width, 1, true)) {
     l.fov_y_deg = 1.0 / o.grating_px_per_deg;
     l.fov_x_deg = 10.0;
-    l.iterations = o.iterations;
+    l.iterations = o.grating_iterations;
     const std::string name = display::layout_name(l);
     core::log_info("eval display: contrast, " + name);
     auto d = display::Decomposer::create(ctx, display::centred_at(l, o.vergence_D));
@@ -433,9 +433,13 @@ core::Result<std::string> eval_display(gpu::Context& ctx, const DisplayEvalOptio
   if (!(o.offset_step_D >= 0.01 && o.offset_step_D <= 0.6))
     return make_error("eval display: the offset step must lie in 0.01..0.6 D");
   if (auto s = ensure_folder(o.report); !s) return s.error();
-  ordered_json doc = {{"eval", "display"},          {"device", ctx.device_name()},
-                      {"vergence_D", o.vergence_D}, {"solver", "weighted_sart"},
-                      {"iterations", o.iterations}, {"pupil_mm", Layout{}.pupil_mm}};
+  ordered_json doc = {{"eval", "display"},
+                      {"device", ctx.device_name()},
+                      {"vergence_D", o.vergence_D},
+                      {"solver", "weighted_sart"},
+                      {"iterations", o.iterations},
+                      {"grating_iterations", o.grating_iterations},
+                      {"pupil_mm", Layout{}.pupil_mm}};
 
   // Part 1: perceived contrast of gratings against the offset of the volume from the vergence.
   auto contrast = contrast_curves(ctx, o);
@@ -557,8 +561,10 @@ core::Result<std::string> eval_display(gpu::Context& ctx, const DisplayEvalOptio
     if (auto s = write_plot(o.report / "fig11_quality.png", quality_plots); !s) return s.error();
     std::string md = "# Perceived contrast and quality against eye-tracking error (Fig. 11)\n\n";
     md += "Eye: " + fixed(Layout{}.pupil_mm, 1) + " mm pupil, focused at the vergence " +
-          fixed(o.vergence_D, 2) + " D; weighted SART, " + std::to_string(o.iterations) +
-          " iterations; device: " + ctx.device_name() + ".\n\n![contrast](fig11_contrast.png)\n\n";
+          fixed(o.vergence_D, 2) + " D; weighted SART, " + std::to_string(o.grating_iterations) +
+          " iterations on the gratings, " + std::to_string(o.iterations) +
+          " on the scenes; device: " + ctx.device_name() +
+          ".\n\n![contrast](fig11_contrast.png)\n\n";
     md += "| offset (D) |";
     for (const Layout& l : paper_layouts(1, 1, true)) md += " " + display::layout_name(l) + " |";
     md += "\n|---|---|---|---|---|\n";

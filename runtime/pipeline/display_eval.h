@@ -40,7 +40,11 @@ struct DisplayEvalOptions {
   int width_px = 1024;
   int height_px = 602;
   double vergence_D = 2.0;
-  int iterations = 4;              // weighted SART iterations per decomposition
+  int iterations = 4;  // weighted SART iterations on the scenes: the product's default
+  // ... and on the gratings, which show what the display can do: full-contrast detail at up to
+  // 20 cpd converges more slowly than scene content (4 iterations leave the layered contrast
+  // near 0.5-0.75 where 20 reach 0.8-0.93).
+  int grating_iterations = 20;
   double grating_px_per_deg = 60;  // resolves the 20 cpd gratings (Nyquist: 40)
   int max_cpd = 20;                // gratings 1, 2, ..., max_cpd cycles per degree
   double offset_step_D = 0.05;     // offsets -0.6..0.6 D in these steps

@@ -315,7 +315,7 @@ TEST(Cli, EvalDecomposeAndEvalDisplayWriteTheirJsonAndPlots) {
   ASSERT_EQ(
       test::run_command("MRFS_VALIDATION=1 " +
                             mrfs("eval display " + scene.string() +
-                                 " --size 96x64 --max-cpd 3 --offset-step 0.3 --json " +
+                                 " --size 96x64 --max-cpd 3 --offset-step 0.3 --grating-iterations 4 --json " +
                                  (dir / "v.json").string() + " --report " + (dir / "v").string()),
                         out),
       0)
