@@ -17,6 +17,15 @@
 
 namespace mrfs::display {
 
+// The fourier solver's per-layout state (the gains of every frequency's least-squares system),
+// built once; defined in fourier.cpp.
+struct FourierPlan;
+struct FourierPlanDeleter {
+  void operator()(FourierPlan* plan) const;
+};
+using FourierPlanPtr = std::unique_ptr<FourierPlan, FourierPlanDeleter>;
+FourierPlanPtr make_fourier_plan(const Layout& layout);
+
 struct DecompositionTimings {
   double precompute_ms = 0;  // GPU: the weighted, convolved focal stack (per frame)
   double iterations_ms = 0;  // GPU: all SART iterations
@@ -48,6 +57,7 @@ class Decomposer {
     // SART starts from these panel images instead of zero (refinement of another solution).
     const std::vector<image::Image>* initial = nullptr;
     // Called after every iteration with the current panels (slow: reads them back each time).
+    // For the fourier solver, the refinement iterations.
     std::function<void(int iteration, const PanelImages& panels)> on_iteration;
   };
 
@@ -71,6 +81,7 @@ class Decomposer {
 
   gpu::Context& ctx_;
   Layout layout_;
+  FourierPlanPtr fourier_plan_;  // built on first use
   LayerKernels weighted_, plain_;
   const LayerKernels* active_ = nullptr;  // whose kernels are in table_ / weights_
   gpu::ComputePipeline target_pass_, sart_pass_;
@@ -82,9 +93,12 @@ class Decomposer {
 // What an eye focused at eye_focus_D sees on the panels (the forward model of equation 1): RGB.
 image::Image perceive(const PanelImages& panels, const Layout& layout, double eye_focus_D);
 
-// The unconstrained least-squares solution of equation 1 per spatial frequency (the eye PSFs
-// are symmetric, so each frequency is a real N x N system), clamped to [0, max_value]. Images
-// are reflected at their borders to a size the FFT handles well. CPU (OpenCV's DFT).
-core::Result<PanelImages> solve_fourier(const Layout& layout, const image::FocalStack& target);
+// The least-squares solution of equation 1 per spatial frequency (the eye PSFs are symmetric,
+// so each frequency is a real N x N system, Tikhonov-regularised by fourier_regularization),
+// clamped to [0, max_value]. Images are reflected at their borders to a size the FFT handles
+// well. CPU (OpenCV's DFT), one thread per colour channel; `plan` (from make_fourier_plan for
+// this layout) saves solving the systems again.
+core::Result<PanelImages> solve_fourier(const Layout& layout, const image::FocalStack& target,
+                                        const FourierPlan* plan = nullptr);
 
 }  // namespace mrfs::display

@@ -280,6 +280,10 @@ TEST(Decomposer, FourierSolvesAnExactlyShowableStack) {
     EXPECT_GT(p.value().timings.fourier_ms, 0.0);
     const double fourier = perceived_psnr(p.value(), l, target);
     EXPECT_GT(fourier, 40.0) << layout_name(l);
+    // The decomposer's kept plan gives what a fresh solve gives.
+    auto fresh = solve_fourier(l, target);
+    ASSERT_TRUE(fresh) << fresh.error().message;
+    EXPECT_LT(max_difference(fresh.value().images[0], p.value().images[0]), 1e-6);
     // Refinement by SART starts from the solution and must not lose much of it.
     l.iterations = 2;
     auto refined = Decomposer::create(test::gpu_context(), l).value()->decompose(target);
