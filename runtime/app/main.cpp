@@ -45,6 +45,11 @@ usage:
       Focal-stack rendering per method (ddc, five and stereo, sorted and naive): median GPU
       time of each stage and peak GPU memory, as JSON. Default scene:
       content/eval/scene_a_slats.mrscene; 1024x602, 7 focal images.
+  mrfs bench decompose [<scene.mrscene>] [--json <file>] [--size WxH] [--iterations N]
+                       [--runs N]
+      Layered-display decomposition times for 2L-0.6D, 3L-0.6D and 3L-1.2D (0.1 D focal
+      stacks of the scene's capture, 7/7/13 images): median GPU precompute and per-iteration
+      time of SART and weighted SART, and the fourier solve's CPU time, as JSON. 1024x602.
   mrfs eval render [<scene.mrscene>...] [--json <file>] [--report <dir>] [--size WxH]
                    [--focal-images N] [--focus-range <near_D>:<far_D>] [--accum-grid N]
       Table 1 of the paper: PSNR/SSIM of DDC, five and stereo against the accumulation-buffer
@@ -387,6 +392,18 @@ int cmd_eval_decompose(const Args& a) {
   return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_decompose(ctx, o); });
 }
 
+int cmd_bench_decompose(const Args& a) {
+  pipeline::DecomposeBenchOptions o;
+  if (a.positional.size() > 1) return fail("usage: mrfs bench decompose [<scene>] [--json <file>]");
+  if (!a.positional.empty()) o.scene = a.positional[0];
+  if (a.options.count("--json")) o.json = a.options.at("--json");
+  if (a.options.count("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
+    return fail("--size: expected WxH");
+  if (!parse_count(a, "--iterations", o.iterations)) return fail("--iterations: expected a count");
+  if (!parse_count(a, "--runs", o.runs)) return fail("--runs: expected a count");
+  return run_with_context([&](gpu::Context& ctx) { return pipeline::bench_decompose(ctx, o); });
+}
+
 int cmd_eval_display(const Args& a) {
   pipeline::DisplayEvalOptions o;
   for (const auto& p : a.positional) o.scenes.emplace_back(p);
@@ -427,6 +444,7 @@ int main(int argc, char** argv) {
       if (verb == "capture" && sub == "import") return cmd_capture_import(a);
       if (verb == "bench" && sub == "raster") return cmd_bench_raster(a);
       if (verb == "bench" && sub == "render") return cmd_bench_render(a);
+      if (verb == "bench" && sub == "decompose") return cmd_bench_decompose(a);
       if (verb == "eval" && sub == "render") return cmd_eval_render(a);
       if (verb == "eval" && sub == "decompose") return cmd_eval_decompose(a);
       if (verb == "eval" && sub == "display") return cmd_eval_display(a);

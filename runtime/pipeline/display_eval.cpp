@@ -153,13 +153,13 @@ struct Timing {
 };
 
 core::Result<Timing> time_sart(gpu::Context& ctx, Layout layout, Solver solver,
-                               const image::FocalStack& target, const DecomposeEvalOptions& o) {
+                               const image::FocalStack& target, int iterations, int runs) {
   layout.solver = solver;
-  layout.iterations = o.timing_iterations;
+  layout.iterations = iterations;
   auto d = display::Decomposer::create(ctx, layout);
   if (!d) return d.error();
   std::vector<double> pre, it;
-  for (int run = 0; run <= o.timing_runs; ++run) {  // run 0 warms up, untimed
+  for (int run = 0; run <= runs; ++run) {  // run 0 warms up, untimed
     auto r = d.value()->decompose(target);
     if (!r) return r.error();
     if (run == 0) continue;
@@ -168,7 +168,62 @@ core::Result<Timing> time_sart(gpu::Context& ctx, Layout layout, Solver solver,
   }
   return Timing{median(pre), median(it)};
 }
+
+// Table 2: per layout, median precompute and iteration times of both SART variants and the
+// fourier solve's time, on dense stacks (0.1 D) of the scene's capture at width x height (the
+// content does not change the work).
+core::Result<ordered_json> time_layouts(gpu::Context& ctx, const fs::path& scene_path, int width,
+                                        int height, double vergence_D, int iterations, int runs) {
+  auto loaded = scene::load_scene(scene_path);
+  if (!loaded) return loaded.error();
+  auto capture = capture_stack(loaded.value(), width, height);
+  if (!capture) return make_error(scene_path.string() + ": " + capture.error().message);
+  ordered_json timing = ordered_json::array();
+  for (Layout l : paper_layouts(width, height, false)) {
+    l = display::centred_at(l, vergence_D);
+    auto stack = display::resample_stack(capture.value(), display::stack_focus_D(l));
+    if (!stack) return stack.error();
+    ordered_json entry = {{"layout", display::layout_name(l)},
+                          {"focal_images", stack.value().size()}};
+    for (auto [solver, key] :
+         {std::pair{Solver::sart, "sart"}, {Solver::weighted_sart, "weighted"}}) {
+      core::log_info("timing " + display::layout_name(l) + " " + key);
+      auto t = time_sart(ctx, l, solver, stack.value(), iterations, runs);
+      if (!t) return t.error();
+      entry[key] = {{"precompute_ms", t.value().precompute_ms},
+                    {"iteration_ms", t.value().iteration_ms}};
+    }
+    Layout f = l;
+    f.solver = Solver::fourier;
+    f.iterations = 0;
+    auto d = display::Decomposer::create(ctx, f);
+    if (!d) return d.error();
+    std::vector<double> ms;
+    for (int run = 0; run <= runs; ++run) {  // run 0 builds the plan and warms up, untimed
+      auto r = d.value()->decompose(stack.value());
+      if (!r) return r.error();
+      if (run > 0) ms.push_back(r.value().timings.fourier_ms);
+    }
+    entry["fourier"] = {{"ms", median(ms)}, {"where", "CPU, wall time"}};
+    timing.push_back(entry);
+  }
+  return timing;
+}
 }  // namespace
+
+core::Result<std::string> bench_decompose(gpu::Context& ctx, const DecomposeBenchOptions& o) {
+  auto timing =
+      time_layouts(ctx, o.scene, o.width_px, o.height_px, o.vergence_D, o.iterations, o.runs);
+  if (!timing) return timing.error();
+  const ordered_json doc = {
+      {"bench", "decompose"},   {"device", ctx.device_name()}, {"scene", o.scene.string()},
+      {"width_px", o.width_px}, {"height_px", o.height_px},    {"iterations", o.iterations},
+      {"runs", o.runs},         {"layouts", timing.value()}};
+  const std::string text = doc.dump(2) + "\n";
+  if (!o.json.empty())
+    if (auto s = core::write_text_file_atomically(o.json, text); !s) return s.error();
+  return text;
+}
 
 core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalOptions& o) {
   if (auto s = ensure_folder(o.report); !s) return s.error();
@@ -240,43 +295,10 @@ core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalO
   }
   doc["convergence"] = conv;
 
-  // Table 2: dense stacks (0.1 D) at the processing size; the capture alone is enough content.
-  ordered_json timing = ordered_json::array();
-  {
-    auto loaded = scene::load_scene(o.scene);
-    if (!loaded) return loaded.error();
-    auto capture = capture_stack(loaded.value(), o.width_px, o.height_px);
-    if (!capture) return capture.error();
-    for (Layout l : paper_layouts(o.width_px, o.height_px, false)) {
-      l = display::centred_at(l, o.vergence_D);
-      auto stack = display::resample_stack(capture.value(), display::stack_focus_D(l));
-      if (!stack) return stack.error();
-      ordered_json entry = {{"layout", display::layout_name(l)},
-                            {"focal_images", stack.value().size()}};
-      for (auto [solver, key] :
-           {std::pair{Solver::sart, "sart"}, {Solver::weighted_sart, "weighted"}}) {
-        core::log_info("eval decompose: timing " + display::layout_name(l) + " " + key);
-        auto t = time_sart(ctx, l, solver, stack.value(), o);
-        if (!t) return t.error();
-        entry[key] = {{"precompute_ms", t.value().precompute_ms},
-                      {"iteration_ms", t.value().iteration_ms}};
-      }
-      Layout f = l;
-      f.solver = Solver::fourier;
-      f.iterations = 0;
-      auto d = display::Decomposer::create(ctx, f);
-      if (!d) return d.error();
-      std::vector<double> ms;
-      for (int run = 0; run < std::max(1, o.timing_runs / 2); ++run) {
-        auto r = d.value()->decompose(stack.value());
-        if (!r) return r.error();
-        ms.push_back(r.value().timings.fourier_ms);
-      }
-      entry["fourier"] = {{"ms", median(ms)}};
-      timing.push_back(entry);
-    }
-  }
-  doc["timing"] = timing;
+  auto timing = time_layouts(ctx, o.scene, o.width_px, o.height_px, o.vergence_D,
+                             o.timing_iterations, o.timing_runs);
+  if (!timing) return timing.error();
+  doc["timing"] = timing.value();
 
   if (!o.report.empty()) {
     std::vector<double> its;
@@ -327,7 +349,7 @@ core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalO
     md +=
         "| layout | images | SART precompute | SART iteration | weighted precompute | weighted "
         "iteration | fourier (CPU) |\n|---|---|---|---|---|---|---|\n";
-    for (const auto& t : timing)
+    for (const auto& t : timing.value())
       md += "| " + t["layout"].get<std::string>() + " | " +
             std::to_string(t["focal_images"].get<int>()) + " | " +
             fixed(t["sart"]["precompute_ms"].get<double>(), 2) + " ms | " +

@@ -33,6 +33,21 @@ struct DecomposeEvalOptions {
 // against that focal image; list entry k is iteration k + 1.
 core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalOptions& options);
 
+struct DecomposeBenchOptions {
+  std::filesystem::path scene = "content/eval/scene_a_slats.mrscene";  // supplies the capture
+  std::filesystem::path json;
+  int width_px = 1024;
+  int height_px = 602;
+  double vergence_D = 2.0;
+  int iterations = 10;  // per run
+  int runs = 5;         // medians, after one untimed run
+};
+
+// {"bench": "decompose", "layouts": [{"layout", "focal_images", "sart": {"precompute_ms",
+// "iteration_ms"}, "weighted": {...}, "fourier": {"ms"}}]}: GPU times (timestamp queries) of
+// SART and weighted SART, CPU wall time of the fourier solve, for 2L-0.6D, 3L-0.6D, 3L-1.2D.
+core::Result<std::string> bench_decompose(gpu::Context& ctx, const DecomposeBenchOptions& options);
+
 struct DisplayEvalOptions {
   std::vector<std::filesystem::path> scenes;  // for the image-quality part
   std::filesystem::path json;

@@ -312,12 +312,30 @@ TEST(Cli, EvalDecomposeAndEvalDisplayWriteTheirJsonAndPlots) {
   EXPECT_TRUE(fs::exists(dir / "d/report.md"));
   EXPECT_TRUE(fs::exists(dir / "d/fig10_convergence.png"));
 
+  ASSERT_EQ(test::run_command(
+                "MRFS_VALIDATION=1 " + mrfs("bench decompose " + scene.string() +
+                                            " --size 64x38 --iterations 2 --runs 1 --json " +
+                                            (dir / "b.json").string()),
+                out),
+            0)
+      << out;
+  text = core::read_text_file(dir / "b.json");
+  ASSERT_TRUE(text) << text.error().message;
+  doc = nlohmann::json::parse(text.value());
+  EXPECT_EQ(doc["bench"], "decompose");
+  ASSERT_EQ(doc["layouts"].size(), 3u);
+  EXPECT_EQ(doc["layouts"][1]["layout"], "3L-0.6D");
+  for (const char* m : {"sart", "weighted"})
+    EXPECT_GT(double(doc["layouts"][1][m]["iteration_ms"]), 0.0) << m;
+  EXPECT_GT(double(doc["layouts"][1]["fourier"]["ms"]), 0.0);
+
   ASSERT_EQ(
-      test::run_command("MRFS_VALIDATION=1 " +
-                            mrfs("eval display " + scene.string() +
-                                 " --size 96x64 --max-cpd 3 --offset-step 0.3 --grating-iterations 4 --json " +
-                                 (dir / "v.json").string() + " --report " + (dir / "v").string()),
-                        out),
+      test::run_command(
+          "MRFS_VALIDATION=1 " +
+              mrfs("eval display " + scene.string() +
+                   " --size 96x64 --max-cpd 3 --offset-step 0.3 --grating-iterations 4 --json " +
+                   (dir / "v.json").string() + " --report " + (dir / "v").string()),
+          out),
       0)
       << out;
   text = core::read_text_file(dir / "v.json");
