@@ -124,7 +124,12 @@ Image plot_lines(std::span<const PlotSeries> series, const PlotOptions& o) {
       if (i + 1 < s.x.size() && inside(i + 1))
         c.line(px(s.x[i]), py(s.y[i]), px(s.x[i + 1]), py(s.y[i + 1]), s.color, 2, s.dashed);
     }
-  // Legend, top right inside the plot.
+  // Legend, top right inside the plot, on white so that lines under it do not cross the text.
+  int widest = 0;
+  for (const PlotSeries& s : series) widest = std::max(widest, text_width(s.name, 1));
+  const int box_x = left + plot_w - widest - 40, box_h = 14 * int(series.size()) + 6;
+  for (int y = top + 2; y < top + 2 + box_h; ++y)
+    for (int x = box_x; x < left + plot_w - 2; ++x) c.dot(x, y, {1, 1, 1}, 1);
   int ly = top + 6;
   for (const PlotSeries& s : series) {
     const int w = text_width(s.name, 1);

@@ -276,12 +276,13 @@ core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalO
     }
     const Quality q = perceived_quality(best, f, target.value());
     const char* key = refine ? "fourier_refined" : "fourier";
-    conv[key] = {{"psnr", q.psnr},
-                 {"ssim", q.ssim},
-                 {"ms", median(ms)},
-                 {"refine_iterations", refine},
-                 {"where", refine ? "CPU solve (OpenCV DFT, wall time) + GPU SART iteration"
-                                  : "CPU (OpenCV DFT), wall time"}};
+    conv[key] = {
+        {"psnr", q.psnr},
+        {"ssim", q.ssim},
+        {"ms", median(ms)},
+        {"refine_iterations", refine},
+        {"where", refine ? "CPU solve (OpenCV DFT, wall time) + GPU weighted SART iteration"
+                         : "CPU (OpenCV DFT), wall time"}};
     core::log_info(std::string("eval decompose: ") + key + ": PSNR " + fixed(q.psnr, 2) +
                    " dB, SSIM " + fixed(q.ssim, 4) + ", " + fixed(median(ms), 1) + " ms");
     if (!o.report.empty() && refine == 0) {
@@ -313,7 +314,8 @@ core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalO
       const double f = conv["fourier"][psnr ? "psnr" : "ssim"].get<double>();
       s.push_back({"fourier", {1.0, double(o.iterations)}, {f, f}, palette[2], true});
       const double r = conv["fourier_refined"][psnr ? "psnr" : "ssim"].get<double>();
-      s.push_back({"fourier + 1 SART", {1.0, double(o.iterations)}, {r, r}, palette[3], true});
+      s.push_back(
+          {"fourier + 1 weighted SART", {1.0, double(o.iterations)}, {r, r}, palette[3], true});
       return s;
     };
     image::PlotOptions po;
