@@ -279,6 +279,14 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                                    eye, options.out / base, attributes);
       if (!shown) return make_error(options.scene.string() + ": display: " + shown.error().message);
       display_json = shown.value().summary;
+      core::log_info(std::string("play: ") + base + " eye on the display (" +
+                     display_json["layout"].get<std::string>() + " at " +
+                     std::to_string(decomposer->layout().center_D) +
+                     " D): " + std::to_string(display_json["iterations"].get<int>()) + " " +
+                     display_json["solver"].get<std::string>() + " iterations, " +
+                     std::to_string(display_json["precompute_gpu_ms"].get<double>() +
+                                    display_json["iterations_gpu_ms"].get<double>()) +
+                     " ms GPU");
       for (const auto& f : shown.value().files) out.files.push_back(f);
     }
     core::log_info(std::string("play: ") + base + " eye rendered " + std::to_string(out.width_px) +

@@ -19,6 +19,14 @@ std::string mrfs(const std::string& args) {
   return test::binary_path().string() + " " + args;
 }
 
+// Copies content/demo and content/eval into <dir>, beside the capture imported there.
+void copy_content_scenes(const fs::path& dir) {
+  for (const char* folder : {"demo", "eval"}) {
+    fs::create_directories(dir / folder);
+    fs::copy(test::source_dir() / "content" / folder, dir / folder, fs::copy_options::recursive);
+  }
+}
+
 // Imports the shared keyboard sweep into <dir>/captures/keyboard, where the content scenes
 // (copied into <dir>) look for it.
 void import_keyboard_capture(const fs::path& dir) {
@@ -150,10 +158,7 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
   std::string out;
   import_keyboard_capture(dir);
   if (HasFatalFailure()) return;
-  for (const char* folder : {"demo", "eval"}) {
-    fs::create_directories(dir / folder);
-    fs::copy(test::source_dir() / "content" / folder, dir / folder, fs::copy_options::recursive);
-  }
+  copy_content_scenes(dir);
   const fs::path json = dir / "eval.json", report = dir / "report";
   ASSERT_EQ(test::run_command(
                 "MRFS_VALIDATION=1 " +
@@ -283,10 +288,7 @@ TEST(Cli, EvalDecomposeAndEvalDisplayWriteTheirJsonAndPlots) {
   std::string out;
   import_keyboard_capture(dir);
   if (HasFatalFailure()) return;
-  for (const char* folder : {"demo", "eval"}) {
-    fs::create_directories(dir / folder);
-    fs::copy(test::source_dir() / "content" / folder, dir / folder, fs::copy_options::recursive);
-  }
+  copy_content_scenes(dir);
   const fs::path scene = dir / "eval/scene_a_slats.mrscene";
   ASSERT_EQ(
       test::run_command("MRFS_VALIDATION=1 " +
