@@ -269,6 +269,18 @@ TEST(Cli, DisplayFollowsAGazeTraceAndWritesPanelsPerFrame) {
   EXPECT_NEAR(panels.value().focus_D[0], 3.6, 1e-6);  // the near panel of the volume at 3 D
   EXPECT_EQ(panels.value().images[0].width, 96);
 
+  // A multi-part EXR stack is input too: the panels just written (3.6 / 3.0 / 2.4 D) cover
+  // the same volume again.
+  ASSERT_EQ(
+      test::run_command(
+          "MRFS_VALIDATION=1 " + mrfs("display " + (shown / "frame_000005_panels.exr").string() +
+                                      " --vergence 3.0 --layout " + (dir / "layout.json").string() +
+                                      " --out " + (dir / "again").string()),
+          out),
+      0)
+      << out;
+  EXPECT_TRUE(fs::exists(dir / "again/frame_000000_panels.exr"));
+
   // A volume the capture (4-0.5 D) does not cover is an error that says so.
   EXPECT_NE(test::run_command(mrfs("display " + (dir / "captures/keyboard").string() +
                                    " --vergence 0.6 --out " + (dir / "x").string()),
