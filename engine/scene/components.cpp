@@ -57,6 +57,9 @@ core::TypeRegistry make_types() {
       .enumeration("solver", &DisplayLayout::solver, "how the stack is split onto the panels",
                    {"weighted_sart", "sart", "fourier"})
       .field("iterations", &DisplayLayout::iterations, "SART iterations (fourier: refinements)",
+             Range{0, 10000})
+      .field("weighted_iterations", &DisplayLayout::weighted_iterations,
+             "how many of them use the focal-image weights; the rest are plain SART",
              Range{0, 10000});
   types.add<CaptureBackground>("CaptureBackground")
       .field("capture", &CaptureBackground::capture, "capture folder relative to the scene")

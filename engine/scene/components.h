@@ -96,6 +96,7 @@ struct DisplayLayout {
   float stack_spacing_D = 0.1f;
   DisplaySolver solver = DisplaySolver::weighted_sart;
   int32_t iterations = 4;
+  int32_t weighted_iterations = 3;  // weighted_sart: the first ones weighted, the rest plain
 };
 
 // The recorded capture that stands in for the real world when the scene is played back:

@@ -266,9 +266,8 @@ PanelImages Decomposer::read_panels(int current) const {
 }
 
 core::Result<PanelImages> Decomposer::run_sart(const image::FocalStack& target, const Options& o,
-                                               bool weighted) {
+                                               int weighted_iterations) {
   const int iterations = o.iterations >= 0 ? o.iterations : layout_.iterations;
-  if (auto s = upload_kernels(weighted ? weighted_ : plain_); !s) return s.error();
   const size_t n = pixels_of(layout_);
   float* stack = static_cast<float*>(stack_.mapped());
   for (size_t i = 0; i < target.size(); ++i) pack_rgb(target.images[i], stack + i * n * 4);
@@ -287,25 +286,29 @@ core::Result<PanelImages> Decomposer::run_sart(const image::FocalStack& target, 
     std::fill(start, start + size_t(layout_.panels) * n * 4, 0.0f);
   }
   DecompositionTimings t;
-  auto pre = precompute();
-  if (!pre) return pre.error();
-  t.precompute_ms = pre.value();
   int current = 0;
-  if (o.on_iteration) {
-    for (int it = 0; it < iterations; ++it) {
-      auto ms = iterate(1, current);
+  // The weighted iterations first, then plain ones; each phase precomputes its own target.
+  const int weighted = std::clamp(weighted_iterations, 0, iterations);
+  for (auto [kernels, count] :
+       {std::pair{&weighted_, weighted}, {&plain_, iterations - weighted}}) {
+    if (count == 0) continue;
+    if (auto s = upload_kernels(*kernels); !s) return s.error();
+    auto pre = precompute();
+    if (!pre) return pre.error();
+    t.precompute_ms += pre.value();
+    // With a callback, one iteration per submit so that each iterate can be read back.
+    const int batch = o.on_iteration ? 1 : count;
+    for (int k = 0; k < count; k += batch) {
+      auto ms = iterate(batch, current);
       if (!ms) return ms.error();
       t.iterations_ms += ms.value();
-      t.iterations = it + 1;
-      PanelImages p = read_panels(current);
-      p.timings = t;
-      o.on_iteration(it + 1, p);
+      t.iterations += batch;
+      if (o.on_iteration) {
+        PanelImages p = read_panels(current);
+        p.timings = t;
+        o.on_iteration(t.iterations, p);
+      }
     }
-  } else if (iterations > 0) {
-    auto ms = iterate(iterations, current);
-    if (!ms) return ms.error();
-    t.iterations_ms = ms.value();
-    t.iterations = iterations;
   }
   PanelImages out = read_panels(current);
   out.timings = t;
@@ -315,7 +318,8 @@ core::Result<PanelImages> Decomposer::run_sart(const image::FocalStack& target, 
 core::Result<PanelImages> Decomposer::decompose(const image::FocalStack& target, const Options& o) {
   if (auto s = check_target(target); !s) return s.error();
   if (layout_.solver != Solver::fourier)
-    return run_sart(target, o, layout_.solver == Solver::weighted_sart);
+    return run_sart(target, o,
+                    layout_.solver == Solver::weighted_sart ? layout_.weighted_iterations : 0);
   if (!fourier_plan_) fourier_plan_ = make_fourier_plan(layout_);
   const auto start = std::chrono::steady_clock::now();
   auto solved = solve_fourier(layout_, target, fourier_plan_.get());
@@ -327,14 +331,14 @@ core::Result<PanelImages> Decomposer::decompose(const image::FocalStack& target,
     solved.value().timings.fourier_ms = fourier_ms;
     return solved;
   }
-  // Refinement restores what the clamp took. Weighted SART: its iterations cost about half a
-  // plain one (smaller kernels), and one or two of them keep the solution's quality (on
-  // content/eval, 2L-0.6D: 37.92 / 37.98 dB after 1 / 2, plain 37.96 / 38.05); many would drift
-  // to the weighted fixed point, which lies lower.
+  // Refinement restores what the clamp took, on the weighted-then-plain schedule: a weighted
+  // iteration costs about half a plain one (smaller kernels), and one or two of them keep the
+  // solution's quality (on content/eval, 2L-0.6D: 37.92 / 37.98 dB after 1 / 2, plain 37.96 /
+  // 38.05); more would drift to the weighted fixed point, which lies lower.
   Options r = o;
   r.iterations = refine;
   r.initial = &solved.value().images;
-  auto refined = run_sart(target, r, true);
+  auto refined = run_sart(target, r, layout_.weighted_iterations);
   if (!refined) return refined.error();
   refined.value().timings.fourier_ms = fourier_ms;
   return refined;

@@ -76,8 +76,10 @@ class Decomposer {
   core::Result<double> precompute();
   core::Result<double> iterate(int count, int& current);
   PanelImages read_panels(int current) const;
+  // SART from options.initial (or zero): the first weighted_iterations with the weights of
+  // equation 3, the rest plain.
   core::Result<PanelImages> run_sart(const image::FocalStack& target, const Options& options,
-                                     bool weighted);
+                                     int weighted_iterations);
 
   gpu::Context& ctx_;
   Layout layout_;

@@ -77,6 +77,8 @@ core::Status validate(const Layout& l) {
   if (l.iterations == 0 && l.solver != Solver::fourier)
     return bad("SART needs at least one iteration");
   if (!(l.max_value > 0)) return bad("max_value must be > 0");
+  if (l.weighted_iterations < 0 || l.weighted_iterations > 10000)
+    return bad("weighted_iterations must lie in [0, 10000]");
   if (!(l.fourier_regularization >= 0 && l.fourier_regularization <= 100))
     return bad("fourier_regularization must lie in [0, 100]");
   return core::ok_status();
@@ -147,7 +149,8 @@ core::Result<Layout> layout_from_json(const std::string& text, const std::string
                                 "solver",
                                 "iterations",
                                 "max_value",
-                                "fourier_regularization"};
+                                "fourier_regularization",
+                                "weighted_iterations"};
   for (const auto& [key, value] : doc.items())
     if (std::find_if(std::begin(known), std::end(known), [&](const char* k) { return key == k; }) ==
         std::end(known))
@@ -165,7 +168,8 @@ core::Result<Layout> layout_from_json(const std::string& text, const std::string
         read_field(doc, "pupil_mm", l.pupil_mm),
         read_field(doc, "stack_spacing_D", l.stack_spacing_D),
         read_field(doc, "iterations", l.iterations), read_field(doc, "max_value", l.max_value),
-        read_field(doc, "fourier_regularization", l.fourier_regularization)})
+        read_field(doc, "fourier_regularization", l.fourier_regularization),
+        read_field(doc, "weighted_iterations", l.weighted_iterations)})
     if (why.empty()) why = r;
   if (!why.empty()) return make_error(source + ": " + why);
   if (doc.contains("solver")) {
@@ -200,6 +204,7 @@ std::string layout_to_json(const Layout& l) {
               {"stack_spacing_D", l.stack_spacing_D},
               {"solver", solver_name(l.solver)},
               {"iterations", l.iterations},
+              {"weighted_iterations", l.weighted_iterations},
               {"max_value", l.max_value},
               {"fourier_regularization", l.fourier_regularization}};
   return doc.dump(2) + "\n";

@@ -37,7 +37,13 @@ struct Layout {
   double pupil_mm = 4.0;         // the eye's pupil: its PSF is a disk of this diameter
   double stack_spacing_D = 0.1;  // focal images every stack_spacing_D across the volume
   Solver solver = Solver::weighted_sart;
-  int iterations = 4;      // SART iterations (after the fourier solve: refinement)
+  int iterations = 4;  // SART iterations (after the fourier solve: refinement)
+  // weighted_sart: how many of the iterations use the weights; the rest are plain SART. The
+  // weighted iterations get close fast but then drift to their own fixed point, which lies
+  // below the least-squares optimum; plain ones from there keep improving (content/eval,
+  // 2L-0.6D at 1024x602: 3 weighted then plain gives 38.01 / 38.05 / 38.08 dB after 4 / 8 / 12
+  // iterations, weighted only 37.92 / 37.32 / 37.04, plain only 37.81 / 37.87 / 37.91).
+  int weighted_iterations = 3;
   double max_value = 1.0;  // panel values are clamped to [0, max_value] (linear)
   // Fourier solver: Tikhonov weight per focal image. The system is singular at zero frequency
   // (every PSF passes it, so only the panels' sum is fixed) and nearly so at low frequencies,

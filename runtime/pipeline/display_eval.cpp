@@ -126,10 +126,23 @@ struct Convergence {
   std::vector<double> psnr, ssim;
 };
 
-core::Result<Convergence> convergence(gpu::Context& ctx, Layout layout, Solver solver,
+// The schedules compared: plain SART, the paper's weighted SART (every iteration weighted), and
+// the product's default (the first weighted_iterations weighted, then plain).
+struct Schedule {
+  const char* key;
+  const char* label;
+  int weighted_iterations;  // -1: all
+};
+const Schedule schedules[] = {{"sart", "SART", 0},
+                              {"weighted", "weighted SART", -1},
+                              {"weighted_then_plain", "3 weighted, then SART", 3}};
+
+core::Result<Convergence> convergence(gpu::Context& ctx, Layout layout, const Schedule& schedule,
                                       const image::FocalStack& target, int iterations) {
-  layout.solver = solver;
+  layout.solver = schedule.weighted_iterations == 0 ? Solver::sart : Solver::weighted_sart;
   layout.iterations = iterations;
+  layout.weighted_iterations =
+      schedule.weighted_iterations < 0 ? iterations : schedule.weighted_iterations;
   auto d = display::Decomposer::create(ctx, layout);
   if (!d) return d.error();
   Convergence c;
@@ -139,9 +152,9 @@ core::Result<Convergence> convergence(gpu::Context& ctx, Layout layout, Solver s
     c.psnr.push_back(q.psnr);
     c.ssim.push_back(q.ssim);
     if (it == 1 || it % 10 == 0)
-      core::log_info(std::string("eval decompose: ") + display::solver_name(solver) +
-                     " iteration " + std::to_string(it) + "/" + std::to_string(iterations) +
-                     ": PSNR " + fixed(q.psnr, 2) + " dB, SSIM " + fixed(q.ssim, 4));
+      core::log_info(std::string("eval decompose: ") + schedule.key + " iteration " +
+                     std::to_string(it) + "/" + std::to_string(iterations) + ": PSNR " +
+                     fixed(q.psnr, 2) + " dB, SSIM " + fixed(q.ssim, 4));
   };
   auto r = d.value()->decompose(target, o);
   if (!r) return r.error();
@@ -156,6 +169,7 @@ core::Result<Timing> time_sart(gpu::Context& ctx, Layout layout, Solver solver,
                                const image::FocalStack& target, int iterations, int runs) {
   layout.solver = solver;
   layout.iterations = iterations;
+  layout.weighted_iterations = iterations;  // time weighted iterations only
   auto d = display::Decomposer::create(ctx, layout);
   if (!d) return d.error();
   std::vector<double> pre, it;
@@ -249,13 +263,12 @@ core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalO
       {"focus_D", focus},
       {"metric_space", "sRGB, perceived image vs focal image, mean over the stack"}};
   ordered_json conv;
-  std::map<Solver, Convergence> curves;
-  for (auto [solver, key] :
-       {std::pair{Solver::sart, "sart"}, {Solver::weighted_sart, "weighted"}}) {
-    auto c = convergence(ctx, layout, solver, target.value(), o.iterations);
+  std::map<std::string, Convergence> curves;
+  for (const Schedule& schedule : schedules) {
+    auto c = convergence(ctx, layout, schedule, target.value(), o.iterations);
     if (!c) return c.error();
-    conv[key] = {{"psnr", c.value().psnr}, {"ssim", c.value().ssim}};
-    curves[solver] = c.value();
+    conv[schedule.key] = {{"psnr", c.value().psnr}, {"ssim", c.value().ssim}};
+    curves[schedule.key] = c.value();
   }
   // The fourier solver alone, and followed by one SART iteration (the refinement the clamp
   // calls for); times: CPU wall time of the solve plus GPU time of the refinement.
@@ -306,11 +319,11 @@ core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalO
     for (int i = 1; i <= o.iterations; ++i) its.push_back(i);
     auto series = [&](bool psnr) {
       std::vector<image::PlotSeries> s;
-      s.push_back(
-          {"SART", its, psnr ? curves[Solver::sart].psnr : curves[Solver::sart].ssim, palette[0]});
-      s.push_back({"weighted SART", its,
-                   psnr ? curves[Solver::weighted_sart].psnr : curves[Solver::weighted_sart].ssim,
-                   palette[1]});
+      for (const Schedule& schedule : schedules) {
+        const Convergence& c = curves[schedule.key];
+        s.push_back({schedule.label, its, psnr ? c.psnr : c.ssim, palette[s.size() % 4]});
+      }
+      s.back().color = {0.2f, 0.2f, 0.2f};
       const double f = conv["fourier"][psnr ? "psnr" : "ssim"].get<double>();
       s.push_back({"fourier", {1.0, double(o.iterations)}, {f, f}, palette[2], true});
       const double r = conv["fourier_refined"][psnr ? "psnr" : "ssim"].get<double>();
@@ -332,16 +345,17 @@ core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalO
           fixed(layout.center_D, 2) + " D (vergence " + fixed(o.vergence_D, 2) +
           " D + tracker error " + fixed(o.tracker_error_D, 2) +
           " D), device: " + ctx.device_name() + ".\n\n";
-    md +=
-        "![convergence](fig10_convergence.png)\n\n| iterations | SART PSNR | weighted PSNR | SART "
-        "SSIM | weighted SSIM |\n|---|---|---|---|---|\n";
-    for (int k : {1, 2, 4, 10, 50, o.iterations})
-      if (k <= o.iterations)
-        md += "| " + std::to_string(k) + " | " +
-              fixed(curves[Solver::sart].psnr[size_t(k - 1)], 2) + " | " +
-              fixed(curves[Solver::weighted_sart].psnr[size_t(k - 1)], 2) + " | " +
-              fixed(curves[Solver::sart].ssim[size_t(k - 1)], 4) + " | " +
-              fixed(curves[Solver::weighted_sart].ssim[size_t(k - 1)], 4) + " |\n";
+    md += "![convergence](fig10_convergence.png)\n\nPSNR (dB) / SSIM:\n\n| iterations |";
+    for (const Schedule& schedule : schedules) md += std::string(" ") + schedule.label + " |";
+    md += "\n|---|---|---|---|\n";
+    for (int k : {1, 2, 3, 4, 6, 10, 50, o.iterations})
+      if (k <= o.iterations) {
+        md += "| " + std::to_string(k) + " |";
+        for (const Schedule& schedule : schedules)
+          md += " " + fixed(curves[schedule.key].psnr[size_t(k - 1)], 2) + " / " +
+                fixed(curves[schedule.key].ssim[size_t(k - 1)], 4) + " |";
+        md += "\n";
+      }
     for (const char* key : {"fourier", "fourier_refined"})
       md += std::string("\n") + key + ": PSNR " + fixed(conv[key]["psnr"].get<double>(), 2) +
             " dB, SSIM " + fixed(conv[key]["ssim"].get<double>(), 4) + ", " +
@@ -413,6 +427,7 @@ core::Result<ContrastResult> contrast_curves(gpu::Context& ctx, const DisplayEva
     l.fov_y_deg = 1.0 / o.grating_px_per_deg;
     l.fov_x_deg = 10.0;
     l.iterations = o.grating_iterations;
+    l.weighted_iterations = l.iterations;  // the paper's weighted SART
     const std::string name = display::layout_name(l);
     core::log_info("eval display: contrast, " + name);
     auto d = display::Decomposer::create(ctx, display::centred_at(l, o.vergence_D));
@@ -522,6 +537,7 @@ core::Result<std::string> eval_display(gpu::Context& ctx, const DisplayEvalOptio
     std::vector<image::PlotSeries> series;
     for (Layout l : paper_layouts(o.width_px, o.height_px, true)) {
       l.iterations = o.iterations;
+      l.weighted_iterations = l.iterations;
       const std::string name = display::layout_name(l);
       auto d = display::Decomposer::create(ctx, display::centred_at(l, o.vergence_D));
       if (!d) return d.error();

@@ -25,7 +25,8 @@ struct DecomposeEvalOptions {
   int timing_runs = 5;           // medians are reported
 };
 
-// {"convergence": {"sart": {"psnr": [...], "ssim": [...]}, "weighted": {...},
+// {"convergence": {"sart": {"psnr": [...], "ssim": [...]}, "weighted": {...} (every iteration
+//                  weighted, the paper's), "weighted_then_plain": {...} (the default: 3 weighted),
 //                  "fourier": {"psnr", "ssim", "ms"}, "fourier_refined": {... + 1 SART}},
 //  "timing": [{"layout": "2L-0.6D", "focal_images", "sart": {"precompute_ms", "iteration_ms"},
 //              "weighted": {...}, "fourier": {"ms"}}, ...]}

@@ -80,6 +80,7 @@ core::Result<std::optional<display::Layout>> scene_display_layout(scene::Scene& 
   l.stack_spacing_D = c->stack_spacing_D;
   l.solver = display::Solver(int(c->solver));  // same order in both enums
   l.iterations = c->iterations;
+  l.weighted_iterations = c->weighted_iterations;
   if (auto st = display::validate(l); !st)
     return make_error("DisplayLayout: " + st.error().message);
   return std::optional<display::Layout>(l);

@@ -313,7 +313,7 @@ TEST(Cli, EvalDecomposeAndEvalDisplayWriteTheirJsonAndPlots) {
   auto text = core::read_text_file(dir / "d.json");
   ASSERT_TRUE(text) << text.error().message;
   auto doc = nlohmann::json::parse(text.value());
-  for (const char* m : {"sart", "weighted"}) {
+  for (const char* m : {"sart", "weighted", "weighted_then_plain"}) {
     ASSERT_EQ(doc["convergence"][m]["psnr"].size(), 3u) << m;
     EXPECT_GT(double(doc["convergence"][m]["psnr"][2]), 20.0) << m;
     EXPECT_LE(double(doc["convergence"][m]["ssim"][2]), 1.0) << m;

@@ -221,6 +221,31 @@ TEST(Decomposer, SartAndWeightedSartMatchTheCpuReference) {
   test::expect_no_validation_errors();
 }
 
+TEST(Decomposer, WeightedThenPlainScheduleMatchesTheCpuReference) {
+  Layout l = test_layout(3, 1.2);
+  l.iterations = 4;
+  l.weighted_iterations = 2;
+  l.max_value = 0.4;
+  const image::FocalStack target = textured_target(l);
+  auto d = Decomposer::create(test::gpu_context(), l);
+  ASSERT_TRUE(d) << d.error().message;
+  auto gpu = d.value()->decompose(target);
+  ASSERT_TRUE(gpu) << gpu.error().message;
+  // Two weighted updates, then two plain ones against the plain target, each clamped.
+  const LayerKernels w = make_layer_kernels(l, true), p = make_layer_kernels(l, false);
+  std::vector<image::Image> x(3, image::Image(128, 76, 3));
+  for (int it = 0; it < 4; ++it) {
+    const LayerKernels& k = it < 2 ? w : p;
+    x = test::reference_precomputed_step(test::reference_weighted_target(target, k), k, x);
+    for (auto& panel : x)
+      for (float& v : panel.pixels) v = std::clamp(v, 0.0f, 0.4f);
+  }
+  for (int j = 0; j < 3; ++j)
+    EXPECT_LT(max_difference(gpu.value().images[size_t(j)], x[size_t(j)]), 2e-5) << j;
+  EXPECT_EQ(gpu.value().timings.iterations, 4);
+  test::expect_no_validation_errors();
+}
+
 TEST(Decomposer, IterationCallbackSeesEveryIterateAndTheLastIsTheResult) {
   Layout l = test_layout(2, 0.6);
   l.iterations = 4;
