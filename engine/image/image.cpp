@@ -55,6 +55,16 @@ Image to_rgba(const Image& src) {
   return out;
 }
 
+Image to_rgb(const Image& src) {
+  if (src.channels == 3) return src;
+  const bool grey = src.channels < 3;
+  Image out(src.width, src.height, 3);
+  for (int y = 0; y < src.height; ++y)
+    for (int x = 0; x < src.width; ++x)
+      for (int c = 0; c < 3; ++c) out.at(x, y, c) = src.at(x, y, grey ? 0 : c);
+  return out;
+}
+
 Image over(const Image& premultiplied, const Image& background) {
   MRFS_ASSERT(premultiplied.channels == 4 && background.channels >= 3 &&
                   background.width == premultiplied.width &&

@@ -58,6 +58,9 @@ Image crop(const Image& src, int x0, int y0, int w, int h);
 // unfilled cells hold `fill`.
 Image tile(std::span<const Image> images, int columns, int gap_px, float fill);
 
+// The colour of an image as RGB: grey is replicated, alpha and further channels are dropped.
+Image to_rgb(const Image& src);
+
 // sRGB transfer function, per channel value in [0, 1].
 float srgb_to_linear(float encoded);
 float linear_to_srgb(float linear);

@@ -58,9 +58,9 @@ core::Status FileSink::present(const DisplayFrame& frame) {
     views.emplace_back(frame.vergence_D, std::string(stem) + "_perceived_vergence.png");
   for (const auto& [f, name] : views) {
     const fs::path p = folder_ / name;
-    image::Image seen = perceive(shown, layout_, f);
-    for (float& v : seen.pixels) v = std::min(v, 1.0f);
-    if (auto s = image::write_png(p, seen, image::PngEncoding::srgb); !s) return s;
+    // write_png clamps: where the panels add up beyond 1 the view saturates.
+    if (auto s = image::write_png(p, perceive(shown, layout_, f), image::PngEncoding::srgb); !s)
+      return s;
     keep(p, "perceived_png");
   }
   index_ += (index_.empty() ? "" : ",\n") + entry.dump();

@@ -38,18 +38,20 @@ std::vector<std::string> split_csv(const std::string& line) {
   return fields;
 }
 
+}  // namespace
+
 // A CSV file as a header (column name -> index) and rows, each with its line number.
-struct Csv {
+struct RecordedGaze::Table {
   std::map<std::string, size_t> columns;
   std::vector<std::pair<int, std::vector<std::string>>> rows;
 };
 
-core::Result<Csv> read_csv(const std::filesystem::path& path) {
+core::Result<RecordedGaze::Table> RecordedGaze::read_table(const std::filesystem::path& path) {
   auto text = core::read_text_file(path);
   if (!text) return text.error();
   std::istringstream in(text.value());
   std::string line;
-  Csv csv;
+  Table csv;
   int number = 0;
   while (std::getline(in, line)) {
     ++number;
@@ -65,6 +67,7 @@ core::Result<Csv> read_csv(const std::filesystem::path& path) {
   return csv;
 }
 
+namespace {
 enum class Number { ok, empty, not_finite, malformed };
 
 // Parses a field as a double: empty and "nan"/"inf" are reported apart from text that is not
@@ -151,12 +154,16 @@ double vergence_from_rays_D(const double p0[3], const double d0[3], const double
 
 core::Result<std::unique_ptr<RecordedGaze>> RecordedGaze::load_pupil_labs(
     const std::filesystem::path& path, const GazeTraceOptions& options) {
-  auto csv = read_csv(path);
+  auto csv = read_table(path);
   if (!csv) return csv.error();
-  const std::string source = path.string();
+  return from_pupil_labs(csv.value(), path.string(), options);
+}
+
+core::Result<std::unique_ptr<RecordedGaze>> RecordedGaze::from_pupil_labs(
+    const Table& csv, const std::string& source, const GazeTraceOptions& options) {
   auto column = [&](const std::string& name) -> std::optional<size_t> {
-    auto it = csv.value().columns.find(name);
-    if (it == csv.value().columns.end()) return std::nullopt;
+    auto it = csv.columns.find(name);
+    if (it == csv.columns.end()) return std::nullopt;
     return it->second;
   };
   for (const char* required : {"gaze_timestamp", "confidence"})
@@ -179,7 +186,7 @@ core::Result<std::unique_ptr<RecordedGaze>> RecordedGaze::load_pupil_labs(
 
   auto trace = std::unique_ptr<RecordedGaze>(new RecordedGaze);
   TraceBuilder builder{options, source, {}};
-  for (const auto& [line, fields] : csv.value().rows) {
+  for (const auto& [line, fields] : csv.rows) {
     ++trace->stats_.rows;
     // Reads named columns; a missing field or NaN makes the row invalid, text is an error.
     auto read = [&](const std::vector<std::string>& names, double* out) -> core::Result<bool> {
@@ -234,16 +241,20 @@ core::Result<std::unique_ptr<RecordedGaze>> RecordedGaze::load_pupil_labs(
 
 core::Result<std::unique_ptr<RecordedGaze>> RecordedGaze::load_plain(
     const std::filesystem::path& path, const GazeTraceOptions& options) {
-  auto csv = read_csv(path);
+  auto csv = read_table(path);
   if (!csv) return csv.error();
-  const std::string source = path.string();
-  const auto& cols = csv.value().columns;
+  return from_plain(csv.value(), path.string(), options);
+}
+
+core::Result<std::unique_ptr<RecordedGaze>> RecordedGaze::from_plain(
+    const Table& csv, const std::string& source, const GazeTraceOptions& options) {
+  const auto& cols = csv.columns;
   if (!cols.count("t_s") || !cols.count("vergence_D"))
     return make_error(source + ": the header must name t_s and vergence_D");
   const size_t t_col = cols.at("t_s"), v_col = cols.at("vergence_D");
   auto trace = std::unique_ptr<RecordedGaze>(new RecordedGaze);
   TraceBuilder builder{options, source, {}};
-  for (const auto& [line, fields] : csv.value().rows) {
+  for (const auto& [line, fields] : csv.rows) {
     ++trace->stats_.rows;
     const std::string t_text = t_col < fields.size() ? fields[t_col] : "";
     const std::string v_text = v_col < fields.size() ? fields[v_col] : "";
@@ -272,10 +283,11 @@ core::Result<std::unique_ptr<RecordedGaze>> RecordedGaze::load_plain(
 
 core::Result<std::unique_ptr<RecordedGaze>> RecordedGaze::load(const std::filesystem::path& path,
                                                                const GazeTraceOptions& options) {
-  auto csv = read_csv(path);
+  auto csv = read_table(path);  // read once, then told apart by the header
   if (!csv) return csv.error();
-  if (csv.value().columns.count("gaze_timestamp")) return load_pupil_labs(path, options);
-  return load_plain(path, options);
+  if (csv.value().columns.count("gaze_timestamp"))
+    return from_pupil_labs(csv.value(), path.string(), options);
+  return from_plain(csv.value(), path.string(), options);
 }
 
 std::optional<GazeSample> RecordedGaze::sample_at(int64_t t_ns) {

@@ -54,6 +54,14 @@ class RecordedGaze : public EyeTracker {
   int64_t duration_ns() const { return samples_.empty() ? 0 : samples_.back().t_ns; }
 
  private:
+  struct Table;  // a parsed CSV file (gaze.cpp)
+  static core::Result<Table> read_table(const std::filesystem::path& path);
+  static core::Result<std::unique_ptr<RecordedGaze>> from_pupil_labs(
+      const Table& csv, const std::string& source, const GazeTraceOptions& options);
+  static core::Result<std::unique_ptr<RecordedGaze>> from_plain(const Table& csv,
+                                                                const std::string& source,
+                                                                const GazeTraceOptions& options);
+
   std::vector<GazeSample> samples_;
   GazeTraceStats stats_;
   std::string description_;

@@ -133,28 +133,10 @@ core::Result<Layout> layout_from_json(const std::string& text, const std::string
     return make_error(source + ": not a JSON object (a display layout file)");
   Layout l;
   std::string solver = solver_name(l.solver);
-  static const char* known[] = {"panels",
-                                "volume_D",
-                                "center_D",
-                                "ftl_min_D",
-                                "ftl_max_D",
-                                "panel_width_px",
-                                "panel_height_px",
-                                "fov_x_deg",
-                                "fov_y_deg",
-                                "processing_width_px",
-                                "processing_height_px",
-                                "pupil_mm",
-                                "stack_spacing_D",
-                                "solver",
-                                "iterations",
-                                "max_value",
-                                "fourier_regularization",
-                                "weighted_iterations"};
+  // The fields a layout file may hold are those layout_to_json writes.
+  static const json known = json::parse(layout_to_json(Layout{}));
   for (const auto& [key, value] : doc.items())
-    if (std::find_if(std::begin(known), std::end(known), [&](const char* k) { return key == k; }) ==
-        std::end(known))
-      return make_error(source + ": unknown field '" + key + "'");
+    if (!known.contains(key)) return make_error(source + ": unknown field '" + key + "'");
   std::string why;
   for (auto r :
        {read_field(doc, "panels", l.panels), read_field(doc, "volume_D", l.volume_D),

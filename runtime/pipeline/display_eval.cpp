@@ -18,6 +18,7 @@
 #include "engine/scene/scene_file.h"
 #include "runtime/display/decomposer.h"
 #include "runtime/pipeline/mr_stack.h"
+#include "runtime/pipeline/report_support.h"
 
 namespace mrfs::pipeline {
 namespace fs = std::filesystem;
@@ -56,47 +57,39 @@ struct Quality {
   double psnr = 0, ssim = 0;
 };
 
+// The focal stack as the metrics see it: each image sRGB-encoded (computed once per target).
+struct Judged {
+  std::vector<double> focus_D;
+  std::vector<image::Image> srgb_images;
+};
+Judged judged(const image::FocalStack& target) {
+  Judged j{target.focus_D, {}};
+  for (const image::Image& img : target.images) j.srgb_images.push_back(srgb(img));
+  return j;
+}
+
 // Mean PSNR / SSIM (sRGB) of what the eye sees at each focal image's distance against it.
 Quality perceived_quality(const display::PanelImages& panels, const Layout& layout,
-                          const image::FocalStack& target) {
+                          const Judged& target) {
   std::vector<std::future<Quality>> parts;
-  for (size_t i = 0; i < target.size(); ++i)
+  for (size_t i = 0; i < target.focus_D.size(); ++i)
     parts.push_back(std::async(std::launch::async, [&, i] {
       const image::Image seen = srgb(display::perceive(panels, layout, target.focus_D[i]));
-      const image::Image truth = srgb(target.images[i]);
+      const image::Image& truth = target.srgb_images[i];
       return Quality{image::psnr(seen, truth, 1.0), image::ssim(seen, truth, 1.0)};
     }));
   Quality q;
   for (auto& p : parts) {
     const Quality one = p.get();
-    q.psnr += one.psnr / double(target.size());
-    q.ssim += one.ssim / double(target.size());
+    q.psnr += one.psnr / double(target.focus_D.size());
+    q.ssim += one.ssim / double(target.focus_D.size());
   }
   return q;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
-
-core::Status ensure_folder(const fs::path& folder) {
-  if (folder.empty()) return core::ok_status();
-  std::error_code ec;
-  fs::create_directories(folder, ec);
-  if (ec) return make_error(folder.string() + ": " + ec.message());
-  return core::ok_status();
 }
 
 core::Status write_plot(const fs::path& path, std::vector<image::Image> plots) {
   const image::Image sheet = image::tile(plots, int(plots.size()), 0, 1.0f);
   return image::write_png(path, sheet, image::PngEncoding::raw);
-}
-
-std::string fixed(double v, int digits) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
 }
 
 // The MR focal stack of a scene file at the given distances, with its capture.
@@ -138,7 +131,8 @@ const Schedule schedules[] = {{"sart", "SART", 0},
                               {"weighted_then_plain", "3 weighted, then SART", 3}};
 
 core::Result<Convergence> convergence(gpu::Context& ctx, Layout layout, const Schedule& schedule,
-                                      const image::FocalStack& target, int iterations) {
+                                      const image::FocalStack& target, const Judged& truth,
+                                      int iterations) {
   layout.solver = schedule.weighted_iterations == 0 ? Solver::sart : Solver::weighted_sart;
   layout.iterations = iterations;
   layout.weighted_iterations =
@@ -148,7 +142,7 @@ core::Result<Convergence> convergence(gpu::Context& ctx, Layout layout, const Sc
   Convergence c;
   display::Decomposer::Options o;
   o.on_iteration = [&](int it, const display::PanelImages& p) {
-    const Quality q = perceived_quality(p, layout, target);
+    const Quality q = perceived_quality(p, layout, truth);
     c.psnr.push_back(q.psnr);
     c.ssim.push_back(q.ssim);
     if (it == 1 || it % 10 == 0)
@@ -264,8 +258,9 @@ core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalO
       {"metric_space", "sRGB, perceived image vs focal image, mean over the stack"}};
   ordered_json conv;
   std::map<std::string, Convergence> curves;
+  const Judged truth = judged(target.value());
   for (const Schedule& schedule : schedules) {
-    auto c = convergence(ctx, layout, schedule, target.value(), o.iterations);
+    auto c = convergence(ctx, layout, schedule, target.value(), truth, o.iterations);
     if (!c) return c.error();
     conv[schedule.key] = {{"psnr", c.value().psnr}, {"ssim", c.value().ssim}};
     curves[schedule.key] = c.value();
@@ -287,7 +282,7 @@ core::Result<std::string> eval_decompose(gpu::Context& ctx, const DecomposeEvalO
       ms.push_back(t.fourier_ms + (refine ? t.precompute_ms + t.iterations_ms : 0.0));
       best = std::move(r.value());
     }
-    const Quality q = perceived_quality(best, f, target.value());
+    const Quality q = perceived_quality(best, f, truth);
     const char* key = refine ? "fourier_refined" : "fourier";
     conv[key] = {
         {"psnr", q.psnr},
@@ -423,6 +418,8 @@ core::Result<ContrastResult> contrast_curves(gpu::Context& ctx, const DisplayEva
   for (int c = 1; c <= o.max_cpd; ++c) r.cpd.push_back(c);
   const int steps = int(std::lround(0.6 / o.offset_step_D));
   for (int k = -steps; k <= steps; ++k) r.offsets.push_back(0.6 * k / steps);
+  std::vector<image::Image> gratings;
+  for (double cpd : r.cpd) gratings.push_back(grating(width, cpd, o.grating_px_per_deg));
   for (Layout l : paper_layouts(width, 1, true)) {
     l.fov_y_deg = 1.0 / o.grating_px_per_deg;
     l.fov_x_deg = 10.0;
@@ -437,9 +434,9 @@ core::Result<ContrastResult> contrast_curves(gpu::Context& ctx, const DisplayEva
       d.value()->set_center(o.vergence_D + offset);
       const Layout& placed = d.value()->layout();
       std::vector<double> row;
-      for (double cpd : r.cpd) {
+      for (size_t c = 0; c < r.cpd.size(); ++c) {
         // What the eye would see of the real grating at the vergence distance, focused at f_i.
-        const image::Image g = grating(width, cpd, o.grating_px_per_deg);
+        const image::Image& g = gratings[c];
         image::FocalStack target;
         for (double f : display::stack_focus_D(placed)) {
           image::Image blurred(width, 1, 3);
@@ -451,7 +448,7 @@ core::Result<ContrastResult> contrast_curves(gpu::Context& ctx, const DisplayEva
         auto panels = d.value()->decompose(target);
         if (!panels) return make_error(name + ": " + panels.error().message);
         const image::Image seen = display::perceive(panels.value(), placed, o.vergence_D);
-        row.push_back(contrast(seen, cpd, o.grating_px_per_deg, window));
+        row.push_back(contrast(seen, r.cpd[c], o.grating_px_per_deg, window));
       }
       r.contrast[name].push_back(row);
     }

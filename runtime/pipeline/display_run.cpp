@@ -10,6 +10,7 @@
 #include "runtime/display/decomposer.h"
 #include "runtime/display/file_sink.h"
 #include "runtime/display/gaze.h"
+#include "runtime/pipeline/mr_stack.h"
 #include "runtime/rig/capture_folder.h"
 
 namespace mrfs::pipeline {
@@ -35,17 +36,7 @@ core::Result<image::FocalStack> load_input(const fs::path& input, const display:
     stack = std::move(read.value());
   }
   if (stack.size() == 0) return make_error(input.string() + ": no focal images");
-  for (auto& img : stack.images) {
-    const image::Image fitted =
-        image::resize_cover(img, l.processing_width_px, l.processing_height_px);
-    image::Image rgb(fitted.width, fitted.height, 3);
-    for (size_t p = 0; p < size_t(fitted.width) * fitted.height; ++p)
-      for (int c = 0; c < 3; ++c)
-        rgb.pixels[p * 3 + c] =
-            fitted.pixels[p * fitted.channels + std::min(c, fitted.channels - 1)];
-    img = std::move(rgb);
-  }
-  return stack;
+  return fit_stack(stack, l.processing_width_px, l.processing_height_px);
 }
 
 // A tracker that always reports one vergence.

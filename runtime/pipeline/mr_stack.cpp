@@ -17,6 +17,14 @@ core::Result<Renderers> make_renderers(gpu::Context& ctx) {
   return r;
 }
 
+image::FocalStack fit_stack(const image::FocalStack& stack, int width, int height) {
+  image::FocalStack out;
+  for (const image::Image& img : stack.images)
+    out.images.push_back(image::to_rgb(image::resize_cover(img, width, height)));
+  out.focus_D = stack.focus_D;
+  return out;
+}
+
 core::Result<image::FocalStack> capture_stack(scene::Scene& s, int width, int height) {
   const scene::CaptureBackground* bg = nullptr;
   s.registry.view<scene::CaptureBackground>().each(
@@ -26,18 +34,14 @@ core::Result<image::FocalStack> capture_stack(scene::Scene& s, int width, int he
   if (!capture)
     return make_error("CaptureBackground.capture: " + capture.error().message +
                       " (import it first, e.g. `mrfs capture import`, see the README)");
-  image::FocalStack out;
+  image::FocalStack frames;
   for (size_t i = 0; i < capture.value().frames.size(); ++i) {
     auto frame = rig::read_capture_frame(capture.value(), i);
     if (!frame) return frame.error();
-    image::Image rgb = image::resize_cover(frame.value(), width, height);
-    image::Image three(width, height, 3);
-    for (size_t p = 0; p < size_t(width) * height; ++p)
-      for (int c = 0; c < 3; ++c) three.pixels[p * 3 + c] = rgb.pixels[p * rgb.channels + c];
-    out.images.push_back(std::move(three));
-    out.focus_D.push_back(capture.value().frames[i].focus_D);
+    frames.images.push_back(std::move(frame.value()));
+    frames.focus_D.push_back(capture.value().frames[i].focus_D);
   }
-  return out;
+  return fit_stack(frames, width, height);
 }
 
 core::Result<image::FocalStack> mr_focal_stack(render::FocalStackRenderer& renderer,

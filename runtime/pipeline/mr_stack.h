@@ -25,6 +25,9 @@ struct Renderers {
 };
 core::Result<Renderers> make_renderers(gpu::Context& ctx);
 
+// The stack's images cover-fitted to width x height, as RGB.
+image::FocalStack fit_stack(const image::FocalStack& stack, int width, int height);
+
 // Every frame of the scene's CaptureBackground, cover-fitted to width x height, as a focal
 // stack (linear RGB).
 core::Result<image::FocalStack> capture_stack(scene::Scene& scene, int width, int height);

@@ -98,9 +98,7 @@ image::Image stack_sheet(const image::FocalStack& stack, const std::vector<image
                                      image::resize_cover(frames[i], w, h)));
   return image::tile(thumbnails, 4, 0, 0.0f);
 }
-}  // namespace
 
-namespace {
 struct Shown {
   std::vector<fs::path> files;
   nlohmann::ordered_json summary;
@@ -131,14 +129,16 @@ core::Result<Shown> show_on_display(render::FocalStackRenderer& renderer,
       !s)
     return s.error();
   std::vector<image::Image> views;
-  for (double f : {focus.front(), l.center_D, focus.back()}) {
-    image::Image v = display::perceive(p, l, f);
-    for (float& x : v.pixels) x = std::min(x, 1.0f);
-    views.push_back(std::move(v));
-  }
+  for (double f : {focus.front(), l.center_D, focus.back()})
+    views.push_back(display::perceive(p, l, f));  // write_png clamps sums beyond 1
   if (auto s = image::write_png(seen, image::tile(views, 3, 4, 1.0f), image::PngEncoding::srgb); !s)
     return s.error();
   out.files = {exr, png, seen};
+  core::log_info("play: " + base.filename().string() + " eye on the display (" +
+                 display::layout_name(l) + " at " + std::to_string(l.center_D) +
+                 " D): " + std::to_string(p.timings.iterations) + " " +
+                 display::solver_name(l.solver) + " iterations, " +
+                 std::to_string(p.timings.precompute_ms + p.timings.iterations_ms) + " ms GPU");
   out.summary = {{"layout", display::layout_name(l)},
                  {"center_D", l.center_D},
                  {"panel_D", p.panel_D},
@@ -221,9 +221,8 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
       auto d = display::Decomposer::create(ctx, l);
       if (!d) return make_error(options.scene.string() + ": DisplayLayout: " + d.error().message);
       decomposer = std::move(d.value());
-      auto frames = capture_stack(sc, l.processing_width_px, l.processing_height_px);
-      if (!frames) return make_error(options.scene.string() + ": " + frames.error().message);
-      capture_frames = std::move(frames.value());
+      capture_frames =
+          fit_stack({stack_frames, stack_focus}, l.processing_width_px, l.processing_height_px);
     }
   }
   scene::AssetCache assets;
@@ -279,14 +278,6 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                                    eye, options.out / base, attributes);
       if (!shown) return make_error(options.scene.string() + ": display: " + shown.error().message);
       display_json = shown.value().summary;
-      core::log_info(std::string("play: ") + base + " eye on the display (" +
-                     display_json["layout"].get<std::string>() + " at " +
-                     std::to_string(decomposer->layout().center_D) +
-                     " D): " + std::to_string(display_json["iterations"].get<int>()) + " " +
-                     display_json["solver"].get<std::string>() + " iterations, " +
-                     std::to_string(display_json["precompute_gpu_ms"].get<double>() +
-                                    display_json["iterations_gpu_ms"].get<double>()) +
-                     " ms GPU");
       for (const auto& f : shown.value().files) out.files.push_back(f);
     }
     core::log_info(std::string("play: ") + base + " eye rendered " + std::to_string(out.width_px) +

@@ -1,5 +1,6 @@
 #include "runtime/pipeline/render_eval.h"
 #include "runtime/pipeline/mr_stack.h"
+#include "runtime/pipeline/report_support.h"
 
 #include <sys/resource.h>
 #include <algorithm>
@@ -87,12 +88,6 @@ Quality quality(const std::vector<image::Image>& frames, const std::vector<image
   return q;
 }
 
-std::string fixed(double v, int digits) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
-
 core::Result<render::RenderedFocalStack> run_method(Renderers& r, scene::Scene& s,
                                                     scene::AssetCache& assets, int width,
                                                     int height, const std::vector<double>& focus,
@@ -111,11 +106,7 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
   if (!renderers) return renderers.error();
   Renderers& r = renderers.value();
   const std::vector<double> focus = focus_sweep(o.near_D, o.far_D, o.focal_images);
-  if (!o.report.empty()) {
-    std::error_code ec;
-    fs::create_directories(o.report, ec);
-    if (ec) return make_error(o.report.string() + ": " + ec.message());
-  }
+  if (auto s = ensure_folder(o.report); !s) return s.error();
   ordered_json doc = {{"eval", "render"},
                       {"device", ctx.device_name()},
                       {"width_px", o.width_px},

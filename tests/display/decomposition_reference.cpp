@@ -8,14 +8,6 @@ optics::PixelGrid grid_of(const image::Image& img) {
   return {img.width, img.height, img.channels};
 }
 
-image::Image rgb(const image::Image& img) {
-  image::Image out(img.width, img.height, 3);
-  for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x)
-      for (int c = 0; c < 3; ++c) out.at(x, y, c) = img.at(x, y, std::min(c, img.channels - 1));
-  return out;
-}
-
 void blur_add(const image::Image& src, const optics::Kernel& k, float scale, image::Image& dst) {
   optics::convolve_add(src.pixels, grid_of(src), k, scale, dst.pixels);
 }
@@ -23,12 +15,12 @@ void blur_add(const image::Image& src, const optics::Kernel& k, float scale, ima
 
 std::vector<image::Image> reference_weighted_target(const image::FocalStack& target,
                                                     const display::LayerKernels& kernels) {
-  const image::Image first = rgb(target.images[0]);
+  const image::Image first = image::to_rgb(target.images[0]);
   std::vector<image::Image> out(size_t(kernels.panels), image::Image(first.width, first.height, 3));
   for (int j = 0; j < kernels.panels; ++j)
     for (int i = 0; i < kernels.focal_images; ++i)
       if (kernels.weight(i, j) != 0.0f)
-        blur_add(rgb(target.images[size_t(i)]), kernels.psf(i, j), kernels.weight(i, j),
+        blur_add(image::to_rgb(target.images[size_t(i)]), kernels.psf(i, j), kernels.weight(i, j),
                  out[size_t(j)]);
   return out;
 }
@@ -68,7 +60,7 @@ std::vector<image::Image> reference_direct_step(const image::FocalStack& target,
   const int n = kernels.panels;
   std::vector<image::Image> next = x;
   for (int i = 0; i < kernels.focal_images; ++i) {
-    image::Image residual = rgb(target.images[size_t(i)]);
+    image::Image residual = image::to_rgb(target.images[size_t(i)]);
     for (int k = 0; k < n; ++k) blur_add(x[size_t(k)], kernels.psf(i, k), -1.0f, residual);
     for (int j = 0; j < n; ++j)
       blur_add(residual, kernels.psf(i, j), kernels.weight(i, j) * kernels.inv_beta[size_t(j)],

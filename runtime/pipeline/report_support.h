@@ -1,0 +1,36 @@
+// Small helpers the evaluations and benchmarks share for their reports.
+#pragma once
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "engine/core/result.h"
+
+namespace mrfs::pipeline {
+
+// v with `digits` decimals.
+inline std::string fixed(double v, int digits) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+// The median (upper middle for an even count); 0 for none.
+inline double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+// Creates the report folder (and its parents) if a path is given.
+inline core::Status ensure_folder(const std::filesystem::path& folder) {
+  if (folder.empty()) return core::ok_status();
+  std::error_code ec;
+  std::filesystem::create_directories(folder, ec);
+  if (ec) return core::make_error(folder.string() + ": " + ec.message());
+  return core::ok_status();
+}
+
+}  // namespace mrfs::pipeline
