@@ -64,7 +64,7 @@ TEST(LensSchedule, LensFollowsTheDriveAfterTheResponseTime) {
   s.lens.damping = 0.2;
   s.sigmoid_steepness = 60;  // nearly a step
   std::vector<double> times;
-  for (double t = period; t < period + 0.015; t += 1e-4) times.push_back(t);
+  for (double t = 0.02; t < period + 0.015; t += 1e-4) times.push_back(t);
   const std::vector<double> lens = lens_D_at(s, times);
   EXPECT_LT(*std::min_element(lens.begin(), lens.end()), 2.0 - 0.05);
   EXPECT_NEAR(lens.back(), 2.0, 0.05);
