@@ -32,7 +32,8 @@ mrfs_test(gpu_tests gpu/frame_graph_test.cpp gpu/device_test.cpp LIBS mrfs_shade
 mrfs_test(scene_tests scene/scene_file_test.cpp scene/gltf_test.cpp)
 mrfs_test(render_tests render/render_test.cpp render/raster_reference.cpp
   render/focal_stack_test.cpp render/focal_stack_reference.cpp)
-mrfs_test(rig_tests rig/capture_test.cpp rig/lens_schedule_test.cpp rig/scpi_peer.cpp)
+mrfs_test(rig_tests rig/capture_test.cpp rig/lens_schedule_test.cpp rig/scpi_peer.cpp
+  rig/lens_driver_test.cpp rig/optotune_simulator.cpp)
 mrfs_test(app_tests app/cli_test.cpp)
 mrfs_test(display_tests display/display_test.cpp display/decomposition_reference.cpp
   display/gaze_test.cpp)
