@@ -15,13 +15,13 @@ mrfs_warnings(mrfs_test_support)
 
 # mrfs_test(<name> <sources...> [LIBS ...]): one GoogleTest binary per source folder.
 function(mrfs_test name)
-  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "LIBS;PROPERTIES" ${ARGN})
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE mrfs_test_support GTest::gtest_main ${ARG_LIBS})
   mrfs_warnings(${name})
   add_dependencies(${name} mrfs)
   gtest_discover_tests(${name}
-    PROPERTIES TIMEOUT 300
+    PROPERTIES TIMEOUT 300 ${ARG_PROPERTIES}
     DISCOVERY_TIMEOUT 60)
 endfunction()
 
@@ -34,6 +34,8 @@ mrfs_test(render_tests render/render_test.cpp render/raster_reference.cpp
   render/focal_stack_test.cpp render/focal_stack_reference.cpp)
 mrfs_test(rig_tests rig/capture_test.cpp rig/lens_schedule_test.cpp rig/scpi_peer.cpp
   rig/lens_driver_test.cpp rig/optotune_simulator.cpp)
+# Aravis's fake GigE cameras all listen on 127.0.0.1:3956: one test at a time.
+mrfs_test(aravis_tests rig/aravis_test.cpp PROPERTIES RESOURCE_LOCK gige_port)
 mrfs_test(app_tests app/cli_test.cpp)
 mrfs_test(display_tests display/display_test.cpp display/decomposition_reference.cpp
   display/gaze_test.cpp)

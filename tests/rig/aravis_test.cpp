@@ -1,0 +1,261 @@
+// The Aravis camera source against Aravis's fake GigE Vision camera on loopback: in-process
+// (known images from a fill pattern) and as the standalone arv-fake-gv-camera-0.8 process
+// (with lost packets, and killed and restarted for the reconnect). The tests share the GVCP
+// port 3956, so ctest runs them one at a time (RESOURCE_LOCK).
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "runtime/rig/aravis_camera.h"
+#include "runtime/rig/fake_gige_camera.h"
+
+namespace mrfs::rig {
+namespace {
+
+using namespace std::chrono_literals;
+
+uint8_t pattern_value(uint64_t frame, int x, int y) {
+  return uint8_t((x + 2 * y + 3 * frame) % 251);
+}
+
+void fill_pattern(uint64_t frame, int w, int h, uint8_t* pixels) {
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) pixels[size_t(y) * w + x] = pattern_value(frame, x, y);
+}
+
+// The standalone fake camera, started and killed by the test.
+class FakeCameraProcess {
+ public:
+  explicit FakeCameraProcess(int lost_per_thousand = 0) : lost_(lost_per_thousand) { start(); }
+  ~FakeCameraProcess() { kill(); }
+  void start() {
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const std::string ratio = std::to_string(lost_);
+      ::execlp("arv-fake-gv-camera-0.8", "arv-fake-gv-camera-0.8", "-i", "127.0.0.1", "-s", "GV01",
+               "-r", ratio.c_str(), nullptr);
+      ::_exit(127);
+    }
+  }
+  void kill() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+      pid_ = -1;
+    }
+  }
+
+ private:
+  int lost_;
+  pid_t pid_ = -1;
+};
+
+// Opens the camera, retrying while the fake camera process comes up.
+std::unique_ptr<AravisCamera> open_when_up(AravisOptions options) {
+  const auto deadline = std::chrono::steady_clock::now() + 15s;
+  for (;;) {
+    auto camera = AravisCamera::open(options);
+    if (camera) return std::move(camera.value());
+    if (std::chrono::steady_clock::now() > deadline) {
+      ADD_FAILURE() << camera.error().message;
+      return nullptr;
+    }
+  }
+}
+
+CaptureConfig small_config(double fps = 60) {
+  CaptureConfig c;
+  c.width = 128;
+  c.height = 76;
+  c.exposure_ms = 5;
+  c.frame_rate_hz = fps;
+  return c;
+}
+
+// Complete frames until `count` arrived or the deadline passed; errors are collected, not
+// fatal; incomplete frames are counted in `incomplete` when given.
+std::vector<Frame> collect(CaptureSource& source, size_t count, std::chrono::seconds limit,
+                           std::vector<std::string>* errors = nullptr, int* incomplete = nullptr) {
+  std::vector<Frame> frames;
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  while (frames.size() < count && std::chrono::steady_clock::now() < deadline) {
+    auto f = source.next_frame(100ms);
+    if (!f) {
+      if (errors) errors->push_back(f.error().message);
+      continue;
+    }
+    if (!f.value()) continue;
+    if (f.value()->status == FrameStatus::complete)
+      frames.push_back(std::move(*f.value()));
+    else if (incomplete)
+      ++*incomplete;
+  }
+  return frames;
+}
+
+TEST(Pixels, BayerRG8IsDemosaicedToItsColour) {
+  const int w = 8, h = 6;
+  std::vector<uint8_t> raw(size_t(w) * h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)  // R G / G B
+      raw[size_t(y) * w + x] = (y % 2 == 0) ? (x % 2 == 0 ? 200 : 100) : (x % 2 == 0 ? 100 : 50);
+  auto img = convert_pixels(raw.data(), raw.size(), w, h, PixelFormat::bayer_rg8);
+  ASSERT_TRUE(img) << img.error().message;
+  EXPECT_NEAR(img.value().at(3, 3, 0), 200 / 255.0f, 1e-3);
+  EXPECT_NEAR(img.value().at(3, 3, 1), 100 / 255.0f, 1e-3);
+  EXPECT_NEAR(img.value().at(3, 3, 2), 50 / 255.0f, 1e-3);
+  const uint8_t mono16[4] = {0xff, 0xff, 0x00, 0x80};
+  auto m = convert_pixels(mono16, 4, 2, 1, PixelFormat::mono16);
+  ASSERT_TRUE(m);
+  EXPECT_FLOAT_EQ(m.value().at(0, 0, 1), 1.0f);
+  EXPECT_NEAR(m.value().at(1, 0, 2), 0x8000 / 65535.0f, 1e-6);
+  auto short_buffer = convert_pixels(raw.data(), 10, w, h, PixelFormat::mono8);
+  ASSERT_FALSE(short_buffer);
+  EXPECT_NE(short_buffer.error().message.find("too small"), std::string::npos);
+}
+
+TEST(AravisCamera, ServesTheFakeCamerasImagesTaggedWithTheSchedule) {
+  auto fake = FakeGigECamera::start("FILL01", fill_pattern);
+  ASSERT_TRUE(fake) << fake.error().message;
+  AravisOptions options;
+  options.device_id = fake.value()->device_id();
+  LensSchedule schedule;
+  schedule.focus_D = {3.0, 2.0, 1.0};
+  schedule.frame_rate_hz = 60;
+  schedule.exposure_ms = 5;
+  schedule.trigger_phase_ms = 4;
+  options.schedule = schedule;
+  auto camera = open_when_up(options);
+  ASSERT_TRUE(camera);
+  ASSERT_TRUE(camera->configure(small_config()));
+  EXPECT_EQ(camera->width(), 128);
+  EXPECT_EQ(camera->height(), 76);
+  ASSERT_TRUE(camera->start());
+  EXPECT_FALSE(camera->configure(small_config()));  // not while streaming
+  const std::vector<Frame> frames = collect(*camera, 6, 20s);
+  ASSERT_EQ(frames.size(), 6u);
+  const uint64_t first = frames[0].sequence;
+  for (const Frame& f : frames) {
+    ASSERT_EQ(f.image.width, 128);
+    ASSERT_EQ(f.image.height, 76);
+    for (auto [x, y] : {std::pair{0, 0}, {17, 5}, {127, 75}})
+      EXPECT_NEAR(f.image.at(x, y, 0), pattern_value(f.sequence, x, y) / 255.0f, 1e-6)
+          << "frame " << f.sequence << " at " << x << "," << y;
+    EXPECT_EQ(f.status, FrameStatus::complete);
+    EXPECT_DOUBLE_EQ(f.focus_D, frame_focus_D(schedule, f.sequence - first));
+    EXPECT_DOUBLE_EQ(f.exposure_ms, 5.0);
+    EXPECT_GT(f.host_time_ns, 0);
+  }
+  for (size_t i = 1; i < frames.size(); ++i) EXPECT_GT(frames[i].sequence, frames[i - 1].sequence);
+  const StreamStatistics stats = camera->statistics();
+  EXPECT_EQ(stats.completed, 6u);
+  EXPECT_EQ(stats.failed, 0u);
+  EXPECT_EQ(stats.missing_packets, 0u);
+  camera->stop();
+  EXPECT_FALSE(camera->next_frame(10ms));  // stopped: an error, not a hang
+}
+
+TEST(AravisCamera, ConfigurationReachesTheGenICamFeatures) {
+  auto fake = FakeGigECamera::start("CONF01", fill_pattern);
+  ASSERT_TRUE(fake) << fake.error().message;
+  AravisOptions options;
+  options.device_id = fake.value()->device_id();
+  auto camera = open_when_up(options);
+  ASSERT_TRUE(camera);
+  CaptureConfig config = small_config();
+  config.trigger = TriggerMode::hardware;
+  config.trigger_line = "Line0";
+  config.exposure_ms = 7.5;
+  config.gain_db = 3;
+  ASSERT_TRUE(camera->configure(config));
+  EXPECT_EQ(camera->feature("TriggerMode").value(), "On");
+  EXPECT_EQ(camera->feature("TriggerSource").value(), "Line0");
+  EXPECT_EQ(std::stod(camera->feature("ExposureTimeAbs").value()), 7500.0);
+  EXPECT_EQ(camera->feature("PixelFormat").value(), "Mono8");
+  config.trigger = TriggerMode::free_run;
+  config.pixel_format = PixelFormat::mono16;
+  ASSERT_TRUE(camera->configure(config));
+  EXPECT_EQ(camera->feature("TriggerMode").value(), "Off");
+  EXPECT_EQ(camera->feature("PixelFormat").value(), "Mono16");
+  EXPECT_FALSE(camera->feature("NoSuchFeature"));
+  config.trigger = TriggerMode::hardware;
+  config.trigger_line = "Line7";  // the fake camera has Line0 and Software only
+  auto bad = camera->configure(config);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("TriggerSource"), std::string::npos) << bad.error().message;
+}
+
+TEST(AravisCamera, UnknownCameraNamesWhatWasFound) {
+  AravisOptions options;
+  options.device_id = "No-Such-Camera-42";
+  auto camera = AravisCamera::open(options);
+  ASSERT_FALSE(camera);
+  EXPECT_NE(camera.error().message.find("aravis:No-Such-Camera-42"), std::string::npos);
+  EXPECT_NE(camera.error().message.find("cameras found"), std::string::npos);
+}
+
+// arv-fake-gv-camera-0.8 drops stream packets at the given ratio and Aravis 0.8.26 sends it no
+// resend requests, so a frame with a lost packet stays incomplete: the source must hand those
+// out marked, count the packets, and keep the complete frames flowing.
+TEST(AravisCamera, LossyLoopbackStreamCountsMissingPackets) {
+  FakeCameraProcess process(20);  // 2% of the stream packets lost
+  AravisOptions options;
+  options.device_id = "Aravis-Fake-GV01";
+  auto camera = open_when_up(options);
+  ASSERT_TRUE(camera);
+  CaptureConfig config = small_config(60);
+  config.width = 256;
+  config.height = 152;  // 28 packets a frame: about half the frames lose one
+  ASSERT_TRUE(camera->configure(config));
+  ASSERT_TRUE(camera->start());
+  int incomplete = 0;
+  const std::vector<Frame> frames = collect(*camera, 10, 30s, nullptr, &incomplete);
+  EXPECT_EQ(frames.size(), 10u);
+  EXPECT_GT(incomplete, 0);
+  const StreamStatistics stats = camera->statistics();
+  EXPECT_EQ(stats.completed, 10u);
+  EXPECT_EQ(stats.failed + stats.timed_out, uint64_t(incomplete));
+  EXPECT_GT(stats.missing_packets, 0u);
+  std::printf("lossy loopback: %llu completed, %llu failed, %llu missing, %llu resent packets\n",
+              (unsigned long long)stats.completed, (unsigned long long)stats.failed,
+              (unsigned long long)stats.missing_packets, (unsigned long long)stats.resent_packets);
+}
+
+TEST(AravisCamera, ReportsALostCameraAndReconnects) {
+  FakeCameraProcess process;
+  AravisOptions options;
+  options.device_id = "Aravis-Fake-GV01";
+  options.stall = 300ms;
+  options.reconnect_first = 100ms;
+  options.reconnect_max = 400ms;
+  auto camera = open_when_up(options);
+  ASSERT_TRUE(camera);
+  ASSERT_TRUE(camera->configure(small_config(30)));
+  ASSERT_TRUE(camera->start());
+  ASSERT_EQ(collect(*camera, 3, 20s).size(), 3u);
+
+  process.kill();
+  // The source says it lost the camera (an error), without hanging.
+  std::vector<std::string> errors;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (errors.empty() && std::chrono::steady_clock::now() < deadline) {
+    auto f = camera->next_frame(100ms);
+    if (!f) errors.push_back(f.error().message);
+  }
+  ASSERT_FALSE(errors.empty());
+  EXPECT_NE(errors[0].find("control lost"), std::string::npos) << errors[0];
+  EXPECT_NE(errors[0].find("aravis:Aravis-Fake-GV01"), std::string::npos) << errors[0];
+
+  process.start();
+  const std::vector<Frame> after = collect(*camera, 3, 40s, &errors);
+  EXPECT_EQ(after.size(), 3u);
+  EXPECT_EQ(camera->statistics().reconnects, 1u);
+  EXPECT_EQ(after.empty() ? 0 : after[0].image.width, 128);  // the configuration came back
+}
+
+}  // namespace
+}  // namespace mrfs::rig
