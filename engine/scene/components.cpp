@@ -61,6 +61,12 @@ core::TypeRegistry make_types() {
       .field("weighted_iterations", &DisplayLayout::weighted_iterations,
              "how many of them use the focal-image weights; the rest are plain SART",
              Range{0, 10000});
+  types.add<Animation>("Animation")
+      .field("amplitude_m", &Animation::amplitude_m, "peak offset of the oscillation, m")
+      .field("period_s", &Animation::period_s, "oscillation period, s", Range{1e-3, 1e6})
+      .field("phase_rad", &Animation::phase_rad, "oscillation phase at t = 0, rad")
+      .field("spin_axis", &Animation::spin_axis, "axis of the rotation (parent frame)")
+      .field("spin_deg_s", &Animation::spin_deg_s, "rotation speed, deg/s", Range{-1e5, 1e5});
   types.add<CaptureBackground>("CaptureBackground")
       .field("capture", &CaptureBackground::capture, "capture folder relative to the scene")
       .field("frame", &CaptureBackground::frame, "frame index shown", Range{0, 1e9});

@@ -129,6 +129,17 @@ struct FocalStackSettings {
   int32_t accum_grid = 31;    // accum: grid x grid views over the aperture's bounding square
 };
 
+// Moves an entity over time, for the synthetic capture that films a scene: the Transform is the
+// pose at t = 0; at time t the translation adds amplitude_m * sin(2 pi t / period_s + phase_rad)
+// and the rotation turns by spin_deg_s * t about spin_axis (in the parent frame).
+struct Animation {
+  glm::vec3 amplitude_m{0.0f};
+  float period_s = 2.0f;
+  float phase_rad = 0.0f;
+  glm::vec3 spin_axis{0.0f, 1.0f, 0.0f};
+  float spin_deg_s = 0.0f;
+};
+
 // Every reflected component type, in serialization order.
 const core::TypeRegistry& component_types();
 

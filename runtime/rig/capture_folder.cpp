@@ -30,8 +30,19 @@ std::string metadata_text(const Capture& c) {
   json doc = {{"format", "mrfs.capture"},
               {"version", capture_format_version},
               {"width", c.width},
-              {"height", c.height},
-              {"frames", frames}};
+              {"height", c.height}};
+  if (!c.source.empty()) doc["source"] = c.source;
+  if (c.stack_size > 0) doc["stack_size"] = c.stack_size;
+  if (!c.schedule_json.empty()) doc["lens_schedule"] = json::parse(c.schedule_json);
+  if (!c.source_info_json.empty()) doc["source_info"] = json::parse(c.source_info_json);
+  if (!c.ground_truth.empty()) {
+    json truth = json::array();
+    for (const GroundTruthStack& g : c.ground_truth)
+      truth.push_back(
+          {{"file", g.file}, {"first_frame", g.first_frame}, {"timestamp_ns", g.timestamp_ns}});
+    doc["ground_truth"] = truth;
+  }
+  doc["frames"] = frames;
   return doc.dump(2) + "\n";
 }
 
@@ -72,6 +83,29 @@ core::Result<Capture> load_capture(const fs::path& folder) {
       return make_error(src + ": \"" + key + "\" missing or not a positive integer");
   c.width = doc["width"].get<int>();
   c.height = doc["height"].get<int>();
+  if (doc.contains("source") && doc["source"].is_string()) c.source = doc["source"];
+  if (doc.contains("stack_size")) {
+    if (!doc["stack_size"].is_number_unsigned() || doc["stack_size"].get<uint64_t>() > 1000)
+      return make_error(src + ": \"stack_size\" must be an integer in 1..1000");
+    c.stack_size = doc["stack_size"].get<size_t>();
+  }
+  if (doc.contains("lens_schedule")) c.schedule_json = doc["lens_schedule"].dump();
+  if (doc.contains("source_info")) c.source_info_json = doc["source_info"].dump();
+  if (doc.contains("ground_truth")) {
+    if (!doc["ground_truth"].is_array())
+      return make_error(src + ": \"ground_truth\" must be an array");
+    for (size_t i = 0; i < doc["ground_truth"].size(); ++i) {
+      const json& g = doc["ground_truth"][i];
+      const std::string where = src + ": ground_truth[" + std::to_string(i) + "]";
+      if (!g.is_object() || !g.contains("file") || !g["file"].is_string() ||
+          !plain_relative_name(g["file"]) || !g.contains("first_frame") ||
+          !g["first_frame"].is_number_unsigned() || !g.contains("timestamp_ns") ||
+          !g["timestamp_ns"].is_number())
+        return make_error(where + ": needs file (inside the folder), first_frame, timestamp_ns");
+      c.ground_truth.push_back({g["file"].get<std::string>(), g["first_frame"].get<uint64_t>(),
+                                g["timestamp_ns"].get<int64_t>()});
+    }
+  }
   if (!doc.contains("frames") || !doc["frames"].is_array() || doc["frames"].empty())
     return make_error(src + ": \"frames\" missing, not an array, or empty");
   for (size_t i = 0; i < doc["frames"].size(); ++i) {
@@ -101,6 +135,10 @@ core::Result<Capture> load_capture(const fs::path& folder) {
     c.frames.push_back(frame);
   }
   return c;
+}
+
+core::Status write_capture_metadata(const Capture& capture) {
+  return core::write_text_file_atomically(capture.folder / metadata_name, metadata_text(capture));
 }
 
 core::Result<image::Image> read_capture_frame(const Capture& capture, size_t index) {

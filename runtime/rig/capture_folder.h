@@ -26,12 +26,32 @@ struct CaptureFrame {
   double exposure_ms = 0;
 };
 
+// The ground truth of a synthetic capture: stack k's focal images all rendered at one instant
+// (a multi-part EXR, focus_D per part), for the motion-compensation evaluation.
+struct GroundTruthStack {
+  std::string file;          // relative to the capture folder
+  uint64_t first_frame = 0;  // index into frames of the stack's first image
+  int64_t timestamp_ns = 0;  // the instant it shows
+};
+
 struct Capture {
   std::filesystem::path folder;
   int width = 0;
   int height = 0;
   std::vector<CaptureFrame> frames;
+  // Optional (written by mrfs record): where the frames came from, focal images per stack,
+  // the lens schedule as JSON text, free-form source details as a JSON object text, and the
+  // ground truth of a synthetic capture.
+  std::string source;
+  size_t stack_size = 0;
+  std::string schedule_json;
+  std::string source_info_json;
+  std::vector<GroundTruthStack> ground_truth;
 };
+
+// Writes capture.json for `capture` into capture.folder, atomically. Frames listed must have
+// their files in place already: a reader never sees a listed frame that is not whole.
+core::Status write_capture_metadata(const Capture& capture);
 
 // Reads and validates capture.json (every frame file must exist inside the folder).
 core::Result<Capture> load_capture(const std::filesystem::path& folder);
