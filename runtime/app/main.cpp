@@ -16,6 +16,7 @@
 #include "engine/render/renderer.h"
 #include "engine/scene/gltf_loader.h"
 #include "engine/scene/scene_file.h"
+#include "runtime/app/args.h"
 #include "runtime/pipeline/display_eval.h"
 #include "runtime/pipeline/display_run.h"
 #include "runtime/pipeline/play.h"
@@ -24,6 +25,7 @@
 
 namespace fs = std::filesystem;
 using namespace mrfs;
+using namespace mrfs::app;
 
 namespace {
 const char* usage = R"(mrfs: video see-through mixed reality with focus cues
@@ -83,49 +85,6 @@ usage:
 
 environment: MRFS_VALIDATION=1 enables the Vulkan validation layers.
 )";
-
-// Parses "--key value" pairs after the positional arguments.
-struct Args {
-  std::vector<std::string> positional;
-  std::map<std::string, std::string> options;
-  std::string error;
-};
-
-Args parse(int argc, char** argv, int first) {
-  Args a;
-  for (int i = first; i < argc; ++i) {
-    std::string s = argv[i];
-    if (s.rfind("--", 0) == 0) {
-      if (i + 1 >= argc) {
-        a.error = s + " needs a value";
-        return a;
-      }
-      a.options[s] = argv[++i];
-    } else {
-      a.positional.push_back(s);
-    }
-  }
-  return a;
-}
-
-int fail(const std::string& message) {
-  std::fprintf(stderr, "mrfs: %s\n", message.c_str());
-  return 1;
-}
-
-bool parse_size(const std::string& s, int& w, int& h) {
-  return std::sscanf(s.c_str(), "%dx%d", &w, &h) == 2 && w > 0 && h > 0 && w <= 16384 && h <= 16384;
-}
-
-bool parse_number(const std::string& s, double& out) {
-  char* end = nullptr;
-  out = std::strtod(s.c_str(), &end);
-  return end && *end == '\0' && !s.empty();
-}
-
-core::Result<std::unique_ptr<gpu::Context>> make_context() {
-  return gpu::Context::create(gpu::ContextOptions::from_environment());
-}
 
 int cmd_play(const Args& a) {
   if (a.positional.size() != 1 || !a.options.count("--out"))
@@ -260,24 +219,6 @@ int cmd_bench_raster(const Args& a) {
   std::fputs(text.c_str(), stdout);
   return 0;
 }
-bool parse_count(const Args& a, const char* option, int& out) {
-  if (!a.options.count(option)) return true;
-  double v;
-  if (!parse_number(a.options.at(option), v) || v < 1 || v != std::floor(v)) return false;
-  out = int(v);
-  return true;
-}
-
-// Runs a verb body that needs a GPU context and prints its JSON; fails on validation errors.
-int run_with_context(const std::function<core::Result<std::string>(gpu::Context&)>& body) {
-  auto ctx = make_context();
-  if (!ctx) return fail(ctx.error().message);
-  auto text = body(*ctx.value());
-  if (!text) return fail(text.error().message);
-  std::fputs(text.value().c_str(), stdout);
-  if (ctx.value()->validation_error_count() > 0) return fail("Vulkan validation reported errors");
-  return 0;
-}
 
 int cmd_bench_render(const Args& a) {
   pipeline::RenderBenchOptions o;
@@ -321,21 +262,6 @@ int cmd_eval_render(const Args& a) {
       return fail("--focus-range: expected <near_D>:<far_D>, e.g. 4:0.67");
   }
   return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_render(ctx, o); });
-}
-bool parse_list(const std::string& s, std::vector<double>& out) {
-  size_t start = 0;
-  while (start <= s.size()) {
-    const size_t comma = std::min(s.find(',', start), s.size());
-    double v;
-    if (!parse_number(s.substr(start, comma - start), v)) return false;
-    out.push_back(v);
-    start = comma + 1;
-  }
-  return !out.empty();
-}
-
-bool parse_option(const Args& a, const char* option, double& out) {
-  return !a.options.count(option) || parse_number(a.options.at(option), out);
 }
 
 int cmd_display(const Args& a) {
@@ -432,16 +358,22 @@ int main(int argc, char** argv) {
   const std::string verb = argv[1];
   const std::string sub = argc > 2 ? argv[2] : "";
   try {
-    if (verb == "play" || verb == "display") {
+    if (verb == "play" || verb == "display" || verb == "record" || verb == "signal") {
       Args a = parse(argc, argv, 2);
       if (!a.error.empty()) return fail(a.error);
+      if (verb == "record") return cmd_record(a);
+      if (verb == "signal") return cmd_signal(a);
       return verb == "play" ? cmd_play(a) : cmd_display(a);
     }
-    if ((verb == "scene" || verb == "capture" || verb == "bench" || verb == "eval") && argc > 2) {
+    if ((verb == "scene" || verb == "capture" || verb == "bench" || verb == "eval" ||
+         verb == "calibrate") &&
+        argc > 2) {
       Args a = parse(argc, argv, 3);
       if (!a.error.empty()) return fail(a.error);
       if (verb == "scene" && sub == "import") return cmd_scene_import(a);
       if (verb == "capture" && sub == "import") return cmd_capture_import(a);
+      if (verb == "calibrate" && sub == "lens") return cmd_calibrate_lens(a);
+      if (verb == "bench" && sub == "capture") return cmd_bench_capture(a);
       if (verb == "bench" && sub == "raster") return cmd_bench_raster(a);
       if (verb == "bench" && sub == "render") return cmd_bench_render(a);
       if (verb == "bench" && sub == "decompose") return cmd_bench_decompose(a);

@@ -1,4 +1,4 @@
 mrfs_module(pipeline
-  SOURCES play.cpp render_eval.cpp mr_stack.cpp display_eval.cpp display_run.cpp record.cpp
+  SOURCES play.cpp render_eval.cpp mr_stack.cpp display_eval.cpp display_run.cpp record.cpp capture_bench.cpp
   DEPS mrfs_render mrfs_rig mrfs_display
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -249,8 +249,12 @@ struct AravisCamera::State {
     GSocketAddress* address = arv_gv_device_get_device_address(gv);
     GInetAddress* inet =
         address ? g_inet_socket_address_get_address(G_INET_SOCKET_ADDRESS(address)) : nullptr;
-    if (inet && g_inet_address_get_is_loopback(inet))
+    if (inet && g_inet_address_get_is_loopback(inet)) {
       arv_gv_device_set_stream_options(gv, ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
+      // Loopback has no 1500-byte MTU: large packets keep a full-size frame (440 packets of
+      // 1400 bytes at 1024x602) from overflowing the socket buffer.
+      arv_camera_gv_set_packet_size(camera, 16404, nullptr);
+    }
   }
 
   core::Status start_stream() {
@@ -258,6 +262,8 @@ struct AravisCamera::State {
     choose_stream_socket();
     stream = arv_camera_create_stream(camera, nullptr, nullptr, &error);
     if (!stream) return make_error(where() + ": cannot create the stream: " + take_message(error));
+    if (ARV_IS_GV_STREAM(stream))  // a socket buffer sized for whole frames
+      g_object_set(stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_AUTO, nullptr);
     const guint payload = arv_camera_get_payload(camera, &error);
     if (error) return make_error(where() + ": PayloadSize: " + take_message(error));
     this->payload = payload;
@@ -446,14 +452,15 @@ core::Result<std::optional<Frame>> AravisCamera::next_frame(std::chrono::millise
   f.focus_D = s.options.schedule ? frame_focus_D(*s.options.schedule, index) : std::nan("");
   size_t size = 0;
   const void* data = arv_buffer_get_data(buffer, &size);
-  auto format = from_arv(arv_buffer_get_image_pixel_format(buffer));
-  int width = arv_buffer_get_image_width(buffer), height = arv_buffer_get_image_height(buffer);
-  if (frame_status != FrameStatus::complete) {
-    // The leader packet may be among the lost ones: the buffer is ours, of payload size, in the
-    // configured format.
-    format = s.format;
-    width = s.width;
-    height = s.height;
+  // An incomplete buffer may lack its leader (the image description): it is ours, of payload
+  // size, in the configured format.
+  std::optional<PixelFormat> format = s.format;
+  int width = s.width, height = s.height;
+  if (frame_status == FrameStatus::complete) {
+    format = from_arv(arv_buffer_get_image_pixel_format(buffer));
+    width = arv_buffer_get_image_width(buffer);
+    height = arv_buffer_get_image_height(buffer);
+  } else {
     size = s.payload;
   }
   auto img = format ? convert_pixels(data, size, width, height, *format)

@@ -207,9 +207,9 @@ TEST(AravisCamera, LossyLoopbackStreamCountsMissingPackets) {
   options.device_id = "Aravis-Fake-GV01";
   auto camera = open_when_up(options);
   ASSERT_TRUE(camera);
-  CaptureConfig config = small_config(60);
-  config.width = 256;
-  config.height = 152;  // 28 packets a frame: about half the frames lose one
+  CaptureConfig config = small_config(30);
+  config.width = 1024;
+  config.height = 602;  // 38 packets of 16 kB on loopback: about half the frames lose one
   ASSERT_TRUE(camera->configure(config));
   ASSERT_TRUE(camera->start());
   int incomplete = 0;

@@ -1,0 +1,24 @@
+// `mrfs bench capture`: the capture path's throughput. Frames per second and dropped frames
+// through Aravis's fake GigE Vision camera (served in-process on loopback, a real GVCP/GVSP
+// stream) at the paper's 1024x602 and 30 Hz, and the time to write and read one EXR frame.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "engine/core/result.h"
+
+namespace mrfs::pipeline {
+
+struct CaptureBenchOptions {
+  int width = 1024;
+  int height = 602;
+  double fps = 30;
+  int frames = 90;
+  int exr_runs = 5;
+  std::filesystem::path json;  // also written here when set
+};
+
+core::Result<std::string> bench_capture(const CaptureBenchOptions& options);
+
+}  // namespace mrfs::pipeline
