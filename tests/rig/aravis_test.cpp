@@ -9,9 +9,13 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
+#include "engine/core/file_io.h"
 #include "runtime/rig/aravis_camera.h"
+#include "runtime/rig/capture_folder.h"
 #include "runtime/rig/fake_gige_camera.h"
+#include "tests/support/test_support.h"
 
 namespace mrfs::rig {
 namespace {
@@ -255,6 +259,54 @@ TEST(AravisCamera, ReportsALostCameraAndReconnects) {
   EXPECT_EQ(after.size(), 3u);
   EXPECT_EQ(camera->statistics().reconnects, 1u);
   EXPECT_EQ(after.empty() ? 0 : after[0].image.width, 128);  // the configuration came back
+}
+
+TEST(AravisCli, RecordsFromTheCameraWithFocusTags) {
+  auto fake = FakeGigECamera::start("REC01", fill_pattern);
+  ASSERT_TRUE(fake) << fake.error().message;
+  const std::filesystem::path out = test::temp_dir() / "recorded";
+  std::string log;
+  ASSERT_EQ(test::run_command(test::binary_path().string() +
+                                  " record --source aravis:" + fake.value()->device_id() +
+                                  " --frames 6 --focus 3,1 --fps 60 --exposure-ms 5"
+                                  " --size 128x76 --out " +
+                                  out.string(),
+                              log),
+            0)
+      << log;
+  auto c = load_capture(out);
+  ASSERT_TRUE(c) << c.error().message;
+  ASSERT_EQ(c.value().frames.size(), 6u);
+  EXPECT_EQ(c.value().width, 128);
+  const uint64_t first = c.value().frames[0].sequence;
+  LensSchedule schedule;
+  schedule.focus_D = {3, 1};
+  for (size_t i = 0; i < 6; ++i) {
+    const CaptureFrame& f = c.value().frames[i];
+    EXPECT_DOUBLE_EQ(f.focus_D, frame_focus_D(schedule, f.sequence - first));
+    const image::Image img = read_capture_frame(c.value(), i).value();
+    EXPECT_NEAR(img.at(9, 4, 1), pattern_value(f.sequence, 9, 4) / 255.0f, 1e-6);
+  }
+  const auto info = nlohmann::json::parse(c.value().source_info_json);
+  EXPECT_EQ(info["statistics"]["completed"].get<int>(), 6);
+}
+
+TEST(AravisCli, BenchCaptureReportsRateAndDrops) {
+  const std::filesystem::path json = test::temp_dir() / "capture.json";
+  std::string log;
+  ASSERT_EQ(
+      test::run_command(test::binary_path().string() +
+                            " bench capture --size 256x152 --frames 20 --json " + json.string(),
+                        log),
+      0)
+      << log;
+  const auto doc = nlohmann::json::parse(core::read_text_file(json).value());
+  EXPECT_EQ(doc["bench"], "capture");
+  EXPECT_EQ(doc["frames"].get<int>(), 20);
+  EXPECT_GT(doc["fps"].get<double>(), 0.0);  // a rate, measured (not asserted: no timed tests)
+  EXPECT_GE(doc["dropped"].get<int>(), 0);
+  EXPECT_GT(doc["exr_frame"]["write_ms"].get<double>(), 0.0);
+  EXPECT_GT(doc["exr_frame"]["read_ms"].get<double>(), 0.0);
 }
 
 }  // namespace

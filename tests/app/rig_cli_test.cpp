@@ -1,0 +1,161 @@
+// The capture-rig verbs end to end: record (synthetic), a recording killed mid-way, calibrate
+// lens, signal. (record from an Aravis camera and bench capture are in rig/aravis_test.cpp,
+// which owns the GigE port.)
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
+#include "engine/image/exr_io.h"
+#include "runtime/rig/capture_folder.h"
+#include "runtime/rig/playback_source.h"
+#include "tests/support/test_support.h"
+
+namespace mrfs {
+namespace {
+namespace fs = std::filesystem;
+
+std::string mrfs(const std::string& args) {
+  return test::binary_path().string() + " " + args;
+}
+
+std::string scene() {
+  return (test::source_dir() / "content/synthetic/moving_desk.mrscene").string();
+}
+
+double max_difference(const image::Image& a, const image::Image& b) {
+  double d = 0;
+  for (size_t i = 0; i < a.pixels.size() && i < b.pixels.size(); ++i)
+    d = std::max(d, double(std::abs(a.pixels[i] - b.pixels[i])));
+  return d;
+}
+
+TEST(RigCli, RecordsASyntheticFocalStackVideoWithGroundTruth) {
+  const fs::path out = test::temp_dir() / "synthetic";
+  std::string log;
+  ASSERT_EQ(test::run_command(
+                "MRFS_VALIDATION=1 " + mrfs("record --source synthetic:" + scene() +
+                                            " --frames 4 --focus 3,0.7 --size 128x76 --accum-grid 3"
+                                            " --out " +
+                                            out.string()),
+                log),
+            0)
+      << log;
+  EXPECT_NE(log.find("recorded 4 frames"), std::string::npos) << log;
+  auto capture = rig::load_capture(out);
+  ASSERT_TRUE(capture) << capture.error().message;
+  const rig::Capture& c = capture.value();
+  ASSERT_EQ(c.frames.size(), 4u);
+  EXPECT_EQ(c.width, 128);
+  EXPECT_EQ(c.stack_size, 2u);
+  EXPECT_EQ(c.source, "synthetic:" + scene());
+  EXPECT_NE(c.source_info_json.find("accumulation buffer"), std::string::npos);
+  // Alternating sweeps: 3, 0.7, then 0.7, 3.
+  EXPECT_DOUBLE_EQ(c.frames[0].focus_D, 3.0);
+  EXPECT_DOUBLE_EQ(c.frames[2].focus_D, 0.7);
+  EXPECT_EQ(c.frames[1].timestamp_ns - c.frames[0].timestamp_ns, 33'333'333);
+  ASSERT_EQ(c.ground_truth.size(), 2u);
+  auto truth = image::read_exr_stack(out / c.ground_truth[0].file);
+  ASSERT_TRUE(truth) << truth.error().message;
+  ASSERT_EQ(truth.value().size(), 2u);
+  EXPECT_DOUBLE_EQ(truth.value().focus_D[1], 0.7);
+  // The stack's last frame shows the ground truth's instant, at a settled lens: the same image.
+  // Its first frame is 33 ms older and the content moved: it differs from the ground truth.
+  const image::Image last = image::to_rgb(rig::read_capture_frame(c, 1).value());
+  const image::Image first = image::to_rgb(rig::read_capture_frame(c, 0).value());
+  EXPECT_LT(max_difference(last, truth.value().images[1]), 1e-4);
+  EXPECT_GT(max_difference(first, truth.value().images[0]), 0.05);
+  // Recording over it is refused.
+  ASSERT_NE(test::run_command(mrfs("record --source synthetic:" + scene() +
+                                   " --frames 1 --size 128x76 --out " + out.string()),
+                              log),
+            0);
+  EXPECT_NE(log.find("already holds a capture"), std::string::npos) << log;
+}
+
+TEST(RigCli, ARecordingKilledMidwayStillPlaysBack) {
+  const fs::path out = test::temp_dir() / "killed";
+  const std::string command = mrfs("record --source synthetic:" + scene() +
+                                   " --frames 400 --size 96x56 --accum-grid 2"
+                                   " --no-ground-truth --out " +
+                                   out.string()) +
+                              " > /dev/null 2>&1";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), nullptr);
+    ::_exit(127);
+  }
+  // Kill it once a few frames are listed: it is then in the middle of rendering or writing.
+  size_t listed = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (listed < 3 && std::chrono::steady_clock::now() < deadline) {
+    auto c = rig::load_capture(out);
+    if (c) listed = c.value().frames.size();
+  }
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_GE(listed, 3u) << "the recording did not get going";
+  auto source = rig::PlaybackSource::open(out, {.realtime = false});
+  ASSERT_TRUE(source) << source.error().message;
+  ASSERT_TRUE(source.value()->start());
+  size_t played = 0;
+  while (!source.value()->finished()) {
+    auto f = source.value()->next_frame(std::chrono::milliseconds(0));
+    ASSERT_TRUE(f) << f.error().message;
+    ++played;
+  }
+  EXPECT_GE(played, listed);
+  EXPECT_LT(played, 400u);
+}
+
+TEST(RigCli, CalibrateLensRecoversASimulatedResponseTime) {
+  const fs::path dir = test::temp_dir();
+  std::string log;
+  ASSERT_EQ(
+      test::run_command(mrfs("calibrate lens --simulate --response-ms 3.2 --noise 0.03"
+                             " --save-images " +
+                             (dir / "laser").string() + " --out " + (dir / "sim.json").string()),
+                        log),
+      0)
+      << log;
+  const size_t at = log.find("response time: ");
+  ASSERT_NE(at, std::string::npos) << log;
+  EXPECT_NEAR(std::stod(log.substr(at + 15)), 3.2, 0.25) << log;
+  EXPECT_NE(log.find(" ms"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir / "sim.png"));
+  // The saved images calibrate the same way through --images.
+  ASSERT_EQ(test::run_command(mrfs("calibrate lens --images " + (dir / "laser").string()), log), 0)
+      << log;
+  const size_t again = log.find("response time: ");
+  ASSERT_NE(again, std::string::npos);
+  EXPECT_NEAR(std::stod(log.substr(again + 15)), 3.2, 0.25);
+  auto json = core::read_text_file(dir / "laser" / "lens_calibration.json");
+  ASSERT_TRUE(json);
+  EXPECT_NEAR(nlohmann::json::parse(json.value())["response_ms"].get<double>(), 3.2, 0.25);
+  // The rig uses it: the signal's trigger phase follows the calibration.
+  ASSERT_EQ(test::run_command(mrfs("signal --out " + (dir / "signal").string() + " --calibration " +
+                                   (dir / "laser/lens_calibration.json").string()),
+                              log),
+            0)
+      << log;
+  auto schedule = core::read_text_file(dir / "signal" / "schedule.json");
+  ASSERT_TRUE(schedule);
+  const auto j = nlohmann::json::parse(schedule.value());
+  EXPECT_NEAR(j["trigger_phase_ms"].get<double>(), 3.2, 0.25);
+  EXPECT_DOUBLE_EQ(j["trigger_phase_ms"].get<double>(), j["lens"]["response_ms"].get<double>());
+  EXPECT_TRUE(fs::exists(dir / "signal" / "signal.png"));
+  EXPECT_GT(fs::file_size(dir / "signal" / "drive.bin"), 1000u);
+  // No images: a clear error.
+  EXPECT_NE(test::run_command(mrfs("calibrate lens --images " + (dir / "nothing").string()), log),
+            0);
+  EXPECT_NE(log.find("not a folder"), std::string::npos) << log;
+}
+
+}  // namespace
+}  // namespace mrfs
