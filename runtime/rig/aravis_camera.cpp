@@ -135,6 +135,14 @@ struct AravisCamera::State {
   StreamStatistics stats;
   uint64_t past_missing = 0, past_resent = 0;  // counters of streams before a reconnect
   std::optional<uint64_t> first_frame_id, last_frame_id;
+  uint64_t id_wraps = 0;  // GigE Vision 1.x block ids are 16 bits and wrap from 65535 to 1
+
+  // The device's frame id made monotonic: an id far below the last one has wrapped.
+  uint64_t unwrap(uint64_t raw) {
+    if (last_frame_id && raw <= 0xffff && raw + id_wraps * 0xffff + 0x8000 < *last_frame_id)
+      ++id_wraps;
+    return raw + id_wraps * 0xffff;
+  }
   int64_t last_frame_ns = 0;
   int64_t next_attempt_ns = 0;
   std::chrono::milliseconds backoff{0};
@@ -319,6 +327,7 @@ struct AravisCamera::State {
     backoff = std::chrono::milliseconds(0);
     first_frame_id.reset();
     last_frame_id.reset();
+    id_wraps = 0;
     return true;
   }
 
@@ -396,6 +405,7 @@ core::Status AravisCamera::start() {
   s.past_missing = s.past_resent = 0;
   s.first_frame_id.reset();
   s.last_frame_id.reset();
+  s.id_wraps = 0;
   s.acquiring_wanted = true;
   return s.start_stream();
 }
@@ -422,7 +432,7 @@ core::Result<std::optional<Frame>> AravisCamera::next_frame(std::chrono::millise
   }
   s.last_frame_ns = s.now();
   const ArvBufferStatus status = arv_buffer_get_status(buffer);
-  const uint64_t frame_id = arv_buffer_get_frame_id(buffer);
+  const uint64_t frame_id = s.unwrap(arv_buffer_get_frame_id(buffer));
   std::optional<Frame> out;
   if (s.last_frame_id && frame_id > *s.last_frame_id + 1)
     s.stats.dropped += frame_id - *s.last_frame_id - 1;

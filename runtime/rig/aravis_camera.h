@@ -10,7 +10,8 @@
 //
 // Frames are tagged with focus distances from the lens schedule, when one is given: frame k
 // since start (counted by the camera's frame ids, so dropped frames keep the order) is focal
-// image focus_index(schedule, k).
+// image focus_index(schedule, k). Frame ids are made monotonic: GigE Vision 1.x ids have 16
+// bits and wrap (the fake camera starts near the wrap).
 #pragma once
 
 #include <chrono>

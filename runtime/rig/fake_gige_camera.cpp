@@ -10,13 +10,16 @@ struct FakeGigECamera::State {
   ~State() {
     if (camera) g_object_unref(camera);
   }
-  // Called from the fake camera's thread for every frame; Mono8 only (what the pattern makes).
+  // Called from the fake camera's thread for every frame; 8-bit formats (Mono8, or a Bayer
+  // mosaic the pattern lays out) only.
   static void fill(ArvBuffer* buffer, void* self, guint32, guint32, ArvPixelFormat format) {
     const State& s = *static_cast<State*>(self);
     const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
     size_t size = 0;  // reported as 0 inside the callback: the image size is what counts
     auto* data = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, &size)));
-    if (!data || w <= 0 || h <= 0 || format != ARV_PIXEL_FORMAT_MONO_8) return;
+    if (!data || w <= 0 || h <= 0 ||
+        (format != ARV_PIXEL_FORMAT_MONO_8 && format != ARV_PIXEL_FORMAT_BAYER_RG_8))
+      return;
     s.pattern(arv_buffer_get_frame_id(buffer), w, h, data);
   }
 };

@@ -14,7 +14,8 @@ namespace mrfs::rig {
 
 class FakeGigECamera {
  public:
-  // Writes one Mono8 image (width * height bytes) for the frame with this id.
+  // Writes one 8-bit image (width * height bytes: Mono8, or the BayerRG8 mosaic when the camera
+  // is set to it) for the frame with this id.
   using Pattern = std::function<void(uint64_t frame_id, int width, int height, uint8_t* pixels)>;
 
   // serial: the camera's serial number; its device id is "Aravis-Fake-<serial>".

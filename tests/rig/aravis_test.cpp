@@ -193,6 +193,37 @@ TEST(AravisCamera, ConfigurationReachesTheGenICamFeatures) {
   EXPECT_NE(bad.error().message.find("TriggerSource"), std::string::npos) << bad.error().message;
 }
 
+TEST(AravisCamera, BayerFramesArriveDemosaicedAndIdsStayMonotonic) {
+  // An RGGB mosaic of one colour: the camera's BayerRG8 frames must come out as that colour.
+  auto fake = FakeGigECamera::start("BAYER1", [](uint64_t, int w, int h, uint8_t* px) {
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        px[size_t(y) * w + x] = (y % 2 == 0) ? (x % 2 == 0 ? 200 : 100) : (x % 2 == 0 ? 100 : 50);
+  });
+  ASSERT_TRUE(fake) << fake.error().message;
+  AravisOptions options;
+  options.device_id = fake.value()->device_id();
+  auto camera = open_when_up(options);
+  ASSERT_TRUE(camera);
+  CaptureConfig config = small_config(200);
+  config.exposure_ms = 2;
+  config.pixel_format = PixelFormat::bayer_rg8;
+  ASSERT_TRUE(camera->configure(config));
+  ASSERT_TRUE(camera->start());
+  // 150 frames: the fake camera's 16-bit frame ids wrap on the way.
+  const std::vector<Frame> frames = collect(*camera, 150, 60s);
+  ASSERT_EQ(frames.size(), 150u);
+  for (size_t i = 1; i < frames.size(); ++i)
+    ASSERT_GT(frames[i].sequence, frames[i - 1].sequence) << i;
+  EXPECT_LT(frames.back().sequence - frames.front().sequence, 1000u);
+  std::printf("frame ids %llu..%llu\n", (unsigned long long)frames.front().sequence,
+              (unsigned long long)frames.back().sequence);
+  const Frame& f = frames.back();
+  EXPECT_NEAR(f.image.at(40, 30, 0), 200 / 255.0f, 1e-3);
+  EXPECT_NEAR(f.image.at(40, 30, 1), 100 / 255.0f, 1e-3);
+  EXPECT_NEAR(f.image.at(40, 30, 2), 50 / 255.0f, 1e-3);
+}
+
 TEST(AravisCamera, UnknownCameraNamesWhatWasFound) {
   AravisOptions options;
   options.device_id = "No-Such-Camera-42";
