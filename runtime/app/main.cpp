@@ -83,6 +83,27 @@ usage:
       4 (the product default) on the scenes. Default scenes: scene_a_slats and
       scene_b_perforated in content/eval.
 
+  mrfs record --source <aravis:ID|synthetic:SCENE> --frames N --out <dir> [schedule options]
+              [--size WxH] [--pixel-format Mono8|Mono16|BayerRG8|RGB8] [--gain-db G]
+              [--trigger Line0|free] [--accum-grid N] [--no-ground-truth]
+      Records a capture folder frame by frame (each EXR whole before capture.json lists it),
+      tagged with the lens schedule's focus distances. synthetic: films the scene through the
+      lens model and writes each stack's ground truth into <dir>/ground_truth/.
+  mrfs calibrate lens (--images <dir> | --simulate --response-ms T [--noise S]
+                       [--phases A:B:STEP] [--save-images <dir>]) [--out <calibration.json>]
+      Lens response time from laser-line images over a trigger-phase sweep (phase in the file
+      name or phases.csv); prints "response time: <t> ms" and writes the calibration + plot.
+  mrfs signal --out <dir> [schedule options] [--rate HZ] [--duration S] [--full-scale-V V]
+              [--upload host[:port]]
+      The lens drive s(t), lens response and trigger: schedule.json, signal.csv, drive.bin and
+      trigger.bin (int16 DAC codes), signal.png; --upload sends them to a SCPI generator.
+  mrfs bench capture [--json <file>] [--size WxH] [--fps F] [--frames N]
+      fps and dropped frames through Aravis's fake GigE camera (1024x602, 30 Hz) and the time
+      to write and read one EXR frame, as JSON.
+
+schedule options: --focus D1,D2,... --fps F --exposure-ms T --response-ms T | --calibration <f>
+  --lens-model delay|first_order|second_order --trigger-phase-ms T | --schedule <schedule.json>
+
 environment: MRFS_VALIDATION=1 enables the Vulkan validation layers.
 )";
 

@@ -163,6 +163,9 @@ TEST(AravisCamera, ServesTheFakeCamerasImagesTaggedWithTheSchedule) {
   EXPECT_FALSE(camera->next_frame(10ms));  // stopped: an error, not a hang
 }
 
+// The GigE fake camera accepts a line trigger but streams only when free running or software
+// triggered (it does not simulate line pulses), so hardware triggering is checked here at the
+// GenICam level: TriggerMode, TriggerSource and the rest read back as configured.
 TEST(AravisCamera, ConfigurationReachesTheGenICamFeatures) {
   auto fake = FakeGigECamera::start("CONF01", fill_pattern);
   ASSERT_TRUE(fake) << fake.error().message;

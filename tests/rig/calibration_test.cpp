@@ -53,8 +53,11 @@ TEST(LaserCalibration, RecoversItWithNoiseInTheImages) {
 }
 
 TEST(LaserCalibration, FirstOrderLensSettlesJustAfterTheDeadTime) {
-  // tau 0.5 ms: the line is shortest a little after t_r, within the tolerance.
-  EXPECT_NEAR(recover(4.0, 0.02, LensResponseModel::first_order), 4.0, 0.5);
+  // After the 4 ms dead time the lens needs about a time constant (tau = 0.5 ms) more to
+  // settle: the calibration finds the phase where it has, which is what the trigger needs.
+  const double settled = recover(4.0, 0.02, LensResponseModel::first_order);
+  EXPECT_GT(settled, 4.0 + 0.5 * 0.5);
+  EXPECT_LT(settled, 4.0 + 3 * 0.5);
 }
 
 TEST(LaserCalibration, BadImagesAreNamed) {
