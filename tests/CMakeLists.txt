@@ -34,7 +34,7 @@ mrfs_test(render_tests render/render_test.cpp render/raster_reference.cpp
   render/focal_stack_test.cpp render/focal_stack_reference.cpp)
 mrfs_test(rig_tests rig/capture_test.cpp rig/lens_schedule_test.cpp rig/scpi_peer.cpp
   rig/lens_driver_test.cpp rig/optotune_simulator.cpp rig/recording_test.cpp
-  rig/calibration_test.cpp)
+  rig/calibration_test.cpp rig/synthetic_test.cpp)
 # Aravis's fake GigE cameras all listen on 127.0.0.1:3956: one test at a time.
 mrfs_test(aravis_tests rig/aravis_test.cpp PROPERTIES RESOURCE_LOCK gige_port)
 mrfs_test(app_tests app/cli_test.cpp app/rig_cli_test.cpp)

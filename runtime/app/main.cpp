@@ -85,7 +85,7 @@ usage:
 
   mrfs record --source <aravis:ID|synthetic:SCENE> --frames N --out <dir> [schedule options]
               [--size WxH] [--pixel-format Mono8|Mono16|BayerRG8|RGB8] [--gain-db G]
-              [--trigger Line0|free] [--accum-grid N] [--no-ground-truth]
+              [--trigger Line0|free] [--accum-grid N] [--exposure-samples N] [--no-ground-truth]
       Records a capture folder frame by frame (each EXR whole before capture.json lists it),
       tagged with the lens schedule's focus distances. synthetic: films the scene through the
       lens model and writes each stack's ground truth into <dir>/ground_truth/.

@@ -82,6 +82,8 @@ int cmd_record(const Args& a) {
   if (a.has("--size") && !parse_size(a.options.at("--size"), o.width, o.height))
     return fail("--size: expected WxH");
   if (!parse_count(a, "--accum-grid", o.accum_grid)) return fail("--accum-grid: expected a count");
+  if (!parse_count(a, "--exposure-samples", o.exposure_samples))
+    return fail("--exposure-samples: expected a count");
   o.ground_truth = !a.flags.count("--no-ground-truth");
   if (a.has("--pixel-format")) {
     auto f = rig::parse_pixel_format(a.options.at("--pixel-format"));

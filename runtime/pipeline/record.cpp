@@ -102,6 +102,7 @@ core::Result<RecordSummary> record(const RecordOptions& o, gpu::Context* ctx) {
     so.width = o.width;
     so.height = o.height;
     so.accum_grid = o.accum_grid;
+    so.exposure_samples = o.exposure_samples;
     so.ground_truth = o.ground_truth;
     auto s = rig::SyntheticCapture::create(*ctx, target, so);
     if (!s) return s.error();

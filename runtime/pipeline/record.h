@@ -24,6 +24,7 @@ struct RecordOptions {
   rig::CaptureConfig camera;  // aravis: pixel format, gain, region, trigger
   int width = 0, height = 0;  // synthetic: 0 keeps the scene camera's resolution
   int accum_grid = 9;         // synthetic: views per side over the aperture
+  int exposure_samples = 1;   // synthetic: instants averaged per exposure
   bool ground_truth = true;   // synthetic
   std::chrono::milliseconds give_up_after{15000};  // aravis: no frame for this long
 };

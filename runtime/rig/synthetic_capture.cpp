@@ -40,6 +40,32 @@ struct SyntheticCapture::State {
     return out;
   }
 
+  // Frame k's image: at the exposure's middle with the lens's mean power, or the average of
+  // exposure_samples instants across it, each posed and focused where the lens is then.
+  core::Result<image::FocalStack> expose(uint64_t k) {
+    const int n = options.exposure_samples;
+    const Window w = exposure_window(options.schedule, k);
+    if (n == 1)
+      return render_at(options.start_s + 0.5 * (w.open_s + w.close_s), {exposed_focus_D(k)});
+    std::vector<double> times(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i)
+      times[size_t(i)] = w.open_s + (w.close_s - w.open_s) * (i + 0.5) / n;
+    const std::vector<double> lens = lens_D_at(options.schedule, times);
+    image::FocalStack sum;
+    for (int i = 0; i < n; ++i) {
+      auto one = render_at(options.start_s + times[size_t(i)], {lens[size_t(i)]});
+      if (!one) return one.error();
+      if (sum.images.empty()) {
+        sum = std::move(one.value());
+        continue;
+      }
+      for (size_t p = 0; p < sum.images[0].pixels.size(); ++p)
+        sum.images[0].pixels[p] += one.value().images[0].pixels[p];
+    }
+    for (float& v : sum.images[0].pixels) v /= float(n);
+    return sum;
+  }
+
   // The lens's mean focal power over frame k's exposure, from the response model.
   double exposed_focus_D(uint64_t k) const {
     const Window w = exposure_window(options.schedule, k);
@@ -59,6 +85,8 @@ core::Result<std::unique_ptr<SyntheticCapture>> SyntheticCapture::create(
   if (auto v = validate(options.schedule); !v) return v.error();
   if (options.accum_grid < 1 || options.accum_grid > 64)
     return make_error("synthetic capture: accum_grid must lie in [1, 64]");
+  if (options.exposure_samples < 1 || options.exposure_samples > 64)
+    return make_error("synthetic capture: exposure_samples must lie in [1, 64]");
   auto state = std::make_unique<State>();
   state->scene_file = scene_file;
   auto loaded = scene::load_scene(scene_file);
@@ -98,8 +126,11 @@ std::string SyntheticCapture::describe() const {
 
 std::string SyntheticCapture::renderer_description() const {
   const int g = state_->options.accum_grid;
+  const int n = state_->options.exposure_samples;
   return "accumulation buffer, " + std::to_string(g) + "x" + std::to_string(g) +
-         " views over the aperture (thin lens), rendered at the middle of each exposure";
+         " views over the aperture (thin lens), " +
+         (n == 1 ? std::string("rendered at the middle of each exposure")
+                 : "averaged over " + std::to_string(n) + " instants of each exposure");
 }
 
 int SyntheticCapture::width() const {
@@ -135,7 +166,7 @@ core::Result<std::optional<Frame>> SyntheticCapture::next_frame(std::chrono::mil
   const uint64_t k = s.next;
   const Window w = exposure_window(schedule, k);
   const double mid_s = s.options.start_s + 0.5 * (w.open_s + w.close_s);
-  auto stack = s.render_at(mid_s, {s.exposed_focus_D(k)});
+  auto stack = s.expose(k);
   if (!stack) {
     ++s.stats.failed;
     return make_error(describe() + ": frame " + std::to_string(k) + ": " + stack.error().message);

@@ -7,8 +7,10 @@
 // Alongside, the ground truth: each stack's focal images all rendered at one instant (the
 // middle of the stack's last exposure, the frame the motion compensation aligns to) at the
 // schedule's focus distances. Both use the accumulation-buffer renderer (the render stage's
-// ground truth: a grid of views over the aperture), so the defocus is physically based; the
-// exposure itself is rendered at its middle instant (no motion blur within an exposure).
+// ground truth: a grid of views over the aperture), so the defocus is physically based. An
+// exposure is rendered at its middle instant with the lens's mean power, or, with
+// exposure_samples > 1, averaged over that many instants across it, each posed and focused
+// where the lens is then (motion blur and the blur of a lens still moving).
 #pragma once
 
 #include <filesystem>
@@ -27,6 +29,7 @@ struct SyntheticOptions {
   int width = 0;          // 0: the eye's RigCamera resolution
   int height = 0;
   int accum_grid = 9;  // views per side over the aperture
+  int exposure_samples = 1;
   bool ground_truth = true;
   double start_s = 0;  // scene time of frame 0's segment start
 };
