@@ -34,6 +34,7 @@ add_subdirectory(engine/scene)
 add_subdirectory(engine/render)
 add_subdirectory(runtime/rig)
 add_subdirectory(runtime/display)
+add_subdirectory(runtime/motion)
 add_subdirectory(runtime/pipeline)
 add_subdirectory(runtime/app)
 

@@ -38,5 +38,6 @@ mrfs_test(rig_tests rig/capture_test.cpp rig/lens_schedule_test.cpp rig/scpi_pee
 # Aravis's fake GigE cameras all listen on 127.0.0.1:3956: one test at a time.
 mrfs_test(aravis_tests rig/aravis_test.cpp PROPERTIES RESOURCE_LOCK gige_port)
 mrfs_test(app_tests app/cli_test.cpp app/rig_cli_test.cpp)
+mrfs_test(motion_tests motion/motion_test.cpp motion/motion_reference.cpp LIBS mrfs_motion)
 mrfs_test(display_tests display/display_test.cpp display/decomposition_reference.cpp
   display/gaze_test.cpp)

@@ -1,0 +1,184 @@
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "runtime/motion/compensator.h"
+#include "runtime/motion/motion_kernels.h"
+#include "runtime/motion/opencv_flow.h"
+#include "tests/motion/motion_reference.h"
+#include "tests/support/test_support.h"
+
+namespace mrfs::motion {
+namespace {
+
+MotionKernels& kernels() {
+  static std::unique_ptr<MotionKernels> k = [] {
+    auto r = MotionKernels::create(test::gpu_context());
+    EXPECT_TRUE(r) << r.error().message;
+    return r ? std::move(r.value()) : nullptr;
+  }();
+  return *k;
+}
+
+// Fraction of interior pixels (a margin of `margin`) whose flow is (dx, dy) within tol.
+double fraction_at(const FlowField& f, float dx, float dy, int margin, float tol = 0.01f) {
+  int hit = 0, n = 0;
+  for (int y = margin; y < f.height - margin; ++y)
+    for (int x = margin; x < f.width - margin; ++x, ++n)
+      hit += std::abs(f.at(x, y, 0) - dx) <= tol && std::abs(f.at(x, y, 1) - dy) <= tol;
+  return double(hit) / double(n);
+}
+
+TEST(PatchMatch, GpuMatchesTheCpuReferenceAndFindsTheShift) {
+  const image::Image a = test::textured(64, 40);
+  const image::Image b = test::textured(64, 40, 3, -2);  // content moved by (3, -2)
+  PatchMatchOptions o;
+  o.patch_size = 7;
+  o.jump_steps = 10;
+  o.search_radius = 8;
+  auto gpu = kernels().patchmatch(a, b, o);
+  ASSERT_TRUE(gpu) << gpu.error().message;
+  const FlowField cpu = test::reference_patchmatch(a, b, o);
+  // The same field, but for a few near-ties that float rounding may decide either way.
+  size_t same = 0;
+  for (size_t i = 0; i < cpu.pixels.size(); i += 2)
+    same += std::abs(gpu.value().pixels[i] - cpu.pixels[i]) < 1e-3f &&
+            std::abs(gpu.value().pixels[i + 1] - cpu.pixels[i + 1]) < 1e-3f;
+  EXPECT_GE(double(same) / double(cpu.pixels.size() / 2), 0.99);
+  EXPECT_GE(fraction_at(gpu.value(), 3, -2, 4, 0.05f), 0.97);
+  // A half-pixel shift: the subpixel step finds it; without it the field stays integer.
+  const image::Image half = test::textured(64, 40, 1.5f, 0.5f);
+  auto sub = kernels().patchmatch(a, half, o);
+  ASSERT_TRUE(sub);
+  EXPECT_GE(fraction_at(sub.value(), 1.5f, 0.5f, 4, 0.15f), 0.9);
+  o.subpixel = false;
+  auto integer = kernels().patchmatch(a, half, o);
+  ASSERT_TRUE(integer);
+  for (float v : integer.value().pixels) ASSERT_EQ(v, std::round(v));
+  const FlowField cpu_integer = test::reference_patchmatch(a, half, o);
+  same = 0;
+  for (size_t i = 0; i < cpu_integer.pixels.size(); ++i)
+    same += integer.value().pixels[i] == cpu_integer.pixels[i];
+  EXPECT_GE(double(same) / double(cpu_integer.pixels.size()), 0.99);
+  test::expect_no_validation_errors();
+}
+
+TEST(PatchMatch, ZeroMotionStaysZero) {
+  const image::Image a = test::textured(40, 24);
+  auto f = kernels().patchmatch(a, a, PatchMatchOptions{});
+  ASSERT_TRUE(f);
+  EXPECT_EQ(fraction_at(f.value(), 0, 0, 0), 1.0);
+}
+
+TEST(FlowKernels, ConcatenationAndRemapMatchTheReferences) {
+  const int w = 37, h = 23;
+  FlowField ab(w, h, 2), bc(w, h, 2);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      ab.at(x, y, 0) = 1.5f + 0.3f * std::sin(0.3f * float(y));
+      ab.at(x, y, 1) = -0.7f + 0.2f * std::cos(0.2f * float(x));
+      bc.at(x, y, 0) = 0.25f * float(x % 5) - 0.5f;
+      bc.at(x, y, 1) = 40.0f * (x == 3);  // points far outside: clamped, marked
+    }
+  auto ac = kernels().concatenate(ab, bc);
+  ASSERT_TRUE(ac) << ac.error().message;
+  const FlowField ref = test::reference_concatenate(ab, bc);
+  for (size_t i = 0; i < ref.pixels.size(); ++i)
+    ASSERT_NEAR(ac.value().pixels[i], ref.pixels[i], 1e-4) << i;
+  const image::Image src = test::textured(w, h);
+  auto moved = kernels().remap(src, bc);
+  ASSERT_TRUE(moved) << moved.error().message;
+  const image::Image expected = test::reference_remap(src, bc);
+  for (size_t i = 0; i < expected.pixels.size(); ++i)
+    ASSERT_NEAR(moved.value().pixels[i], expected.pixels[i], 1e-5) << i;
+  EXPECT_EQ(moved.value().at(3, 0, 3), 0.0f);  // sampled outside: invalid
+  EXPECT_EQ(moved.value().at(4, 0, 3), 1.0f);
+  test::expect_no_validation_errors();
+}
+
+TEST(FlowKernels, BadInputIsAnError) {
+  const image::Image a = test::textured(16, 12), small = test::textured(8, 6);
+  auto sizes = kernels().patchmatch(a, small, PatchMatchOptions{});
+  ASSERT_FALSE(sizes);
+  EXPECT_NE(sizes.error().message.find("different sizes"), std::string::npos);
+  image::Image nan = a;
+  nan.pixels[5] = std::nanf("");
+  auto bad = kernels().patchmatch(a, nan, PatchMatchOptions{});
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("NaN"), std::string::npos);
+  PatchMatchOptions even;
+  even.patch_size = 8;
+  EXPECT_FALSE(kernels().patchmatch(a, a, even));
+  FlowField inf = zero_flow(16, 12);
+  inf.pixels[3] = INFINITY;
+  EXPECT_FALSE(kernels().remap(a, inf));
+  EXPECT_FALSE(MotionCompensator::create(&kernels(), 1, {}));
+}
+
+TEST(OpenCvFlow, BothFindTheShift) {
+  const image::Image a = test::textured(96, 64);
+  const image::Image b = test::textured(96, 64, 2, 1);
+  for (OpenCvFlow m : {OpenCvFlow::dis, OpenCvFlow::farneback}) {
+    auto f = opencv_flow(a, b, m);
+    ASSERT_TRUE(f) << f.error().message;
+    EXPECT_GE(fraction_at(f.value(), 2, 1, 12, 0.5f), 0.8) << int(m);
+  }
+}
+
+// A textured scene panning by (1.5, 0.5) px per frame, captured in alternating sweeps over
+// 3 focus indices (no blur here: the geometry is what is compensated).
+image::Image pan_frame(int t) {
+  return test::textured(72, 48, 1.5f * float(t), 0.5f * float(t));
+}
+
+double interior_error(const image::Image& a, const image::Image& b, int margin) {
+  double sum = 0;
+  int n = 0;
+  for (int y = margin; y < a.height - margin; ++y)
+    for (int x = margin; x < a.width - margin; ++x)
+      for (int c = 0; c < 3; ++c, ++n) sum += std::abs(a.at(x, y, c) - b.at(x, y, c));
+  return sum / n;
+}
+
+TEST(MotionCompensator, AlignsEveryFocusToTheCurrentFrame) {
+  const size_t order[] = {0, 1, 2, 2, 1, 0, 0, 1, 2};
+  for (FlowMethod method : {FlowMethod::none, FlowMethod::patchmatch, FlowMethod::dis}) {
+    CompensatorOptions o;
+    o.method = method;
+    auto comp = MotionCompensator::create(&kernels(), 3, o);
+    ASSERT_TRUE(comp);
+    std::optional<CompensatedStack> last;
+    for (int t = 0; t < 9; ++t) {
+      auto r = comp.value()->push(pan_frame(t), order[t], 3.0 - double(order[t]));
+      ASSERT_TRUE(r) << r.error().message;
+      EXPECT_EQ(r.value().has_value(), t >= 2) << t;
+      if (r.value()) last = std::move(r.value());
+    }
+    ASSERT_TRUE(last);
+    // Frame 8 (focus 2) is current; focus 1 is frame 7, focus 0 frame 6.
+    EXPECT_EQ(last->age, (std::vector<int>{2, 1, 0}));
+    const image::Image now = pan_frame(8);
+    const double error = interior_error(last->stack.images[0], now, 10);
+    std::printf("%s: interior error %.4f\n", flow_method_name(method), error);
+    if (method == FlowMethod::none) {
+      EXPECT_GT(error, 0.05);
+    } else {
+      EXPECT_LT(error, 0.02) << flow_method_name(method);
+      EXPECT_GT(last->timings.flows, 0);
+    }
+  }
+  test::expect_no_validation_errors();
+}
+
+TEST(MotionCompensator, RejectsFramesThatDoNotFit) {
+  auto comp = MotionCompensator::create(&kernels(), 2, {});
+  ASSERT_TRUE(comp);
+  ASSERT_TRUE(comp.value()->push(test::textured(32, 20), 0, 2.0));
+  auto other = comp.value()->push(test::textured(16, 20), 1, 1.0);
+  ASSERT_FALSE(other);
+  EXPECT_NE(other.error().message.find("after frames of 32x20"), std::string::npos);
+  EXPECT_FALSE(comp.value()->push(test::textured(32, 20), 2, 1.0));  // no focus index 2
+}
+
+}  // namespace
+}  // namespace mrfs::motion
