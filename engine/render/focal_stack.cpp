@@ -927,8 +927,9 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_accum(scene::Scene& 
   const std::vector<glm::vec2> grid =
       aperture_grid(f.setup.lens.aperture_m, f.setup.settings.accum_grid);
   const int total = int(grid.size()) * f.focal_images();
-  core::log_info("accum: " + std::to_string(grid.size()) + " views x " +
-                 std::to_string(f.focal_images()) + " focal images");
+  if (total >= 200)  // a long render (the evaluation's ground truth): say what it is doing
+    core::log_info("accum: " + std::to_string(grid.size()) + " views x " +
+                   std::to_string(f.focal_images()) + " focal images");
   for (int i = 0; i < f.focal_images(); ++i) {
     for (const glm::vec2& offset : grid) {
       auto raster = renderer_.rasterize(scene, assets,

@@ -19,6 +19,7 @@
 #include "runtime/app/args.h"
 #include "runtime/pipeline/display_eval.h"
 #include "runtime/pipeline/display_run.h"
+#include "runtime/pipeline/motion_eval.h"
 #include "runtime/pipeline/play.h"
 #include "runtime/pipeline/render_eval.h"
 #include "runtime/rig/capture_folder.h"
@@ -83,6 +84,15 @@ usage:
       4 (the product default) on the scenes. Default scenes: scene_a_slats and
       scene_b_perforated in content/eval.
 
+  mrfs eval motion [<scene.mrscene>...] [--json <file>] [--report <dir>] [--size WxH]
+                   [--focal-images 2,3,5,7] [--intervals 0.1,...,0.6] [--stacks N]
+                   [--accum-grid N] [--methods none,patchmatch,dis,farneback]
+                   [--keyboard <sweep dir>] [--timing-sizes WxH,...]
+      Fig. 8: synthetic focal stack videos of content/synthetic/*.mrscene per number of focal
+      images and interval; PSNR/SSIM (mean, std) of every method's compensated images against
+      the ground truth; the keyboard sweep shaken per frame; time per stack. 256x150 default.
+  mrfs bench motion [--json <file>] [--size WxH] [--focal-images 2,3,5,7] [--keyboard <dir>]
+      PatchMatch compensation's GPU time per stack (flow, concatenation, remap), 1024x602.
   mrfs record --source <aravis:ID|synthetic:SCENE> --frames N --out <dir> [schedule options]
               [--size WxH] [--pixel-format Mono8|Mono16|BayerRG8|RGB8] [--gain-db G]
               [--trigger Line0|free] [--accum-grid N] [--exposure-samples N] [--no-ground-truth]
@@ -351,6 +361,80 @@ int cmd_bench_decompose(const Args& a) {
   return run_with_context([&](gpu::Context& ctx) { return pipeline::bench_decompose(ctx, o); });
 }
 
+// The shared keyboard sweep, when the checkout has the shared data beside it.
+fs::path default_keyboard() {
+  const fs::path p = "../shared/data/focalstack-keyboard";
+  return fs::is_directory(p) ? p : fs::path();
+}
+
+bool parse_counts(const std::string& s, std::vector<int>& out) {
+  std::vector<double> v;
+  if (!parse_list(s, v)) return false;
+  out.clear();
+  for (double d : v) {
+    if (d != std::floor(d) || d < 1) return false;
+    out.push_back(int(d));
+  }
+  return true;
+}
+
+int cmd_eval_motion(const Args& a) {
+  pipeline::MotionEvalOptions o;
+  for (const auto& p : a.positional) o.scenes.emplace_back(p);
+  if (o.scenes.empty())
+    for (const char* s : {"moving_desk", "pendulums", "orbit", "drift", "crowd"})
+      o.scenes.emplace_back(std::string("content/synthetic/") + s + ".mrscene");
+  if (a.has("--json")) o.json = a.options.at("--json");
+  if (a.has("--report")) o.report = a.options.at("--report");
+  o.keyboard = a.has("--keyboard") ? fs::path(a.options.at("--keyboard")) : default_keyboard();
+  if (a.has("--size") && !parse_size(a.options.at("--size"), o.width, o.height))
+    return fail("--size: expected WxH");
+  if (!parse_count(a, "--accum-grid", o.accum_grid)) return fail("--accum-grid: expected a count");
+  if (!parse_count(a, "--stacks", o.stacks)) return fail("--stacks: expected a count");
+  if (a.has("--focal-images") && !parse_counts(a.options.at("--focal-images"), o.focal_images))
+    return fail("--focal-images: expected counts, e.g. 2,3,5,7");
+  if (a.has("--intervals")) {
+    o.intervals_D.clear();
+    if (!parse_list(a.options.at("--intervals"), o.intervals_D))
+      return fail("--intervals: expected diopters, e.g. 0.1,0.3,0.6");
+  }
+  if (a.has("--methods")) {
+    o.methods.clear();
+    std::string list = a.options.at("--methods");
+    for (size_t start = 0; start <= list.size();) {
+      const size_t comma = std::min(list.find(',', start), list.size());
+      auto m = motion::parse_flow_method(list.substr(start, comma - start));
+      if (!m) return fail("--methods: " + m.error().message);
+      o.methods.push_back(m.value());
+      start = comma + 1;
+    }
+  }
+  if (a.has("--timing-sizes")) {
+    o.timing_sizes.clear();
+    std::string list = a.options.at("--timing-sizes");
+    for (size_t start = 0; start <= list.size();) {
+      const size_t comma = std::min(list.find(',', start), list.size());
+      int w = 0, h = 0;
+      if (!parse_size(list.substr(start, comma - start), w, h))
+        return fail("--timing-sizes: expected WxH,WxH,...");
+      o.timing_sizes.push_back({w, h});
+      start = comma + 1;
+    }
+  }
+  return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_motion(ctx, o); });
+}
+
+int cmd_bench_motion(const Args& a) {
+  pipeline::MotionBenchOptions o;
+  if (a.has("--json")) o.json = a.options.at("--json");
+  o.keyboard = a.has("--keyboard") ? fs::path(a.options.at("--keyboard")) : default_keyboard();
+  if (a.has("--size") && !parse_size(a.options.at("--size"), o.width, o.height))
+    return fail("--size: expected WxH");
+  if (a.has("--focal-images") && !parse_counts(a.options.at("--focal-images"), o.focal_images))
+    return fail("--focal-images: expected counts, e.g. 2,3,5,7");
+  return run_with_context([&](gpu::Context& ctx) { return pipeline::bench_motion(ctx, o); });
+}
+
 int cmd_eval_display(const Args& a) {
   pipeline::DisplayEvalOptions o;
   for (const auto& p : a.positional) o.scenes.emplace_back(p);
@@ -401,6 +485,8 @@ int main(int argc, char** argv) {
       if (verb == "eval" && sub == "render") return cmd_eval_render(a);
       if (verb == "eval" && sub == "decompose") return cmd_eval_decompose(a);
       if (verb == "eval" && sub == "display") return cmd_eval_display(a);
+      if (verb == "eval" && sub == "motion") return cmd_eval_motion(a);
+      if (verb == "bench" && sub == "motion") return cmd_bench_motion(a);
     }
   } catch (const std::exception& e) {
     return fail(std::string("internal error: ") + e.what());

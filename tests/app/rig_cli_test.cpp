@@ -159,3 +159,59 @@ TEST(RigCli, CalibrateLensRecoversASimulatedResponseTime) {
 
 }  // namespace
 }  // namespace mrfs
+
+namespace mrfs {
+namespace {
+
+TEST(MotionCli, EvalMotionScoresEveryMethodAgainstTheGroundTruth) {
+  const fs::path dir = test::temp_dir();
+  std::string log;
+  ASSERT_EQ(test::run_command(
+                "MRFS_VALIDATION=1 " +
+                    mrfs("eval motion " + scene() +
+                         " --size 96x56 --focal-images 2 --intervals 0.5 --stacks 1"
+                         " --accum-grid 2 --timing-sizes 48x28 --keyboard " +
+                         (test::shared_data_dir() / "focalstack-keyboard").string() + " --json " +
+                         (dir / "motion.json").string() + " --report " + (dir / "report").string()),
+                log),
+            0)
+      << log;
+  const auto doc = nlohmann::json::parse(core::read_text_file(dir / "motion.json").value());
+  ASSERT_EQ(doc["conditions"].size(), 1u);
+  const auto& c = doc["conditions"][0];
+  EXPECT_EQ(c["scene"], "moving_desk");
+  EXPECT_EQ(c["focal_images"], 2);
+  for (const char* m : {"none", "patchmatch", "dis", "farneback"})
+    for (const char* k : {"psnr_mean", "psnr_std", "ssim_mean", "ssim_std"})
+      EXPECT_TRUE(c[m][k].is_number()) << m << " " << k;
+  // The scene moves: compensation beats none.
+  EXPECT_GT(c["patchmatch"]["psnr_mean"].get<double>(), c["none"]["psnr_mean"].get<double>());
+  // The shaken keyboard sweep comes closer to the unshaken one.
+  const auto& k = doc["keyboard_shake"]["methods"];
+  EXPECT_GT(k["patchmatch"]["psnr_mean"].get<double>(), k["none"]["psnr_mean"].get<double>());
+  EXPECT_GT(k["patchmatch"]["ssim_mean"].get<double>(), k["none"]["ssim_mean"].get<double>());
+  ASSERT_EQ(doc["timing"].size(), 1u);
+  EXPECT_GT(doc["timing"][0]["patchmatch"]["flow_ms"].get<double>(), 0.0);
+  for (const char* f : {"report.md", "fig8_psnr.png", "fig8_ssim.png", "fig8_timing.png"})
+    EXPECT_TRUE(fs::exists(dir / "report" / f)) << f;
+}
+
+TEST(MotionCli, BenchMotionReportsStagesPerStack) {
+  const fs::path json = test::temp_dir() / "b.json";
+  std::string log;
+  ASSERT_EQ(test::run_command(
+                "MRFS_VALIDATION=1 " +
+                    mrfs("bench motion --size 48x28 --focal-images 2,3 --json " + json.string()),
+                log),
+            0)
+      << log;
+  const auto doc = nlohmann::json::parse(core::read_text_file(json).value());
+  ASSERT_EQ(doc["stacks"].size(), 2u);
+  EXPECT_EQ(doc["stacks"][1]["focal_images"], 3);
+  for (const char* k : {"flow_ms", "concat_ms", "remap_ms", "total_ms"})
+    EXPECT_TRUE(doc["stacks"][1][k].is_number()) << k;
+  EXPECT_GT(doc["stacks"][1]["flows"].get<int>(), doc["stacks"][0]["flows"].get<int>());
+}
+
+}  // namespace
+}  // namespace mrfs

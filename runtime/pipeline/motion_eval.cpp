@@ -1,0 +1,440 @@
+#include "runtime/pipeline/motion_eval.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
+#include "engine/core/log.h"
+#include "engine/image/metrics.h"
+#include "engine/image/plot.h"
+#include "engine/image/png_io.h"
+#include "runtime/pipeline/report_support.h"
+#include "runtime/rig/synthetic_capture.h"
+
+namespace mrfs::pipeline {
+
+namespace fs = std::filesystem;
+using core::make_error;
+using json = nlohmann::ordered_json;
+using motion::FlowMethod;
+
+namespace {
+
+image::Image srgb_rgb(const image::Image& linear) {
+  image::Image out = image::to_rgb(linear);
+  for (float& v : out.pixels) v = image::linear_to_srgb(std::clamp(v, 0.0f, 1.0f));
+  return out;
+}
+
+struct Scores {
+  std::vector<double> psnr, ssim;
+  void add(const image::Image& a, const image::Image& b) {
+    const image::Image sa = srgb_rgb(a), sb = srgb_rgb(b);
+    psnr.push_back(std::min(image::psnr(sa, sb, 1.0), 100.0));
+    ssim.push_back(image::ssim(sa, sb, 1.0));
+  }
+};
+
+double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / double(v.size());
+}
+
+double stddev(const std::vector<double>& v) {
+  const double m = mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return v.size() < 2 ? 0 : std::sqrt(s / double(v.size()));
+}
+
+double round_to(double v, int digits) {
+  const double f = std::pow(10.0, digits);
+  return std::round(v * f) / f;
+}
+
+json scores_json(const Scores& s) {
+  return {{"psnr_mean", round_to(mean(s.psnr), 3)},
+          {"psnr_std", round_to(stddev(s.psnr), 3)},
+          {"ssim_mean", round_to(mean(s.ssim), 4)},
+          {"ssim_std", round_to(stddev(s.ssim), 4)}};
+}
+
+rig::LensSchedule schedule_for(int focal_images, double interval_D, double nearest_D) {
+  rig::LensSchedule s;
+  for (int i = 0; i < focal_images; ++i) s.focus_D.push_back(nearest_D - interval_D * i);
+  return s;  // 30 Hz, 10 ms exposures, t_r = trigger phase = 4 ms: the paper's rig
+}
+
+struct Video {
+  std::vector<image::Image> frames;
+  std::vector<rig::GroundTruth> truth;
+};
+
+core::Result<Video> film(gpu::Context& ctx, const fs::path& scene, const rig::LensSchedule& s,
+                         const MotionEvalOptions& o) {
+  rig::SyntheticOptions so;
+  so.schedule = s;
+  so.width = o.width;
+  so.height = o.height;
+  so.accum_grid = o.accum_grid;
+  auto source = rig::SyntheticCapture::create(ctx, scene, so);
+  if (!source) return source.error();
+  if (auto st = source.value()->start(); !st) return st.error();
+  Video v;
+  const size_t frames = size_t(o.stacks) * s.stack_size();
+  for (size_t k = 0; k < frames; ++k) {
+    auto f = source.value()->next_frame(std::chrono::milliseconds(0));
+    if (!f) return f.error();
+    v.frames.push_back(std::move(f.value()->image));
+    if (auto t = source.value()->take_ground_truth()) v.truth.push_back(std::move(*t));
+  }
+  return v;
+}
+
+// Runs one method over a video; scores each stack's compensated images at its last frame.
+core::Result<Scores> score(motion::MotionKernels& kernels, FlowMethod method, const Video& v,
+                           const rig::LensSchedule& s, motion::MotionTimings* last_timings) {
+  motion::CompensatorOptions co;
+  co.method = method;
+  auto comp = motion::MotionCompensator::create(&kernels, s.stack_size(), co);
+  if (!comp) return comp.error();
+  Scores scores;
+  size_t truth = 0;
+  for (size_t k = 0; k < v.frames.size(); ++k) {
+    const size_t focus = rig::focus_index(s, k);
+    auto r = comp.value()->push(v.frames[k], focus, s.focus_D[focus]);
+    if (!r) return r.error();
+    if ((k + 1) % s.stack_size() != 0 || !r.value()) continue;
+    const rig::GroundTruth& gt = v.truth[truth++];
+    // The current image is the ground truth's instant itself: only the others are scored.
+    for (size_t j = 0; j < s.stack_size(); ++j)
+      if (r.value()->age[j] > 0) scores.add(r.value()->stack.images[j], gt.images.images[j]);
+    if (last_timings) *last_timings = r.value()->timings;
+  }
+  return scores;
+}
+
+// --- The real-data check: the keyboard sweep with a synthetic camera shake per frame. ---
+
+image::Image affine_warp(const image::Image& src, double tx, double ty, double rotation_deg,
+                         double scale) {
+  // out(p) = src(A^-1 (p - c) + c - t): the content moves by the shake.
+  image::Image out(src.width, src.height, src.channels);
+  const double c = std::cos(rotation_deg * M_PI / 180), sn = std::sin(rotation_deg * M_PI / 180);
+  const double cx = src.width / 2.0, cy = src.height / 2.0;
+  for (int y = 0; y < src.height; ++y)
+    for (int x = 0; x < src.width; ++x) {
+      const double dx = x - cx - tx, dy = y - cy - ty;
+      const double sx = (c * dx + sn * dy) / scale + cx, sy = (-sn * dx + c * dy) / scale + cy;
+      const double fx = std::clamp(sx, 0.0, double(src.width - 1));
+      const double fy = std::clamp(sy, 0.0, double(src.height - 1));
+      const int x0 = int(fx), y0 = int(fy);
+      const int x1 = std::min(x0 + 1, src.width - 1), y1 = std::min(y0 + 1, src.height - 1);
+      const float ax = float(fx - x0), ay = float(fy - y0);
+      for (int ch = 0; ch < src.channels; ++ch) {
+        const float top = src.at(x0, y0, ch) * (1 - ax) + src.at(x1, y0, ch) * ax;
+        const float bottom = src.at(x0, y1, ch) * (1 - ax) + src.at(x1, y1, ch) * ax;
+        out.at(x, y, ch) = top * (1 - ay) + bottom * ay;
+      }
+    }
+  return out;
+}
+
+core::Result<std::vector<image::Image>> load_sweep(const fs::path& folder, int width, int height) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(folder, ec))
+    if (e.path().extension() == ".png" || e.path().extension() == ".jpg") files.push_back(e.path());
+  if (ec || files.size() < 2)
+    return make_error(folder.string() + ": needs a focal sweep of images");
+  std::sort(files.begin(), files.end());
+  std::vector<image::Image> out;
+  for (const auto& f : files) {
+    auto img = image::read_png(f, image::PngEncoding::srgb);
+    if (!img) return img.error();
+    out.push_back(image::to_rgb(image::resize_cover(img.value(), width, height)));
+  }
+  return out;
+}
+
+// The shake of frame k (k = current has none): a few pixels, a fraction of a degree, <1 %.
+struct Shake {
+  double tx, ty, rotation_deg, scale;
+};
+Shake shake_of(int k) {
+  return {2.5 * std::sin(1.7 * k + 0.3), 1.8 * std::cos(1.3 * k), 0.5 * std::sin(2.1 * k),
+          1.0 + 0.008 * std::cos(0.9 * k)};
+}
+
+core::Result<json> keyboard_check(motion::MotionKernels& kernels, const MotionEvalOptions& o) {
+  auto sweep = load_sweep(o.keyboard, o.width, o.height);
+  if (!sweep) return sweep.error();
+  // Five images across the sweep, captured in order; the last is the current (unshaken) one.
+  const size_t n = sweep.value().size();
+  const std::vector<size_t> picks = {0, n / 4, n / 2, 3 * n / 4, n - 1};
+  json methods = json::object();
+  for (FlowMethod m : o.methods) {
+    motion::CompensatorOptions co;
+    co.method = m;
+    auto comp = motion::MotionCompensator::create(&kernels, picks.size(), co);
+    if (!comp) return comp.error();
+    std::optional<motion::CompensatedStack> last;
+    for (size_t k = 0; k < picks.size(); ++k) {
+      const image::Image& clean = sweep.value()[picks[k]];
+      const Shake sh = shake_of(int(k));
+      const image::Image frame = k + 1 == picks.size()
+                                     ? clean
+                                     : affine_warp(clean, sh.tx, sh.ty, sh.rotation_deg, sh.scale);
+      auto r = comp.value()->push(frame, k, double(k));
+      if (!r) return r.error();
+      if (r.value()) last = std::move(r.value());
+    }
+    if (!last) return make_error("keyboard check: no stack");
+    Scores s;
+    for (size_t k = 0; k + 1 < picks.size(); ++k)
+      s.add(last->stack.images[k], sweep.value()[picks[k]]);
+    methods[motion::flow_method_name(m)] = scores_json(s);
+  }
+  return json{
+      {"images", picks.size()}, {"width", o.width}, {"height", o.height}, {"methods", methods}};
+}
+
+// Frames to time on: the sweep (or a pattern) at w x h, panning 1.5 px per frame.
+std::vector<image::Image> timing_frames(const fs::path& keyboard, int w, int h, size_t count) {
+  std::vector<image::Image> base;
+  if (!keyboard.empty())
+    if (auto s = load_sweep(keyboard, w, h)) base = std::move(s.value());
+  if (base.empty()) {
+    image::Image p(w, h, 3);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        for (int c = 0; c < 3; ++c)
+          p.at(x, y, c) =
+              0.5f + 0.5f * std::sin(0.21f * x * (c + 1) + 0.13f * y + std::sin(0.05f * x * y));
+    base.push_back(p);
+  }
+  std::vector<image::Image> out;
+  for (size_t k = 0; k < count; ++k)
+    out.push_back(affine_warp(base[k % base.size()], 1.5 * double(k), 0.5 * double(k), 0, 1));
+  return out;
+}
+
+// GPU (or CPU, for OpenCV) milliseconds per stack: the F frames of the second stack.
+core::Result<motion::MotionTimings> time_stack(motion::MotionKernels& kernels, FlowMethod method,
+                                               const std::vector<image::Image>& frames, int F) {
+  motion::CompensatorOptions co;
+  co.method = method;
+  auto comp = motion::MotionCompensator::create(&kernels, size_t(F), co);
+  if (!comp) return comp.error();
+  rig::LensSchedule s = schedule_for(F, 0.3, 4.0);
+  motion::MotionTimings sum;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const size_t focus = rig::focus_index(s, k);
+    auto r = comp.value()->push(frames[k], focus, s.focus_D[focus]);
+    if (!r) return r.error();
+    if (k >= size_t(F) && r.value()) {
+      sum.flow_ms += r.value()->timings.flow_ms;
+      sum.concat_ms += r.value()->timings.concat_ms;
+      sum.remap_ms += r.value()->timings.remap_ms;
+      sum.flows += r.value()->timings.flows;
+      sum.concatenations += r.value()->timings.concatenations;
+    }
+  }
+  return sum;
+}
+
+json timing_json(const motion::MotionTimings& t) {
+  return {{"flow_ms", round_to(t.flow_ms, 2)},
+          {"concat_ms", round_to(t.concat_ms, 2)},
+          {"remap_ms", round_to(t.remap_ms, 2)},
+          {"total_ms", round_to(t.flow_ms + t.concat_ms + t.remap_ms, 2)},
+          {"flows", t.flows},
+          {"concatenations", t.concatenations}};
+}
+
+const std::array<float, 3> method_colors[4] = {
+    {0.5f, 0.5f, 0.5f}, {0.85f, 0.2f, 0.1f}, {0.1f, 0.4f, 0.85f}, {0.2f, 0.65f, 0.3f}};
+
+core::Status write_plots(const json& doc, const MotionEvalOptions& o) {
+  // Fig. 8: quality against the interval, every method, averaged over scenes and stack sizes.
+  for (const char* metric : {"psnr_mean", "ssim_mean"}) {
+    std::vector<image::PlotSeries> series;
+    for (size_t mi = 0; mi < o.methods.size(); ++mi) {
+      image::PlotSeries s{motion::flow_method_name(o.methods[mi]), {}, {}, method_colors[mi % 4]};
+      s.markers = true;
+      for (double interval : o.intervals_D) {
+        std::vector<double> v;
+        for (const auto& c : doc["conditions"])
+          if (std::abs(c["interval_D"].get<double>() - interval) < 1e-9)
+            v.push_back(c[motion::flow_method_name(o.methods[mi])][metric].get<double>());
+        s.x.push_back(interval);
+        s.y.push_back(mean(v));
+      }
+      series.push_back(s);
+    }
+    image::PlotOptions po;
+    po.title = std::string("Motion compensation: ") + (metric[0] == 'p' ? "PSNR" : "SSIM") +
+               " against the interval between focal images";
+    po.x_label = "interval (D)";
+    po.y_label = metric[0] == 'p' ? "PSNR (dB)" : "SSIM";
+    const std::string name = std::string("fig8_") + (metric[0] == 'p' ? "psnr" : "ssim") + ".png";
+    if (auto s = image::write_png(o.report / name, image::plot_lines(series, po),
+                                  image::PngEncoding::srgb);
+        !s)
+      return s;
+  }
+  // Time per stack against focal images, one line per resolution (PatchMatch).
+  std::vector<image::PlotSeries> series;
+  int i = 0;
+  for (const auto& [w, h] : o.timing_sizes) {
+    image::PlotSeries s{
+        std::to_string(w) + "x" + std::to_string(h), {}, {}, method_colors[i++ % 4]};
+    s.markers = true;
+    for (const auto& t : doc["timing"])
+      if (t["width"] == w && t["height"] == h) {
+        s.x.push_back(t["focal_images"].get<double>());
+        s.y.push_back(t["patchmatch"]["total_ms"].get<double>());
+      }
+    series.push_back(s);
+  }
+  image::PlotOptions po;
+  po.title = "PatchMatch compensation: GPU time per stack";
+  po.x_label = "focal images";
+  po.y_label = "ms per stack";
+  po.y_min = 0;
+  return image::write_png(o.report / "fig8_timing.png", image::plot_lines(series, po),
+                          image::PngEncoding::srgb);
+}
+
+std::string report_markdown(const json& doc, const MotionEvalOptions& o) {
+  std::string md =
+      "# Motion compensation (Fig. 8)\n\nPSNR / SSIM (sRGB) of each compensated focal "
+      "image (all but the current one, which is the ground truth's instant) against "
+      "the ground truth, mean over the stacks of each condition.\n\n"
+      "| scene | F | interval D |";
+  for (FlowMethod m : o.methods) md += std::string(" ") + motion::flow_method_name(m) + " |";
+  md += "\n|---|---|---|";
+  for (size_t i = 0; i < o.methods.size(); ++i) md += "---|";
+  md += "\n";
+  for (const auto& c : doc["conditions"]) {
+    md += "| " + c["scene"].get<std::string>() + " | " +
+          std::to_string(c["focal_images"].get<int>()) + " | " +
+          fixed(c["interval_D"].get<double>(), 1) + " |";
+    for (FlowMethod m : o.methods) {
+      const auto& s = c[motion::flow_method_name(m)];
+      md += " " + fixed(s["psnr_mean"].get<double>(), 2) + " / " +
+            fixed(s["ssim_mean"].get<double>(), 4) + " |";
+    }
+    md += "\n";
+  }
+  md += "\nPlots: `fig8_psnr.png`, `fig8_ssim.png`, `fig8_timing.png`.\n";
+  return md;
+}
+
+}  // namespace
+
+core::Result<std::string> eval_motion(gpu::Context& ctx, const MotionEvalOptions& o) {
+  if (o.scenes.empty()) return make_error("eval motion: no scenes");
+  if (o.stacks < 1) return make_error("eval motion: --stacks must be at least 1");
+  for (int f : o.focal_images)
+    if (f < 2 || f > 16) return make_error("eval motion: focal images must be 2..16");
+  if (auto s = ensure_folder(o.report); !s) return s.error();
+  auto kernels = motion::MotionKernels::create(ctx);
+  if (!kernels) return kernels.error();
+  json conditions = json::array();
+  const size_t total = o.scenes.size() * o.focal_images.size() * o.intervals_D.size();
+  size_t done = 0;
+  for (const fs::path& scene : o.scenes)
+    for (int F : o.focal_images)
+      for (double interval : o.intervals_D) {
+        const rig::LensSchedule s = schedule_for(F, interval, o.nearest_D);
+        if (s.focus_D.back() < 0)
+          return make_error("eval motion: " + std::to_string(F) + " images " +
+                            std::to_string(interval) + " D apart run past infinity from " +
+                            std::to_string(o.nearest_D) + " D");
+        auto video = film(ctx, scene, s, o);
+        if (!video) return make_error(scene.string() + ": " + video.error().message);
+        json c = {{"scene", scene.stem().string()}, {"focal_images", F}, {"interval_D", interval}};
+        for (FlowMethod m : o.methods) {
+          auto sc = score(*kernels.value(), m, video.value(), s, nullptr);
+          if (!sc) return sc.error();
+          c[motion::flow_method_name(m)] = scores_json(sc.value());
+        }
+        ++done;
+        std::string line = "eval motion: " + std::to_string(done) + "/" + std::to_string(total) +
+                           " " + scene.stem().string() + " F=" + std::to_string(F) + " interval " +
+                           fixed(interval, 1) + " D:";
+        for (FlowMethod m : o.methods)
+          line += std::string(" ") + motion::flow_method_name(m) + " " +
+                  fixed(c[motion::flow_method_name(m)]["psnr_mean"].get<double>(), 2) + " dB";
+        core::log_info(line);
+        conditions.push_back(std::move(c));
+      }
+  json timing = json::array();
+  for (const auto& [w, h] : o.timing_sizes)
+    for (int F : o.focal_images) {
+      const auto frames = timing_frames(o.keyboard, w, h, size_t(2 * F));
+      json t = {{"width", w}, {"height", h}, {"focal_images", F}};
+      for (FlowMethod m : o.methods) {
+        if (m == FlowMethod::none) continue;
+        auto r = time_stack(*kernels.value(), m, frames, F);
+        if (!r) return r.error();
+        t[motion::flow_method_name(m)] = timing_json(r.value());
+      }
+      core::log_info("eval motion: timing " + std::to_string(w) + "x" + std::to_string(h) +
+                     " F=" + std::to_string(F));
+      timing.push_back(std::move(t));
+    }
+  json doc = {{"eval", "motion"},
+              {"device", ctx.device_name()},
+              {"size", {{"width", o.width}, {"height", o.height}}},
+              {"accum_grid", o.accum_grid},
+              {"stacks_per_condition", o.stacks},
+              {"conditions", conditions},
+              {"timing", timing}};
+  if (!o.keyboard.empty()) {
+    auto k = keyboard_check(*kernels.value(), o);
+    if (!k) return k.error();
+    doc["keyboard_shake"] = k.value();
+  }
+  const std::string text = doc.dump(2) + "\n";
+  if (!o.json.empty())
+    if (auto s = core::write_text_file_atomically(o.json, text); !s) return s.error();
+  if (!o.report.empty()) {
+    if (auto s = write_plots(doc, o); !s) return s.error();
+    if (auto s = core::write_text_file_atomically(o.report / "report.md", report_markdown(doc, o));
+        !s)
+      return s.error();
+  }
+  return text;
+}
+
+core::Result<std::string> bench_motion(gpu::Context& ctx, const MotionBenchOptions& o) {
+  auto kernels = motion::MotionKernels::create(ctx);
+  if (!kernels) return kernels.error();
+  json stacks = json::array();
+  for (int F : o.focal_images) {
+    if (F < 2 || F > 16) return make_error("bench motion: focal images must be 2..16");
+    const auto frames = timing_frames(o.keyboard, o.width, o.height, size_t(2 * F));
+    auto t = time_stack(*kernels.value(), FlowMethod::patchmatch, frames, F);
+    if (!t) return t.error();
+    json entry = timing_json(t.value());
+    entry["focal_images"] = F;
+    core::log_info("bench motion: F=" + std::to_string(F) + " " +
+                   fixed(t.value().flow_ms + t.value().concat_ms + t.value().remap_ms, 1) +
+                   " ms per stack");
+    stacks.push_back(entry);
+  }
+  json doc = {{"bench", "motion"}, {"device", ctx.device_name()}, {"method", "patchmatch"},
+              {"width", o.width},  {"height", o.height},          {"stacks", stacks}};
+  const std::string text = doc.dump(2) + "\n";
+  if (!o.json.empty())
+    if (auto s = core::write_text_file_atomically(o.json, text); !s) return s.error();
+  return text;
+}
+
+}  // namespace mrfs::pipeline
