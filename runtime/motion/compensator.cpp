@@ -86,7 +86,9 @@ core::Result<std::optional<CompensatedStack>> MotionCompensator::push(const imag
         same = age;
         break;
       }
-    if (options_.same_focus_flow && same > 1) {
+    // Beyond the window's reach (the nearest and farthest focus of alternating sweeps, whose
+    // last same-focus image lies a whole sweep back) no chain would ever use it.
+    if (options_.same_focus_flow && same > 1 && same <= window - 1) {
       auto f = flow(current.image, older(same).image, timings);
       if (!f) return f.error();
       current.to_older[same] = {std::move(f.value()), 1};

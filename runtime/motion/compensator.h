@@ -2,8 +2,9 @@
 // time, each at one focus; the compensator keeps the recent ones and, for the newest (the
 // "current" image), computes
 // - the flow to its direct predecessor (the previous frame, one focus step away), and
-// - the flow to the last image captured at the same focus, unless that is the predecessor
-//   (the nearest and farthest focus of alternating sweeps);
+// - the flow to the last image captured at the same focus, unless that is the predecessor or
+//   too far back for any chain to use (both happen to the nearest and farthest focus of
+//   alternating sweeps);
 // the flows to every other recent image are concatenations of these with the flows that
 // earlier frames computed (the shortest chain wins; same-focus links on ties). Each focus's
 // latest image is then remapped into the current image's geometry along its flow, keeping the

@@ -152,6 +152,11 @@ TEST(MotionCompensator, AlignsEveryFocusToTheCurrentFrame) {
       auto r = comp.value()->push(pan_frame(t), order[t], 3.0 - double(order[t]));
       ASSERT_TRUE(r) << r.error().message;
       EXPECT_EQ(r.value().has_value(), t >= 2) << t;
+      // Two flows for the middle focus (predecessor and same focus), one at the ends, where
+      // the same-focus image is the predecessor; none without compensation.
+      if (r.value() && method != FlowMethod::none && t >= 5) {
+        EXPECT_EQ(r.value()->timings.flows, order[t] == 1 ? 2 : 1) << t;
+      }
       if (r.value()) last = std::move(r.value());
     }
     ASSERT_TRUE(last);
