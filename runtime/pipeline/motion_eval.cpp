@@ -277,8 +277,9 @@ core::Status write_plots(const json& doc, const MotionEvalOptions& o) {
       series.push_back(s);
     }
     image::PlotOptions po;
-    po.title = std::string("Motion compensation: ") + (metric[0] == 'p' ? "PSNR" : "SSIM") +
-               " against the interval between focal images";
+    po.title = std::string("Fig. 8: ") + (metric[0] == 'p' ? "PSNR" : "SSIM") +
+               " against the interval";
+    po.width_px = 760;
     po.x_label = "interval (D)";
     po.y_label = metric[0] == 'p' ? "PSNR (dB)" : "SSIM";
     const std::string name = std::string("fig8_") + (metric[0] == 'p' ? "psnr" : "ssim") + ".png";
@@ -302,7 +303,8 @@ core::Status write_plots(const json& doc, const MotionEvalOptions& o) {
     series.push_back(s);
   }
   image::PlotOptions po;
-  po.title = "PatchMatch compensation: GPU time per stack";
+  po.title = "PatchMatch: GPU time per stack";
+  po.width_px = 760;
   po.x_label = "focal images";
   po.y_label = "ms per stack";
   po.y_min = 0;
