@@ -53,14 +53,21 @@ bool parse_option(const Args& a, const char* option, double& out) {
   return !a.options.count(option) || parse_number(a.options.at(option), out);
 }
 
-bool parse_list(const std::string& s, std::vector<double>& out) {
-  size_t start = 0;
-  while (start <= s.size()) {
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> parts;
+  for (size_t start = 0; start <= s.size();) {
     const size_t comma = std::min(s.find(',', start), s.size());
-    double v;
-    if (!parse_number(s.substr(start, comma - start), v)) return false;
-    out.push_back(v);
+    parts.push_back(s.substr(start, comma - start));
     start = comma + 1;
+  }
+  return parts;
+}
+
+bool parse_list(const std::string& s, std::vector<double>& out) {
+  for (const std::string& part : split_list(s)) {
+    double v;
+    if (!parse_number(part, v)) return false;
+    out.push_back(v);
   }
   return !out.empty();
 }

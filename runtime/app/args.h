@@ -34,6 +34,8 @@ bool parse_number(const std::string& s, double& out);
 bool parse_count(const Args& a, const char* option, int& out);
 // An optional number (left unchanged when absent).
 bool parse_option(const Args& a, const char* option, double& out);
+// "a,b,c" -> {"a", "b", "c"} (empty parts kept, so that callers reject them).
+std::vector<std::string> split_list(const std::string& s);
 bool parse_list(const std::string& s, std::vector<double>& out);
 
 core::Result<std::unique_ptr<gpu::Context>> make_context();

@@ -400,25 +400,18 @@ int cmd_eval_motion(const Args& a) {
   }
   if (a.has("--methods")) {
     o.methods.clear();
-    std::string list = a.options.at("--methods");
-    for (size_t start = 0; start <= list.size();) {
-      const size_t comma = std::min(list.find(',', start), list.size());
-      auto m = motion::parse_flow_method(list.substr(start, comma - start));
+    for (const std::string& name : split_list(a.options.at("--methods"))) {
+      auto m = motion::parse_flow_method(name);
       if (!m) return fail("--methods: " + m.error().message);
       o.methods.push_back(m.value());
-      start = comma + 1;
     }
   }
   if (a.has("--timing-sizes")) {
     o.timing_sizes.clear();
-    std::string list = a.options.at("--timing-sizes");
-    for (size_t start = 0; start <= list.size();) {
-      const size_t comma = std::min(list.find(',', start), list.size());
+    for (const std::string& size : split_list(a.options.at("--timing-sizes"))) {
       int w = 0, h = 0;
-      if (!parse_size(list.substr(start, comma - start), w, h))
-        return fail("--timing-sizes: expected WxH,WxH,...");
+      if (!parse_size(size, w, h)) return fail("--timing-sizes: expected WxH,WxH,...");
       o.timing_sizes.push_back({w, h});
-      start = comma + 1;
     }
   }
   return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_motion(ctx, o); });

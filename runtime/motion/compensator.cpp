@@ -62,7 +62,7 @@ core::Result<std::optional<CompensatedStack>> MotionCompensator::push(const imag
   if (focus_index >= focal_images_)
     return make_error("motion compensation: focus index " + std::to_string(focus_index) + " of a " +
                       std::to_string(focal_images_) + "-image stack");
-  if (auto s = check_pair(frame, frame, "motion compensation"); !s) return s.error();
+  if (auto s = check_image(frame, "motion compensation"); !s) return s.error();
   if (!history_.empty() &&
       (frame.width != history_.back().image.width || frame.height != history_.back().image.height))
     return make_error("motion compensation: frame of " + std::to_string(frame.width) + "x" +

@@ -16,8 +16,9 @@ inline FlowField zero_flow(int width, int height) {
   return FlowField(width, height, 2, 0.0f);
 }
 
-// Checks a pair of images the flow is computed between: same size, at least 1x1 with RGB, and
-// only finite pixels. The message names `what`.
+// Checks an image motion compensation works on: not empty, only finite pixels; and a pair the
+// flow is computed between: both so, and of the same size. The message names `what`.
+core::Status check_image(const image::Image& img, const std::string& what);
 core::Status check_pair(const image::Image& a, const image::Image& b, const std::string& what);
 
 // Rec. 709 luma of linear RGB (or the single channel), one float per pixel.

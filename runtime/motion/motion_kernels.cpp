@@ -248,7 +248,7 @@ core::Result<FlowField> MotionKernels::concatenate(const FlowField& ab, const Fl
 
 core::Result<image::Image> MotionKernels::remap(const image::Image& src, const FlowField& flow,
                                                 double* gpu_ms) {
-  if (auto s = check_pair(src, src, "remap"); !s) return s.error();
+  if (auto s = check_image(src, "remap"); !s) return s.error();
   if (auto s = check_flow(flow, src.width, src.height, "remap"); !s) return s.error();
   if (auto s = ensure_size(src.width, src.height); !s) return s.error();
   const size_t n = size_t(src.width) * src.height;

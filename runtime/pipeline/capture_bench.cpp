@@ -23,10 +23,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-double rounded(double v, double per_unit) {
-  return std::round(v * per_unit) / per_unit;
-}
-
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
@@ -118,15 +114,15 @@ core::Result<std::string> bench_capture(const CaptureBenchOptions& o) {
       {"pixel_format", "Mono8"},
       {"requested_fps", o.fps},
       {"frames", host_ns.size()},
-      {"fps", rounded(fps, 100)},
+      {"fps", round_to(fps, 2)},
       {"dropped", stats.dropped + uint64_t(incomplete) + stats.timed_out},
       {"incomplete", incomplete},
       {"missing_packets", stats.missing_packets},
       {"exr_frame",
        {{"channels", last.channels},
         {"bytes", exr.value().bytes},
-        {"write_ms", rounded(exr.value().write_ms, 100)},
-        {"read_ms", rounded(exr.value().read_ms, 100)},
+        {"write_ms", round_to(exr.value().write_ms, 2)},
+        {"read_ms", round_to(exr.value().read_ms, 2)},
         {"runs", std::max(1, o.exr_runs)}}}};
   const std::string text = doc.dump(2) + "\n";
   if (!o.json.empty())

@@ -47,12 +47,6 @@ std::vector<Layout> paper_layouts(int width, int height, bool with_varifocal) {
   return out;
 }
 
-image::Image srgb(const image::Image& linear) {
-  image::Image out = linear;
-  for (float& v : out.pixels) v = image::linear_to_srgb(std::clamp(v, 0.0f, 1.0f));
-  return out;
-}
-
 struct Quality {
   double psnr = 0, ssim = 0;
 };

@@ -23,16 +23,10 @@ using motion::FlowMethod;
 
 namespace {
 
-image::Image srgb_rgb(const image::Image& linear) {
-  image::Image out = image::to_rgb(linear);
-  for (float& v : out.pixels) v = image::linear_to_srgb(std::clamp(v, 0.0f, 1.0f));
-  return out;
-}
-
 struct Scores {
   std::vector<double> psnr, ssim;
   void add(const image::Image& a, const image::Image& b) {
-    const image::Image sa = srgb_rgb(a), sb = srgb_rgb(b);
+    const image::Image sa = srgb(image::to_rgb(a)), sb = srgb(image::to_rgb(b));
     psnr.push_back(std::min(image::psnr(sa, sb, 1.0), 100.0));
     ssim.push_back(image::ssim(sa, sb, 1.0));
   }
@@ -49,11 +43,6 @@ double stddev(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += (x - m) * (x - m);
   return v.size() < 2 ? 0 : std::sqrt(s / double(v.size()));
-}
-
-double round_to(double v, int digits) {
-  const double f = std::pow(10.0, digits);
-  return std::round(v * f) / f;
 }
 
 json scores_json(const Scores& s) {
@@ -203,8 +192,8 @@ core::Result<json> keyboard_check(motion::MotionKernels& kernels, const MotionEv
       {"images", picks.size()}, {"width", o.width}, {"height", o.height}, {"methods", methods}};
 }
 
-// Frames to time on: the sweep (or a pattern) at w x h, panning 1.5 px per frame.
-std::vector<image::Image> timing_frames(const fs::path& keyboard, int w, int h, size_t count) {
+// Images to time on at w x h: the sweep, or a pattern when there is none.
+std::vector<image::Image> timing_images(const fs::path& keyboard, int w, int h) {
   std::vector<image::Image> base;
   if (!keyboard.empty())
     if (auto s = load_sweep(keyboard, w, h)) base = std::move(s.value());
@@ -217,6 +206,11 @@ std::vector<image::Image> timing_frames(const fs::path& keyboard, int w, int h, 
               0.5f + 0.5f * std::sin(0.21f * x * (c + 1) + 0.13f * y + std::sin(0.05f * x * y));
     base.push_back(p);
   }
+  return base;
+}
+
+// `count` frames from those images, panning 1.5 px per frame.
+std::vector<image::Image> timing_frames(const std::vector<image::Image>& base, size_t count) {
   std::vector<image::Image> out;
   for (size_t k = 0; k < count; ++k)
     out.push_back(affine_warp(base[k % base.size()], 1.5 * double(k), 0.5 * double(k), 0, 1));
@@ -277,8 +271,8 @@ core::Status write_plots(const json& doc, const MotionEvalOptions& o) {
       series.push_back(s);
     }
     image::PlotOptions po;
-    po.title = std::string("Fig. 8: ") + (metric[0] == 'p' ? "PSNR" : "SSIM") +
-               " against the interval";
+    po.title =
+        std::string("Fig. 8: ") + (metric[0] == 'p' ? "PSNR" : "SSIM") + " against the interval";
     po.width_px = 760;
     po.x_label = "interval (D)";
     po.y_label = metric[0] == 'p' ? "PSNR (dB)" : "SSIM";
@@ -377,9 +371,10 @@ core::Result<std::string> eval_motion(gpu::Context& ctx, const MotionEvalOptions
         conditions.push_back(std::move(c));
       }
   json timing = json::array();
-  for (const auto& [w, h] : o.timing_sizes)
+  for (const auto& [w, h] : o.timing_sizes) {
+    const std::vector<image::Image> images = timing_images(o.keyboard, w, h);
     for (int F : o.focal_images) {
-      const auto frames = timing_frames(o.keyboard, w, h, size_t(2 * F));
+      const auto frames = timing_frames(images, size_t(2 * F));
       json t = {{"width", w}, {"height", h}, {"focal_images", F}};
       for (FlowMethod m : o.methods) {
         if (m == FlowMethod::none) continue;
@@ -391,6 +386,7 @@ core::Result<std::string> eval_motion(gpu::Context& ctx, const MotionEvalOptions
                      " F=" + std::to_string(F));
       timing.push_back(std::move(t));
     }
+  }
   json doc = {{"eval", "motion"},
               {"device", ctx.device_name()},
               {"size", {{"width", o.width}, {"height", o.height}}},
@@ -419,9 +415,10 @@ core::Result<std::string> bench_motion(gpu::Context& ctx, const MotionBenchOptio
   auto kernels = motion::MotionKernels::create(ctx);
   if (!kernels) return kernels.error();
   json stacks = json::array();
+  const std::vector<image::Image> images = timing_images(o.keyboard, o.width, o.height);
   for (int F : o.focal_images) {
     if (F < 2 || F > 16) return make_error("bench motion: focal images must be 2..16");
-    const auto frames = timing_frames(o.keyboard, o.width, o.height, size_t(2 * F));
+    const auto frames = timing_frames(images, size_t(2 * F));
     auto t = time_stack(*kernels.value(), FlowMethod::patchmatch, frames, F);
     if (!t) return t.error();
     json entry = timing_json(t.value());

@@ -2,12 +2,14 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "engine/core/result.h"
+#include "engine/image/image.h"
 
 namespace mrfs::pipeline {
 
@@ -16,6 +18,19 @@ inline std::string fixed(double v, int digits) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.*f", digits, v);
   return buf;
+}
+
+// v rounded to `digits` decimals, as a number (for JSON).
+inline double round_to(double v, int digits) {
+  const double f = std::pow(10.0, digits);
+  return std::round(v * f) / f;
+}
+
+// Linear light clamped to [0, 1] and sRGB-encoded, channels kept: what the metrics compare.
+inline image::Image srgb(const image::Image& linear) {
+  image::Image out = linear;
+  for (float& v : out.pixels) v = image::linear_to_srgb(std::clamp(v, 0.0f, 1.0f));
+  return out;
 }
 
 // The median (upper middle for an even count); 0 for none.

@@ -172,6 +172,7 @@ struct AravisCamera::State {
 
   void close_stream() {
     if (camera && acquiring) arv_camera_stop_acquisition(camera, nullptr);
+    acquiring = false;
     if (stream) {
       past_missing += arv_stream_get_info_uint64_by_name(stream, "n_missing_packets");
       past_resent += arv_stream_get_info_uint64_by_name(stream, "n_resent_packets");
@@ -414,7 +415,6 @@ void AravisCamera::stop() {
   State& s = *state_;
   s.acquiring_wanted = false;
   s.close_stream();
-  s.acquiring = false;
 }
 
 core::Result<std::optional<Frame>> AravisCamera::next_frame(std::chrono::milliseconds timeout) {

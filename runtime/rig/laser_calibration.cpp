@@ -5,7 +5,6 @@
 #include <fstream>
 #include <random>
 #include <regex>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>

@@ -12,8 +12,8 @@ PlaybackSource::PlaybackSource(Capture capture, PlaybackOptions options)
     : capture_(std::move(capture)), options_(std::move(options)) {
   const auto& f = capture_.frames;
   const int64_t span = f.back().timestamp_ns - f.front().timestamp_ns;
-  const int64_t step = f.size() > 1 ? span / int64_t(f.size() - 1) : 33'333'333;
-  loop_length_ns_ = span + std::max<int64_t>(step, 1);
+  frame_step_ns_ = std::max<int64_t>(f.size() > 1 ? span / int64_t(f.size() - 1) : 33'333'333, 1);
+  loop_length_ns_ = span + frame_step_ns_;
 }
 
 core::Result<std::unique_ptr<PlaybackSource>> PlaybackSource::open(
@@ -86,11 +86,7 @@ core::Result<std::optional<Frame>> PlaybackSource::next_frame(std::chrono::milli
     const int64_t last_due = due_ns(capture_.frames.size() - 1);
     next_ = 0;
     anchor_frame_ = 0;
-    anchor_host_ns_ =
-        last_due +
-        int64_t(std::llround(double(loop_length_ns_ - (capture_.frames.back().timestamp_ns -
-                                                       capture_.frames.front().timestamp_ns)) /
-                             options_.speed));
+    anchor_host_ns_ = last_due + int64_t(std::llround(double(frame_step_ns_) / options_.speed));
   }
   if (options_.realtime) {
     const int64_t due = due_ns(next_);

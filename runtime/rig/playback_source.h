@@ -54,6 +54,7 @@ class PlaybackSource final : public CaptureSource {
   uint64_t loops_ = 0;
   int64_t anchor_host_ns_ = 0;  // host time at which anchor_frame_ was due
   size_t anchor_frame_ = 0;
+  int64_t frame_step_ns_ = 0;   // mean interval between recorded frames
   int64_t loop_length_ns_ = 0;  // duration of one pass, plus one frame interval
   StreamStatistics stats_;
 };
