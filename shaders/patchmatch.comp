@@ -4,9 +4,10 @@
 // the integer offset into B whose patch (SSD over (2r+1)^2 luma samples, edges clamped) is
 // closest, chosen among the pixel's current offset, the offsets of its four neighbours `jump`
 // pixels away, and one random candidate within `search` pixels of the best. Offsets are clamped
-// so that p + offset stays inside B. mode 1 (init): every offset starts at zero. mode 2
-// (subpixel): the integer offset is refined by one Lucas-Kanade step over the patch (at most
-// one pixel; none where the patch has no texture to lock onto).
+// so that p + offset stays inside B. mode 1 (init): every offset starts at zero; mode 3 (init
+// from a coarser level): at the integer offsets in flow_in. mode 2 (subpixel): the integer
+// offset is refined by one Lucas-Kanade step over the patch (at most one pixel; none where the
+// patch has no texture to lock onto).
 #include "motion_common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
@@ -46,9 +47,10 @@ void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   if (p.x >= pc.size.x || p.y >= pc.size.y) return;
   int index = p.y * pc.size.x + p.x;
-  if (pc.mode == 1) {
-    flow_out[index] = vec2(0.0);
-    cost_out[index] = patch_cost(p, ivec2(0));
+  if (pc.mode == 1 || pc.mode == 3) {
+    ivec2 start = pc.mode == 1 ? ivec2(0) : inside(p, ivec2(flow_in[index]));
+    flow_out[index] = vec2(start);
+    cost_out[index] = patch_cost(p, start);
     return;
   }
   ivec2 best = ivec2(flow_in[index]);

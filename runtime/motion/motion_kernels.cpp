@@ -1,8 +1,10 @@
 #include "runtime/motion/motion_kernels.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
+#include <optional>
 
 #include "engine/gpu/frame_graph.h"
 #include "shaders/flow_concat_comp.h"
@@ -23,7 +25,7 @@ struct PatchParams {
   int32_t search;
   int32_t step;
   uint32_t seed;
-  int32_t mode;  // 0 step, 1 init, 2 subpixel
+  int32_t mode;  // 0 step, 1 init at zero, 2 subpixel, 3 init from flow_in
 };
 struct SizeParams {
   int32_t width, height;
@@ -62,17 +64,55 @@ core::Status validate(const PatchMatchOptions& o) {
     return make_error("patchmatch: jump_steps must be 1..64");
   if (o.search_radius < 0 || o.search_radius > 4096)
     return make_error("patchmatch: search_radius must be 0..4096");
+  if (o.max_levels < 1 || o.max_levels > 16)
+    return make_error("patchmatch: max_levels must be 1..16");
+  if (o.refine_steps < 0 || o.refine_steps > 64)
+    return make_error("patchmatch: refine_steps must be 0..64");
+  if (o.refine_radius < 0 || o.refine_radius > 4096)
+    return make_error("patchmatch: refine_radius must be 0..4096");
   return core::ok_status();
 }
 
-int jump_length(int width, int height, int step) {
-  int longest = 1;
-  while (longest * 2 <= std::max(width, height) / 2) longest *= 2;
-  return std::max(1, longest >> std::min(step, 30));
+std::vector<std::pair<int, int>> pyramid_sizes(const PatchMatchOptions& o, int w, int h) {
+  std::vector<std::pair<int, int>> sizes = {{w, h}};
+  while (int(sizes.size()) < o.max_levels &&
+         std::max(sizes.back().first, sizes.back().second) >= 64)
+    sizes.push_back({(sizes.back().first + 1) / 2, (sizes.back().second + 1) / 2});
+  return sizes;
 }
 
-int search_radius(const PatchMatchOptions& o, int step) {
-  return o.search_radius == 0 ? 0 : std::max(1, o.search_radius >> std::min(step / 2, 30));
+std::vector<float> half_size_luma(const std::vector<float>& luma, int w, int h) {
+  const int hw = (w + 1) / 2, hh = (h + 1) / 2;
+  std::vector<float> out(size_t(hw) * size_t(hh));
+  for (int y = 0; y < hh; ++y)
+    for (int x = 0; x < hw; ++x) {
+      const size_t y0 = size_t(2 * y) * w, y1 = size_t(std::min(2 * y + 1, h - 1)) * w;
+      const size_t x0 = size_t(2 * x), x1 = size_t(std::min(2 * x + 1, w - 1));
+      out[size_t(y) * hw + x] =
+          0.25f * (luma[y0 + x0] + luma[y0 + x1] + luma[y1 + x0] + luma[y1 + x1]);
+    }
+  return out;
+}
+
+FlowField upsample_offsets(const FlowField& coarse, int w, int h) {
+  FlowField out(w, h, 2);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < 2; ++c)
+        out.at(x, y, c) = 2.0f * std::round(coarse.at(std::min(x / 2, coarse.width - 1),
+                                                      std::min(y / 2, coarse.height - 1), c));
+  return out;
+}
+
+PatchMatchStep patchmatch_step(const PatchMatchOptions& o, int w, int h, bool coarsest, int step) {
+  const int halvings = std::min(step / 2, 30);
+  if (!coarsest)
+    return {std::max(1, 4 >> std::min(step, 30)),
+            o.refine_radius == 0 ? 0 : std::max(1, o.refine_radius >> halvings)};
+  int longest = 1;
+  while (longest * 2 <= std::max(w, h) / 2) longest *= 2;
+  return {std::max(1, longest >> std::min(step, 30)),
+          o.search_radius == 0 ? 0 : std::max(1, o.search_radius >> halvings)};
 }
 
 core::Result<std::unique_ptr<MotionKernels>> MotionKernels::create(gpu::Context& ctx) {
@@ -170,11 +210,49 @@ core::Result<FlowField> MotionKernels::patchmatch(const image::Image& a, const i
                                                   const PatchMatchOptions& o, double* gpu_ms) {
   if (auto s = validate(o); !s) return s.error();
   if (auto s = check_pair(a, b, "patchmatch"); !s) return s.error();
-  const int w = a.width, h = a.height;
-  if (auto s = ensure_size(w, h); !s) return s.error();
-  const std::vector<float> la = luma(a), lb = luma(b);
+  if (auto s = ensure_size(a.width, a.height); !s) return s.error();
+  // The pyramid is built and the offsets are doubled between levels on the host: their time
+  // counts in gpu_ms with the passes', so that the flow's cost is all there.
+  using clock = std::chrono::steady_clock;
+  const auto since = [](clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(clock::now() - t).count();
+  };
+  const auto start = clock::now();
+  const auto sizes = pyramid_sizes(o, a.width, a.height);
+  std::vector<std::vector<float>> la = {luma(a)}, lb = {luma(b)};
+  for (size_t l = 1; l < sizes.size(); ++l) {
+    la.push_back(half_size_luma(la.back(), sizes[l - 1].first, sizes[l - 1].second));
+    lb.push_back(half_size_luma(lb.back(), sizes[l - 1].first, sizes[l - 1].second));
+  }
+  double host_ms = since(start), passes_ms = 0;
+  std::optional<FlowField> field;
+  for (size_t l = sizes.size(); l-- > 0;) {
+    const auto [w, h] = sizes[l];
+    std::optional<FlowField> init;
+    if (field) {
+      const auto t = clock::now();
+      init = upsample_offsets(*field, w, h);
+      host_ms += since(t);
+    }
+    double ms = 0;
+    auto f =
+        patchmatch_level(la[l], lb[l], w, h, init ? &*init : nullptr, o, l == 0 && o.subpixel, &ms);
+    if (!f) return f.error();
+    passes_ms += ms;
+    field = std::move(f.value());
+  }
+  if (gpu_ms) *gpu_ms = passes_ms + host_ms;
+  return std::move(*field);
+}
+
+core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>& la,
+                                                        const std::vector<float>& lb, int w, int h,
+                                                        const FlowField* init,
+                                                        const PatchMatchOptions& o, bool subpixel,
+                                                        double* gpu_ms) {
   luma_a_.write(la.data(), la.size() * sizeof(float));
   luma_b_.write(lb.data(), lb.size() * sizeof(float));
+  if (init) write_flow(flow_[1], *init);
   gpu::FrameGraph g;
   const auto ra = g.import_buffer("luma_a", luma_a_.handle());
   const auto rb = g.import_buffer("luma_b", luma_b_.handle());
@@ -182,31 +260,31 @@ core::Result<FlowField> MotionKernels::patchmatch(const image::Image& a, const i
                                     g.import_buffer("flow_1", flow_[1].handle())};
   const gpu::ResourceId costs[2] = {g.import_buffer("cost_0", cost_[0].handle()),
                                     g.import_buffer("cost_1", cost_[1].handle())};
-  // Step -1 initialises flow_[0] (through set 1, which writes index 0); steps then ping-pong;
-  // the subpixel refinement is one more pass.
+  // Step -1 initialises flow_[0] (through set 1, which writes index 0, and reads the start
+  // offsets from flow_[1]); steps then ping-pong; the subpixel refinement is one more pass.
+  const int steps = init ? o.refine_steps : o.jump_steps;
   int current = 0;
-  const int last = o.jump_steps + (o.subpixel ? 1 : 0);
+  const int last = steps + (subpixel ? 1 : 0);
   for (int step = -1; step < last; ++step) {
     const int from = step < 0 ? 1 : current;
-    const bool search = step >= 0 && step < o.jump_steps;
+    const bool search = step >= 0 && step < steps;
+    const PatchMatchStep s = patchmatch_step(o, w, h, init == nullptr, std::max(step, 0));
     const PatchParams p{w,
                         h,
                         o.patch_size / 2,
-                        search ? jump_length(w, h, step) : 0,
-                        search ? search_radius(o, step) : 0,
+                        search ? s.jump : 0,
+                        search ? s.search : 0,
                         std::max(step, 0),
                         o.seed,
-                        step < 0 ? 1
+                        step < 0 ? (init ? 3 : 1)
                         : search ? 0
                                  : 2};
     std::vector<gpu::Access> access = {{ra, Usage::compute_read},
                                        {rb, Usage::compute_read},
                                        {flows[1 - from], Usage::compute_write},
                                        {costs[1 - from], Usage::compute_write}};
-    if (step >= 0) {
-      access.push_back({flows[from], Usage::compute_read});
-      access.push_back({costs[from], Usage::compute_read});
-    }
+    if (step >= 0 || init) access.push_back({flows[from], Usage::compute_read});
+    if (step >= 0) access.push_back({costs[from], Usage::compute_read});
     g.add_pass("patchmatch", access, [this, p, from](VkCommandBuffer cmd) {
       patchmatch_.dispatch(cmd, patch_sets_[from], &p, sizeof p, uint32_t(p.width),
                            uint32_t(p.height), 8, 8);

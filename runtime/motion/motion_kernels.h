@@ -1,15 +1,17 @@
 // The GPU kernels of motion compensation (shaders/patchmatch.comp, flow_concat.comp,
 // flow_remap.comp), each checked against a plain C++ reference in tests/motion:
 // - PatchMatch: an integer nearest-neighbour field from A to B, SSD over patch_size^2 luma
-//   samples, propagation by jump flooding (four neighbours `jump` pixels away; the jump halves
-//   every step from half the image's larger side down to 1) and one random candidate per step
-//   within a radius that halves every second step; then (subpixel) one Lucas-Kanade step;
+//   samples, propagation by jump flooding (four neighbours `jump` pixels away) and one random
+//   candidate per step; coarse to fine over a luma pyramid, then (subpixel) one Lucas-Kanade
+//   step at full size;
 // - concatenation of two flows (A -> B, B -> C gives A -> C);
 // - remapping an image along a flow, bilinear, keeping the blur it was captured with.
 #pragma once
 
 #include <cstdint>
 #include <memory>
+#include <utility>
+#include <vector>
 
 #include "engine/core/result.h"
 #include "engine/gpu/context.h"
@@ -19,19 +21,43 @@
 
 namespace mrfs::motion {
 
+// The search runs coarse to fine. The coarsest level (luma halved while the larger side is at
+// least 64 px, at most max_levels - 1 times) starts from zero motion and makes jump_steps steps:
+// the jump halves from half the level's larger side down to 1, the random search radius from
+// search_radius, every second step. Each finer level starts from the coarser field, doubled,
+// and makes refine_steps steps with jumps 4, 2, 1, 1, ... and a radius halving from
+// refine_radius. Why a pyramid: on a single level, where one image is much blurrier than the
+// other, each blurred patch finds the sharp patch that best imitates it, not the same scene
+// point (sharp glyphs come out fattened into the blur's shape); at coarse levels the blur
+// difference shrinks below a pixel, and the fine levels only refine that field locally.
 struct PatchMatchOptions {
-  int patch_size = 9;  // odd
+  int patch_size = 13;  // odd; 9 fits moving objects better but follows blur differences more
   int jump_steps = 16;
-  int search_radius = 16;  // pixels, at the first step
+  int search_radius = 16;  // pixels, at the coarsest level's first step
+  int max_levels = 8;      // 1: a single level, as in the paper
+  int refine_steps = 6;
+  int refine_radius = 3;
   uint32_t seed = 1;
   bool subpixel = true;  // refine the integer field by one Lucas-Kanade step per patch
 };
 core::Status validate(const PatchMatchOptions& options);
 
-// The jump length and search radius of step i for an image of width x height (what the
-// kernels and the references both use).
-int jump_length(int width, int height, int step);
-int search_radius(const PatchMatchOptions& options, int step);
+// The sizes of the pyramid levels, finest (the image) first.
+std::vector<std::pair<int, int>> pyramid_sizes(const PatchMatchOptions& options, int width,
+                                               int height);
+// Luma at half size ((w + 1) / 2 x (h + 1) / 2), 2x2 box average, edges clamped.
+std::vector<float> half_size_luma(const std::vector<float>& luma, int width, int height);
+// The integer offsets of a coarser level as the start of a width x height level: each pixel
+// takes its coarse pixel's offset, doubled.
+FlowField upsample_offsets(const FlowField& coarse, int width, int height);
+
+// The jump length and search radius of `step` on a level of width x height (what the kernels
+// and the references both use).
+struct PatchMatchStep {
+  int jump, search;
+};
+PatchMatchStep patchmatch_step(const PatchMatchOptions& options, int width, int height,
+                               bool coarsest, int step);
 
 class MotionKernels {
  public:
@@ -51,6 +77,11 @@ class MotionKernels {
   explicit MotionKernels(gpu::Context& ctx) : ctx_(ctx) {}
   core::Status init();
   core::Status ensure_size(int width, int height);
+  // One pyramid level: from zero (init null) or from init's integer offsets.
+  core::Result<FlowField> patchmatch_level(const std::vector<float>& la,
+                                           const std::vector<float>& lb, int width, int height,
+                                           const FlowField* init, const PatchMatchOptions& o,
+                                           bool subpixel, double* gpu_ms);
 
   gpu::Context& ctx_;
   gpu::ComputePipeline patchmatch_, concat_, remap_;

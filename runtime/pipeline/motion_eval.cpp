@@ -11,6 +11,7 @@
 #include "engine/image/metrics.h"
 #include "engine/image/plot.h"
 #include "engine/image/png_io.h"
+#include "runtime/motion/opencv_flow.h"
 #include "runtime/pipeline/report_support.h"
 #include "runtime/rig/synthetic_capture.h"
 
@@ -109,28 +110,15 @@ core::Result<Scores> score(motion::MotionKernels& kernels, FlowMethod method, co
 
 // --- The real-data check: the keyboard sweep with a synthetic camera shake per frame. ---
 
+// The content moves by t, turns by rotation_deg and grows by scale about the image centre:
+// out(p) = src(A^-1 (p - c - t) + c).
 image::Image affine_warp(const image::Image& src, double tx, double ty, double rotation_deg,
                          double scale) {
-  // out(p) = src(A^-1 (p - c) + c - t): the content moves by the shake.
-  image::Image out(src.width, src.height, src.channels);
-  const double c = std::cos(rotation_deg * M_PI / 180), sn = std::sin(rotation_deg * M_PI / 180);
+  const double c = std::cos(rotation_deg * M_PI / 180) / scale;
+  const double sn = std::sin(rotation_deg * M_PI / 180) / scale;
   const double cx = src.width / 2.0, cy = src.height / 2.0;
-  for (int y = 0; y < src.height; ++y)
-    for (int x = 0; x < src.width; ++x) {
-      const double dx = x - cx - tx, dy = y - cy - ty;
-      const double sx = (c * dx + sn * dy) / scale + cx, sy = (-sn * dx + c * dy) / scale + cy;
-      const double fx = std::clamp(sx, 0.0, double(src.width - 1));
-      const double fy = std::clamp(sy, 0.0, double(src.height - 1));
-      const int x0 = int(fx), y0 = int(fy);
-      const int x1 = std::min(x0 + 1, src.width - 1), y1 = std::min(y0 + 1, src.height - 1);
-      const float ax = float(fx - x0), ay = float(fy - y0);
-      for (int ch = 0; ch < src.channels; ++ch) {
-        const float top = src.at(x0, y0, ch) * (1 - ax) + src.at(x1, y0, ch) * ax;
-        const float bottom = src.at(x0, y1, ch) * (1 - ax) + src.at(x1, y1, ch) * ax;
-        out.at(x, y, ch) = top * (1 - ay) + bottom * ay;
-      }
-    }
-  return out;
+  return motion::warp_affine(src, {c, sn, cx - c * (cx + tx) - sn * (cy + ty), -sn, c,
+                                   cy + sn * (cx + tx) - c * (cy + ty)});
 }
 
 core::Result<std::vector<image::Image>> load_sweep(const fs::path& folder, int width, int height) {
@@ -165,6 +153,18 @@ core::Result<json> keyboard_check(motion::MotionKernels& kernels, const MotionEv
   // Five images across the sweep, captured in order; the last is the current (unshaken) one.
   const size_t n = sweep.value().size();
   const std::vector<size_t> picks = {0, n / 4, n / 2, 3 * n / 4, n - 1};
+  // The sweep breathes (its magnification changes with focus by a few per cent, more than the
+  // shake), and a compensator rightly undoes that too. So the unshaken images are the sweep's
+  // aligned onto the current one by a global affine map: what perfect compensation gives.
+  std::vector<image::Image> clean;
+  json breathing = json::array();
+  for (size_t pick : picks) {
+    auto a = motion::register_affine(sweep.value()[pick], sweep.value()[picks.back()]);
+    if (!a) return make_error(o.keyboard.string() + ": " + a.error().message);
+    clean.push_back(motion::warp_affine(sweep.value()[pick], a.value()));
+    breathing.push_back(round_to(
+        std::sqrt(std::abs(a.value()[0] * a.value()[4] - a.value()[1] * a.value()[3])), 4));
+  }
   json methods = json::object();
   for (FlowMethod m : o.methods) {
     motion::CompensatorOptions co;
@@ -173,23 +173,40 @@ core::Result<json> keyboard_check(motion::MotionKernels& kernels, const MotionEv
     if (!comp) return comp.error();
     std::optional<motion::CompensatedStack> last;
     for (size_t k = 0; k < picks.size(); ++k) {
-      const image::Image& clean = sweep.value()[picks[k]];
       const Shake sh = shake_of(int(k));
-      const image::Image frame = k + 1 == picks.size()
-                                     ? clean
-                                     : affine_warp(clean, sh.tx, sh.ty, sh.rotation_deg, sh.scale);
+      const image::Image frame =
+          k + 1 == picks.size() ? clean[k]
+                                : affine_warp(clean[k], sh.tx, sh.ty, sh.rotation_deg, sh.scale);
       auto r = comp.value()->push(frame, k, double(k));
       if (!r) return r.error();
       if (r.value()) last = std::move(r.value());
     }
     if (!last) return make_error("keyboard check: no stack");
     Scores s;
-    for (size_t k = 0; k + 1 < picks.size(); ++k)
-      s.add(last->stack.images[k], sweep.value()[picks[k]]);
-    methods[motion::flow_method_name(m)] = scores_json(s);
+    for (size_t k = 0; k + 1 < picks.size(); ++k) s.add(last->stack.images[k], clean[k]);
+    json entry = scores_json(s);
+    entry["per_image"] = json::array();
+    for (size_t k = 0; k < s.psnr.size(); ++k)
+      entry["per_image"].push_back(
+          {{"psnr", round_to(s.psnr[k], 3)}, {"ssim", round_to(s.ssim[k], 4)}});
+    methods[motion::flow_method_name(m)] = entry;
   }
-  return json{
-      {"images", picks.size()}, {"width", o.width}, {"height", o.height}, {"methods", methods}};
+  // The test: every shaken image comes closer on both metrics than without compensation.
+  if (methods.contains("none"))
+    for (auto& [name, entry] : methods.items()) {
+      if (name == "none") continue;
+      bool closer = true;
+      for (size_t k = 0; k < entry["per_image"].size(); ++k)
+        closer = closer &&
+                 entry["per_image"][k]["psnr"] > methods["none"]["per_image"][k]["psnr"] &&
+                 entry["per_image"][k]["ssim"] > methods["none"]["per_image"][k]["ssim"];
+      entry["every_image_closer"] = closer;
+    }
+  return json{{"images", picks.size()},
+              {"width", o.width},
+              {"height", o.height},
+              {"breathing_scale", breathing},
+              {"methods", methods}};
 }
 
 // Images to time on at w x h: the sweep, or a pattern when there is none.
@@ -326,6 +343,27 @@ std::string report_markdown(const json& doc, const MotionEvalOptions& o) {
             fixed(s["ssim_mean"].get<double>(), 4) + " |";
     }
     md += "\n";
+  }
+  if (doc.contains("keyboard_shake")) {
+    const auto& k = doc["keyboard_shake"];
+    md += "\n## Real data: the keyboard sweep, shaken per frame\n\n" +
+          std::to_string(k["images"].get<int>()) + " images across the sweep at " +
+          std::to_string(k["width"].get<int>()) + "x" + std::to_string(k["height"].get<int>()) +
+          ", the last one current and unshaken; each compensated image against its unshaken "
+          "one (aligned for the sweep's focus breathing, scales " +
+          k["breathing_scale"].dump() +
+          "). PSNR / SSIM per image, oldest first.\n\n"
+          "| method | mean | per image | every image closer |\n|---|---|---|---|\n";
+    for (const auto& [name, e] : k["methods"].items()) {
+      md += "| " + name + " | " + fixed(e["psnr_mean"].get<double>(), 2) + " / " +
+            fixed(e["ssim_mean"].get<double>(), 4) + " |";
+      for (const auto& i : e["per_image"])
+        md += " " + fixed(i["psnr"].get<double>(), 2) + " / " + fixed(i["ssim"].get<double>(), 3);
+      md += std::string(" | ") +
+            (e.contains("every_image_closer") ? (e["every_image_closer"].get<bool>() ? "yes" : "no")
+                                              : "") +
+            " |\n";
+    }
   }
   md += "\nPlots: `fig8_psnr.png`, `fig8_ssim.png`, `fig8_timing.png`.\n";
   return md;

@@ -186,10 +186,17 @@ TEST(MotionCli, EvalMotionScoresEveryMethodAgainstTheGroundTruth) {
       EXPECT_TRUE(c[m][k].is_number()) << m << " " << k;
   // The scene moves: compensation beats none.
   EXPECT_GT(c["patchmatch"]["psnr_mean"].get<double>(), c["none"]["psnr_mean"].get<double>());
-  // The shaken keyboard sweep comes closer to the unshaken one.
+  // Every image of the shaken keyboard sweep comes closer to its unshaken one.
   const auto& k = doc["keyboard_shake"]["methods"];
-  EXPECT_GT(k["patchmatch"]["psnr_mean"].get<double>(), k["none"]["psnr_mean"].get<double>());
-  EXPECT_GT(k["patchmatch"]["ssim_mean"].get<double>(), k["none"]["ssim_mean"].get<double>());
+  ASSERT_EQ(k["patchmatch"]["per_image"].size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    const auto &pm = k["patchmatch"]["per_image"][i], &none = k["none"]["per_image"][i];
+    EXPECT_GT(pm["psnr"].get<double>(), none["psnr"].get<double>()) << i;
+    EXPECT_GT(pm["ssim"].get<double>(), none["ssim"].get<double>()) << i;
+  }
+  EXPECT_TRUE(k["patchmatch"]["every_image_closer"].get<bool>());
+  // The sweep breathes: its first image is a few per cent smaller than the last.
+  EXPECT_LT(doc["keyboard_shake"]["breathing_scale"][0].get<double>(), 0.99);
   ASSERT_EQ(doc["timing"].size(), 1u);
   EXPECT_GT(doc["timing"][0]["patchmatch"]["flow_ms"].get<double>(), 0.0);
   for (const char* f : {"report.md", "fig8_psnr.png", "fig8_ssim.png", "fig8_timing.png"})

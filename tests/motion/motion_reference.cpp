@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 namespace mrfs::test {
 
@@ -27,10 +28,14 @@ int clampi(int v, int lo, int hi) {
 
 }  // namespace
 
-FlowField reference_patchmatch(const image::Image& a, const image::Image& b,
-                               const motion::PatchMatchOptions& o) {
-  const int w = a.width, h = a.height, r = o.patch_size / 2;
-  const std::vector<float> la = motion::luma(a), lb = motion::luma(b);
+namespace {
+
+// One pyramid level, as patchmatch.comp runs it: integer offsets from zero (init null) or from
+// init, refined by the level's steps; then, if asked, the Lucas-Kanade step.
+FlowField reference_level(const std::vector<float>& la, const std::vector<float>& lb, int w, int h,
+                          const FlowField* init, const motion::PatchMatchOptions& o,
+                          bool subpixel) {
+  const int r = o.patch_size / 2;
   auto cost = [&](int x, int y, int ox, int oy) {
     float sum = 0;
     for (int dy = -r; dy <= r; ++dy)
@@ -45,10 +50,17 @@ FlowField reference_patchmatch(const image::Image& a, const image::Image& b,
   std::vector<int> fx(size_t(w) * h, 0), fy(size_t(w) * h, 0);
   std::vector<float> c(size_t(w) * h);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) c[size_t(y) * w + x] = cost(x, y, 0, 0);
-  for (int step = 0; step < o.jump_steps; ++step) {
-    const int jump = motion::jump_length(w, h, step);
-    const int search = motion::search_radius(o, step);
+    for (int x = 0; x < w; ++x) {
+      const size_t i = size_t(y) * w + x;
+      if (init) {
+        fx[i] = clampi(x + int(init->at(x, y, 0)), 0, w - 1) - x;
+        fy[i] = clampi(y + int(init->at(x, y, 1)), 0, h - 1) - y;
+      }
+      c[i] = cost(x, y, fx[i], fy[i]);
+    }
+  const int steps = init ? o.refine_steps : o.jump_steps;
+  for (int step = 0; step < steps; ++step) {
+    const motion::PatchMatchStep s = motion::patchmatch_step(o, w, h, init == nullptr, step);
     std::vector<int> nx = fx, ny = fy;
     std::vector<float> nc = c;
     for (int y = 0; y < h; ++y)
@@ -56,7 +68,7 @@ FlowField reference_patchmatch(const image::Image& a, const image::Image& b,
         const size_t i = size_t(y) * w + x;
         int bx = fx[i], by = fy[i];
         float best = c[i];
-        const int ddx[4] = {-jump, jump, 0, 0}, ddy[4] = {0, 0, -jump, jump};
+        const int ddx[4] = {-s.jump, s.jump, 0, 0}, ddy[4] = {0, 0, -s.jump, s.jump};
         for (int k = 0; k < 4; ++k) {
           const int qx = x + ddx[k], qy = y + ddy[k];
           if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
@@ -72,8 +84,8 @@ FlowField reference_patchmatch(const image::Image& a, const image::Image& b,
         }
         const float rx = random_value(x, y, step, 0, o.seed),
                     ry = random_value(x, y, step, 1, o.seed);
-        const int ox = clampi(x + bx + int(std::nearbyint(rx * float(search))), 0, w - 1) - x;
-        const int oy = clampi(y + by + int(std::nearbyint(ry * float(search))), 0, h - 1) - y;
+        const int ox = clampi(x + bx + int(std::nearbyint(rx * float(s.search))), 0, w - 1) - x;
+        const int oy = clampi(y + by + int(std::nearbyint(ry * float(s.search))), 0, h - 1) - y;
         if (ox != bx || oy != by) {
           const float cc = cost(x, y, ox, oy);
           if (cc < best) {
@@ -95,7 +107,7 @@ FlowField reference_patchmatch(const image::Image& a, const image::Image& b,
     out.pixels[2 * i] = float(fx[i]);
     out.pixels[2 * i + 1] = float(fy[i]);
   }
-  if (!o.subpixel) return out;
+  if (!subpixel) return out;
   auto lb_at = [&](int x, int y) {
     return lb[size_t(clampi(y, 0, h - 1)) * w + clampi(x, 0, w - 1)];
   };
@@ -123,6 +135,26 @@ FlowField reference_patchmatch(const image::Image& a, const image::Image& b,
       out.pixels[2 * i + 1] += std::clamp(-(hxx * by - hxy * bx) / det, -1.0f, 1.0f);
     }
   return out;
+}
+
+}  // namespace
+
+FlowField reference_patchmatch(const image::Image& a, const image::Image& b,
+                               const motion::PatchMatchOptions& o) {
+  const auto sizes = motion::pyramid_sizes(o, a.width, a.height);
+  std::vector<std::vector<float>> la = {motion::luma(a)}, lb = {motion::luma(b)};
+  for (size_t l = 1; l < sizes.size(); ++l) {
+    la.push_back(motion::half_size_luma(la.back(), sizes[l - 1].first, sizes[l - 1].second));
+    lb.push_back(motion::half_size_luma(lb.back(), sizes[l - 1].first, sizes[l - 1].second));
+  }
+  std::optional<FlowField> field;
+  for (size_t l = sizes.size(); l-- > 0;) {
+    const auto [w, h] = sizes[l];
+    std::optional<FlowField> init;
+    if (field) init = motion::upsample_offsets(*field, w, h);
+    field = reference_level(la[l], lb[l], w, h, init ? &*init : nullptr, o, l == 0 && o.subpixel);
+  }
+  return std::move(*field);
 }
 
 namespace {

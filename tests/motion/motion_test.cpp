@@ -1,4 +1,6 @@
+#include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -61,6 +63,85 @@ TEST(PatchMatch, GpuMatchesTheCpuReferenceAndFindsTheShift) {
     same += integer.value().pixels[i] == cpu_integer.pixels[i];
   EXPECT_GE(double(same) / double(cpu_integer.pixels.size()), 0.99);
   test::expect_no_validation_errors();
+}
+
+TEST(PatchMatch, PyramidLevelsHalveTheLumaAndDoubleTheOffsets) {
+  PatchMatchOptions o;
+  const auto sizes = pyramid_sizes(o, 256, 150);
+  ASSERT_EQ(sizes.size(), 4u);  // halved while the larger side is at least 64
+  EXPECT_EQ(sizes[1], std::make_pair(128, 75));
+  EXPECT_EQ(sizes[3], std::make_pair(32, 19));
+  o.max_levels = 1;
+  EXPECT_EQ(pyramid_sizes(o, 256, 150).size(), 1u);
+  // 3x3 -> 2x2: the last row and column pair with themselves.
+  const std::vector<float> half = half_size_luma({0, 1, 2, 3, 4, 5, 6, 7, 8}, 3, 3);
+  ASSERT_EQ(half.size(), 4u);
+  EXPECT_FLOAT_EQ(half[0], 2.0f);  // (0 + 1 + 3 + 4) / 4
+  EXPECT_FLOAT_EQ(half[1], 3.5f);  // (2 + 2 + 5 + 5) / 4
+  EXPECT_FLOAT_EQ(half[3], 8.0f);
+  FlowField coarse(2, 2, 2);
+  coarse.at(1, 0, 0) = 3;
+  coarse.at(1, 0, 1) = -1;
+  const FlowField fine = upsample_offsets(coarse, 3, 3);
+  EXPECT_EQ(fine.at(2, 1, 0), 6.0f);
+  EXPECT_EQ(fine.at(2, 1, 1), -2.0f);
+  EXPECT_EQ(fine.at(1, 1, 0), 0.0f);
+}
+
+// A copy blurred by three passes of a (2r+1) box in x and in y (close to a Gaussian).
+image::Image box_blurred(const image::Image& img, int r) {
+  image::Image out = img;
+  for (int pass = 0; pass < 6; ++pass) {
+    const image::Image in = out;
+    const bool horizontal = pass % 2 == 0;
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x)
+        for (int c = 0; c < img.channels; ++c) {
+          float sum = 0;
+          for (int k = -r; k <= r; ++k)
+            sum += horizontal ? in.at(std::clamp(x + k, 0, img.width - 1), y, c)
+                              : in.at(x, std::clamp(y + k, 0, img.height - 1), c);
+          out.at(x, y, c) = sum / float(2 * r + 1);
+        }
+  }
+  return out;
+}
+
+TEST(PatchMatch, FindsTheMotionBetweenASharpAndABlurredImage) {
+  // The two images of a pair are focused differently: one is the other's content moved by
+  // (3, -2) and defocused. Worst is a blurred current image matched into a sharp one: each
+  // blurred patch can find a sharp one that imitates it better than the same scene point.
+  const image::Image sharp = test::textured(96, 56);
+  const image::Image blurred = box_blurred(test::textured(96, 56, 3, -2), 1);
+  auto to_blurred = kernels().patchmatch(sharp, blurred, PatchMatchOptions{});
+  ASSERT_TRUE(to_blurred) << to_blurred.error().message;
+  EXPECT_GE(fraction_at(to_blurred.value(), 3, -2, 8, 0.5f), 0.9);
+  auto to_sharp = kernels().patchmatch(blurred, sharp, PatchMatchOptions{});
+  ASSERT_TRUE(to_sharp);
+  EXPECT_GE(fraction_at(to_sharp.value(), -3, 2, 8, 0.5f), 0.95);
+  // A single level with 9x9 patches (the paper's setting) follows the blur instead.
+  PatchMatchOptions single;
+  single.max_levels = 1;
+  single.patch_size = 9;
+  auto single_to_sharp = kernels().patchmatch(blurred, sharp, single);
+  ASSERT_TRUE(single_to_sharp);
+  EXPECT_LT(fraction_at(single_to_sharp.value(), -3, 2, 8, 0.5f), 0.75);
+  test::expect_no_validation_errors();
+}
+
+TEST(AffineRegistration, RecoversAKnownScaleAndShift) {
+  // What the keyboard check removes from a real sweep: focus breathing, a scale change of a few
+  // per cent about the centre, plus a small shift.
+  const image::Image reference = test::textured(96, 56);
+  const double s = 1 / 0.97, cx = 48, cy = 28;
+  const Affine truth = {s, 0, cx - s * cx + 0.6, 0, s, cy - s * cy - 0.4};
+  const image::Image moving =
+      warp_affine(reference, {1 / s, 0, cx - cx / s - 0.6 / s, 0, 1 / s, cy - cy / s + 0.4 / s});
+  auto a = register_affine(moving, reference);
+  ASSERT_TRUE(a) << a.error().message;
+  for (size_t i : {0u, 1u, 3u, 4u}) EXPECT_NEAR(a.value()[i], truth[i], 2e-3) << i;
+  for (size_t i : {2u, 5u}) EXPECT_NEAR(a.value()[i], truth[i], 0.1) << i;
+  EXPECT_FALSE(register_affine(moving, test::textured(40, 20)));
 }
 
 TEST(PatchMatch, ZeroMotionStaysZero) {
