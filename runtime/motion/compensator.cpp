@@ -93,9 +93,15 @@ core::Result<std::optional<CompensatedStack>> MotionCompensator::push(const imag
       if (!f) return f.error();
       current.to_older[same] = {std::move(f.value()), 1};
     }
-    // Every other recent frame: through the predecessor or the same-focus image, whichever
-    // chain is shorter (same focus on ties: no focus change across that link).
-    for (int age = 2; age <= std::min(n, window - 1); ++age) {
+    // The latest image of every other focus: through the predecessor or the same-focus image,
+    // whichever chain is shorter (same focus on ties: no focus change across that link). Only
+    // these are needed, now and later: an image that is the latest of its focus at a later
+    // frame is one now too (or is this frame), so every later chain finds its links stored.
+    std::vector<bool> seen(focal_images_, false);
+    seen[focus_index] = true;
+    for (int age = 1; age <= std::min(n, window - 1); ++age) {
+      if (seen[older(age).focus]) continue;
+      seen[older(age).focus] = true;
       if (current.to_older.count(age)) continue;
       const Link* best_first = nullptr;
       const Link* best_rest = nullptr;

@@ -5,8 +5,9 @@
 // - the flow to the last image captured at the same focus, unless that is the predecessor or
 //   too far back for any chain to use (both happen to the nearest and farthest focus of
 //   alternating sweeps);
-// the flows to every other recent image are concatenations of these with the flows that
-// earlier frames computed (the shortest chain wins; same-focus links on ties). Each focus's
+// the flows to the latest image of every other focus are concatenations of these with the
+// flows that earlier frames computed (the shortest chain wins; same-focus links on ties): at
+// most F - 1 per frame. Each focus's
 // latest image is then remapped into the current image's geometry along its flow, keeping the
 // blur it was captured with: the focal stack as it would look at the current instant.
 #pragma once

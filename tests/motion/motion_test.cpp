@@ -234,9 +234,12 @@ TEST(MotionCompensator, AlignsEveryFocusToTheCurrentFrame) {
       ASSERT_TRUE(r) << r.error().message;
       EXPECT_EQ(r.value().has_value(), t >= 2) << t;
       // Two flows for the middle focus (predecessor and same focus), one at the ends, where
-      // the same-focus image is the predecessor; none without compensation.
+      // the same-focus image is the predecessor; none without compensation. A concatenation for
+      // each other focus whose latest image is not the predecessor: one, or two where the sweep
+      // turns (the predecessor has the current focus).
       if (r.value() && method != FlowMethod::none && t >= 5) {
         EXPECT_EQ(r.value()->timings.flows, order[t] == 1 ? 2 : 1) << t;
+        EXPECT_EQ(r.value()->timings.concatenations, order[t] == order[t - 1] ? 2 : 1) << t;
       }
       if (r.value()) last = std::move(r.value());
     }
