@@ -88,10 +88,13 @@ usage:
                    [--focal-images 2,3,5,7] [--intervals 0.1,...,0.6] [--stacks N]
                    [--accum-grid N] [--methods none,patchmatch,dis,farneback]
                    [--keyboard <sweep dir>] [--timing-sizes WxH,...]
+                   [--patch-size 13] [--pyramid-levels 8]
       Fig. 8: synthetic focal stack videos of content/synthetic/*.mrscene per number of focal
       images and interval; PSNR/SSIM (mean, std) of every method's compensated images against
       the ground truth; the keyboard sweep shaken per frame; time per stack. 256x150 default.
+      --pyramid-levels 1 --patch-size 9: PatchMatch on a single level, the paper's setting.
   mrfs bench motion [--json <file>] [--size WxH] [--focal-images 2,3,5,7] [--keyboard <dir>]
+                    [--patch-size 13] [--pyramid-levels 8]
       PatchMatch compensation's GPU time per stack (flow, concatenation, remap), 1024x602.
   mrfs record --source <aravis:ID|synthetic:SCENE> --frames N --out <dir> [schedule options]
               [--size WxH] [--pixel-format Mono8|Mono16|BayerRG8|RGB8] [--gain-db G]
@@ -378,6 +381,13 @@ bool parse_counts(const std::string& s, std::vector<int>& out) {
   return true;
 }
 
+// --patch-size N and --pyramid-levels N (1: a single level, as in the paper).
+bool parse_patchmatch(const Args& a, motion::PatchMatchOptions& o) {
+  if (!parse_count(a, "--patch-size", o.patch_size)) return false;
+  if (!parse_count(a, "--pyramid-levels", o.max_levels)) return false;
+  return true;
+}
+
 int cmd_eval_motion(const Args& a) {
   pipeline::MotionEvalOptions o;
   for (const auto& p : a.positional) o.scenes.emplace_back(p);
@@ -391,6 +401,8 @@ int cmd_eval_motion(const Args& a) {
     return fail("--size: expected WxH");
   if (!parse_count(a, "--accum-grid", o.accum_grid)) return fail("--accum-grid: expected a count");
   if (!parse_count(a, "--stacks", o.stacks)) return fail("--stacks: expected a count");
+  if (!parse_patchmatch(a, o.patchmatch))
+    return fail("--patch-size, --pyramid-levels: expected a count");
   if (a.has("--focal-images") && !parse_counts(a.options.at("--focal-images"), o.focal_images))
     return fail("--focal-images: expected counts, e.g. 2,3,5,7");
   if (a.has("--intervals")) {
@@ -425,6 +437,8 @@ int cmd_bench_motion(const Args& a) {
     return fail("--size: expected WxH");
   if (a.has("--focal-images") && !parse_counts(a.options.at("--focal-images"), o.focal_images))
     return fail("--focal-images: expected counts, e.g. 2,3,5,7");
+  if (!parse_patchmatch(a, o.patchmatch))
+    return fail("--patch-size, --pyramid-levels: expected a count");
   return run_with_context([&](gpu::Context& ctx) { return pipeline::bench_motion(ctx, o); });
 }
 

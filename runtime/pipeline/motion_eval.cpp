@@ -86,10 +86,12 @@ core::Result<Video> film(gpu::Context& ctx, const fs::path& scene, const rig::Le
 }
 
 // Runs one method over a video; scores each stack's compensated images at its last frame.
-core::Result<Scores> score(motion::MotionKernels& kernels, FlowMethod method, const Video& v,
+core::Result<Scores> score(motion::MotionKernels& kernels, FlowMethod method,
+                           const motion::PatchMatchOptions& patchmatch, const Video& v,
                            const rig::LensSchedule& s, motion::MotionTimings* last_timings) {
   motion::CompensatorOptions co;
   co.method = method;
+  co.patchmatch = patchmatch;
   auto comp = motion::MotionCompensator::create(&kernels, s.stack_size(), co);
   if (!comp) return comp.error();
   Scores scores;
@@ -169,6 +171,7 @@ core::Result<json> keyboard_check(motion::MotionKernels& kernels, const MotionEv
   for (FlowMethod m : o.methods) {
     motion::CompensatorOptions co;
     co.method = m;
+    co.patchmatch = o.patchmatch;
     auto comp = motion::MotionCompensator::create(&kernels, picks.size(), co);
     if (!comp) return comp.error();
     std::optional<motion::CompensatedStack> last;
@@ -236,9 +239,11 @@ std::vector<image::Image> timing_frames(const std::vector<image::Image>& base, s
 
 // GPU (or CPU, for OpenCV) milliseconds per stack: the F frames of the second stack.
 core::Result<motion::MotionTimings> time_stack(motion::MotionKernels& kernels, FlowMethod method,
+                                               const motion::PatchMatchOptions& patchmatch,
                                                const std::vector<image::Image>& frames, int F) {
   motion::CompensatorOptions co;
   co.method = method;
+  co.patchmatch = patchmatch;
   auto comp = motion::MotionCompensator::create(&kernels, size_t(F), co);
   if (!comp) return comp.error();
   rig::LensSchedule s = schedule_for(F, 0.3, 4.0);
@@ -256,6 +261,16 @@ core::Result<motion::MotionTimings> time_stack(motion::MotionKernels& kernels, F
     }
   }
   return sum;
+}
+
+json patchmatch_json(const motion::PatchMatchOptions& p) {
+  return {{"patch_size", p.patch_size},
+          {"jump_steps", p.jump_steps},
+          {"search_radius", p.search_radius},
+          {"max_levels", p.max_levels},
+          {"refine_steps", p.refine_steps},
+          {"refine_radius", p.refine_radius},
+          {"subpixel", p.subpixel}};
 }
 
 json timing_json(const motion::MotionTimings& t) {
@@ -394,7 +409,7 @@ core::Result<std::string> eval_motion(gpu::Context& ctx, const MotionEvalOptions
         if (!video) return make_error(scene.string() + ": " + video.error().message);
         json c = {{"scene", scene.stem().string()}, {"focal_images", F}, {"interval_D", interval}};
         for (FlowMethod m : o.methods) {
-          auto sc = score(*kernels.value(), m, video.value(), s, nullptr);
+          auto sc = score(*kernels.value(), m, o.patchmatch, video.value(), s, nullptr);
           if (!sc) return sc.error();
           c[motion::flow_method_name(m)] = scores_json(sc.value());
         }
@@ -416,7 +431,7 @@ core::Result<std::string> eval_motion(gpu::Context& ctx, const MotionEvalOptions
       json t = {{"width", w}, {"height", h}, {"focal_images", F}};
       for (FlowMethod m : o.methods) {
         if (m == FlowMethod::none) continue;
-        auto r = time_stack(*kernels.value(), m, frames, F);
+        auto r = time_stack(*kernels.value(), m, o.patchmatch, frames, F);
         if (!r) return r.error();
         t[motion::flow_method_name(m)] = timing_json(r.value());
       }
@@ -430,6 +445,7 @@ core::Result<std::string> eval_motion(gpu::Context& ctx, const MotionEvalOptions
               {"size", {{"width", o.width}, {"height", o.height}}},
               {"accum_grid", o.accum_grid},
               {"stacks_per_condition", o.stacks},
+              {"patchmatch_options", patchmatch_json(o.patchmatch)},
               {"conditions", conditions},
               {"timing", timing}};
   if (!o.keyboard.empty()) {
@@ -457,7 +473,7 @@ core::Result<std::string> bench_motion(gpu::Context& ctx, const MotionBenchOptio
   for (int F : o.focal_images) {
     if (F < 2 || F > 16) return make_error("bench motion: focal images must be 2..16");
     const auto frames = timing_frames(images, size_t(2 * F));
-    auto t = time_stack(*kernels.value(), FlowMethod::patchmatch, frames, F);
+    auto t = time_stack(*kernels.value(), FlowMethod::patchmatch, o.patchmatch, frames, F);
     if (!t) return t.error();
     json entry = timing_json(t.value());
     entry["focal_images"] = F;
@@ -466,8 +482,10 @@ core::Result<std::string> bench_motion(gpu::Context& ctx, const MotionBenchOptio
                    " ms per stack");
     stacks.push_back(entry);
   }
-  json doc = {{"bench", "motion"}, {"device", ctx.device_name()}, {"method", "patchmatch"},
-              {"width", o.width},  {"height", o.height},          {"stacks", stacks}};
+  json doc = {{"bench", "motion"},      {"device", ctx.device_name()},
+              {"method", "patchmatch"}, {"patchmatch_options", patchmatch_json(o.patchmatch)},
+              {"width", o.width},       {"height", o.height},
+              {"stacks", stacks}};
   const std::string text = doc.dump(2) + "\n";
   if (!o.json.empty())
     if (auto s = core::write_text_file_atomically(o.json, text); !s) return s.error();

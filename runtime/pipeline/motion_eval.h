@@ -31,6 +31,7 @@ struct MotionEvalOptions {
   std::vector<motion::FlowMethod> methods = {
       motion::FlowMethod::none, motion::FlowMethod::patchmatch, motion::FlowMethod::dis,
       motion::FlowMethod::farneback};
+  motion::PatchMatchOptions patchmatch;
   std::filesystem::path keyboard;  // shared focal sweep for the real-data check; empty: skip
   std::vector<std::pair<int, int>> timing_sizes = {{256, 150}, {512, 302}, {1024, 602}};
   std::filesystem::path json, report;
@@ -41,6 +42,7 @@ core::Result<std::string> eval_motion(gpu::Context& ctx, const MotionEvalOptions
 struct MotionBenchOptions {
   int width = 1024, height = 602;
   std::vector<int> focal_images = {2, 3, 5, 7};
+  motion::PatchMatchOptions patchmatch;
   std::filesystem::path keyboard;  // frames to time on (real texture); empty: a generated pattern
   std::filesystem::path json;
 };

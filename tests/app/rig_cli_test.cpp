@@ -218,6 +218,23 @@ TEST(MotionCli, BenchMotionReportsStagesPerStack) {
   for (const char* k : {"flow_ms", "concat_ms", "remap_ms", "total_ms"})
     EXPECT_TRUE(doc["stacks"][1][k].is_number()) << k;
   EXPECT_GT(doc["stacks"][1]["flows"].get<int>(), doc["stacks"][0]["flows"].get<int>());
+  EXPECT_EQ(doc["patchmatch_options"]["patch_size"], 13);
+}
+
+TEST(MotionCli, BenchMotionTakesThePaperSingleLevelSetting) {
+  const fs::path json = test::temp_dir() / "b.json";
+  std::string log;
+  ASSERT_EQ(test::run_command(mrfs("bench motion --size 48x28 --focal-images 2 --patch-size 9 "
+                                   "--pyramid-levels 1 --json " +
+                                   json.string()),
+                              log),
+            0)
+      << log;
+  const auto doc = nlohmann::json::parse(core::read_text_file(json).value());
+  EXPECT_EQ(doc["patchmatch_options"]["patch_size"], 9);
+  EXPECT_EQ(doc["patchmatch_options"]["max_levels"], 1);
+  EXPECT_NE(test::run_command(mrfs("bench motion --size 48x28 --patch-size 8"), log), 0);
+  EXPECT_NE(log.find("patch_size must be odd"), std::string::npos) << log;
 }
 
 }  // namespace
