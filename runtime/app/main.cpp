@@ -33,9 +33,13 @@ const char* usage = R"(mrfs: video see-through mixed reality with focus cues
 
 usage:
   mrfs play <scene.mrscene> --out <dir> [--frame N] [--size WxH]
+            [--motion patchmatch|dis|farneback|none]
       Renders each eye's virtual content over a frame of the scene's recorded capture and
       writes <eye>.png / <eye>.exr (composite, render RGBA, depth Z), <eye>_render.png,
-      <eye>_alpha.png, <eye>_depth.png (16-bit, mm) and play.json into <dir>.
+      <eye>_alpha.png, <eye>_depth.png (16-bit, mm) and play.json into <dir>. With virtual
+      content: capture_stack.exr (the capture's focal stack at that frame, compensated for
+      motion by --motion, default patchmatch), <eye>_stack.exr/.png (the rendered focal stack)
+      and, with a DisplayLayout, the layered-display panels.
   mrfs scene import <model.gltf|.glb> --into <scene.mrscene> [--name NAME]
       Adds the model's node hierarchy to the scene (creating the scene if it does not exist).
   mrfs capture import <folder of stills> --focus-range <first_D>:<last_D> --out <capture dir>
@@ -134,6 +138,11 @@ int cmd_play(const Args& a) {
   }
   if (a.options.count("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
     return fail("--size: expected WxH");
+  if (a.has("--motion")) {
+    auto m = motion::parse_flow_method(a.options.at("--motion"));
+    if (!m) return fail("--motion: " + m.error().message);
+    o.motion = m.value();
+  }
   const auto start = std::chrono::steady_clock::now();
   auto ctx = make_context();
   if (!ctx) return fail(ctx.error().message);

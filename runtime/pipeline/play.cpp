@@ -1,6 +1,7 @@
 #include "runtime/pipeline/play.h"
 
 #include <algorithm>
+#include <cmath>
 #include <functional>
 #include <optional>
 
@@ -14,6 +15,7 @@
 #include "engine/render/renderer.h"
 #include "engine/scene/scene_file.h"
 #include "runtime/display/decomposer.h"
+#include "runtime/motion/compensator.h"
 #include "runtime/pipeline/mr_stack.h"
 #include "runtime/rig/capture_folder.h"
 
@@ -150,6 +152,63 @@ core::Result<Shown> show_on_display(render::FocalStackRenderer& renderer,
                  {"perceived_at_D", {focus.front(), l.center_D, focus.back()}}};
   return out;
 }
+
+// The capture's focal stack at the shown frame: the sweep of F consecutive frames that holds it
+// (F: the capture's number of focus distances), every focus's image motion-compensated into
+// the instant of the sweep's last frame (paper section 4.2), at width x height. The sweep
+// before it is fed first, so that the same-focus flows find their images.
+struct CaptureStack {
+  image::FocalStack stack;  // near focus first
+  size_t first = 0, last = 0;
+  motion::MotionTimings timings;  // of the last frame: what each new frame costs
+};
+
+core::Result<CaptureStack> capture_stack(motion::MotionKernels* kernels, const rig::Capture& c,
+                                         size_t frame, motion::FlowMethod method, int width,
+                                         int height) {
+  std::vector<double> foci;
+  for (const auto& f : c.frames)
+    if (std::none_of(foci.begin(), foci.end(),
+                     [&](double d) { return std::abs(d - f.focus_D) < 1e-6; }))
+      foci.push_back(f.focus_D);
+  std::sort(foci.begin(), foci.end(), std::greater<>());
+  const size_t F = foci.size(), n = c.frames.size();
+  if (F < 2) {  // one focus distance: nothing to compensate across
+    auto img = rig::read_capture_frame(c, frame);
+    if (!img) return img.error();
+    CaptureStack out;
+    out.stack = {{image::resize_cover(image::to_rgb(img.value()), width, height)}, foci};
+    out.first = out.last = frame;
+    return out;
+  }
+  CaptureStack out;
+  out.first = std::min(frame / F * F, n >= F ? n - F : 0);
+  out.last = std::min(out.first + F, n) - 1;
+  motion::CompensatorOptions co;
+  co.method = method;
+  auto comp = motion::MotionCompensator::create(kernels, F, co);
+  if (!comp) return comp.error();
+  std::optional<motion::CompensatedStack> result;
+  for (size_t i = out.first >= F ? out.first - F : 0; i <= out.last; ++i) {
+    auto img = rig::read_capture_frame(c, i);
+    if (!img) return img.error();
+    const size_t focus =
+        size_t(std::find_if(foci.begin(), foci.end(),
+                            [&](double d) { return std::abs(d - c.frames[i].focus_D) < 1e-6; }) -
+               foci.begin());
+    auto r = comp.value()->push(image::resize_cover(image::to_rgb(img.value()), width, height),
+                                focus, c.frames[i].focus_D);
+    if (!r) return make_error("capture frame " + std::to_string(i) + ": " + r.error().message);
+    result = std::move(r.value());
+  }
+  if (!result)
+    return make_error("capture frames " + std::to_string(out.first) + ".." +
+                      std::to_string(out.last) + " do not hold all " + std::to_string(F) +
+                      " focus distances");
+  out.stack = std::move(result->stack);
+  out.timings = result->timings;
+  return out;
+}
 }  // namespace
 
 core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
@@ -189,21 +248,51 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
   if (!renderer) return renderer.error();
   auto focal_renderer = render::FocalStackRenderer::create(ctx, *renderer.value());
   if (!focal_renderer) return focal_renderer.error();
-  // The rendered focal stack J_r matches the capture's focal stack: one image per capture
-  // frame, at its focus distance.
+  // The rendered focal stack J_r matches the capture's focal stack at the shown frame: one
+  // image per focus distance, compensated for motion, at the left camera's (or the first
+  // camera's) size.
   std::vector<double> stack_focus;
   std::vector<image::Image> stack_frames;
-  if (capture_used && render::has_visible_content(sc))
-    for (size_t i = 0; i < capture_used->frames.size(); ++i) {
-      stack_focus.push_back(capture_used->frames[i].focus_D);
-      if (i == background_frame) {
-        stack_frames.push_back(background);
-        continue;
-      }
-      auto img = rig::read_capture_frame(*capture_used, i);
-      if (!img) return img.error();
-      stack_frames.push_back(std::move(img.value()));
+  nlohmann::ordered_json capture_json;
+  if (capture_used && render::has_visible_content(sc)) {
+    core::Entity cam = render::find_camera(sc, scene::Eye::left);
+    if (cam.is_null()) cam = render::find_camera(sc, scene::Eye::right);
+    if (cam.is_null()) return make_error(options.scene.string() + ": no RigCamera in the scene");
+    auto view = render::camera_view(sc, cam, options.width_px, options.height_px);
+    if (!view) return view.error();
+    std::unique_ptr<motion::MotionKernels> kernels;
+    if (options.motion != motion::FlowMethod::none) {
+      auto k = motion::MotionKernels::create(ctx);
+      if (!k) return k.error();
+      kernels = std::move(k.value());
     }
+    auto cs = capture_stack(kernels.get(), *capture_used, background_frame, options.motion,
+                            view.value().width_px, view.value().height_px);
+    if (!cs) return make_error(capture_used->folder.string() + ": " + cs.error().message);
+    stack_focus = cs.value().stack.focus_D;
+    stack_frames = cs.value().stack.images;
+    const fs::path exr = options.out / "capture_stack.exr";
+    if (auto st =
+            image::write_exr_stack(exr, cs.value().stack,
+                                   {{"mrfs.capture", capture_used->folder.string()},
+                                    {"mrfs.motion", motion::flow_method_name(options.motion)}});
+        !st)
+      return st.error();
+    const motion::MotionTimings& t = cs.value().timings;
+    capture_json = {{"file", exr.string()},
+                    {"frames", {cs.value().first, cs.value().last}},
+                    {"motion", motion::flow_method_name(options.motion)},
+                    {"flows", t.flows},
+                    {"concatenations", t.concatenations},
+                    {"flow_ms", t.flow_ms},
+                    {"concat_ms", t.concat_ms},
+                    {"remap_ms", t.remap_ms}};
+    core::log_info("play: capture stack of frames " + std::to_string(cs.value().first) + ".." +
+                   std::to_string(cs.value().last) + ", motion " +
+                   motion::flow_method_name(options.motion) + " (" + std::to_string(t.flows) +
+                   " flows, " + std::to_string(t.flow_ms + t.concat_ms + t.remap_ms) +
+                   " ms for the last frame)");
+  }
   // The layered display: the MR stack at the focus distances of the scene's DisplayLayout,
   // decomposed onto its panels (processed at the render size).
   std::unique_ptr<display::Decomposer> decomposer;
@@ -230,6 +319,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
   nlohmann::ordered_json summary = {{"scene", options.scene.string()},
                                     {"background", background_note},
                                     {"device", ctx.device_name()}};
+  if (!capture_json.empty()) summary["capture_stack"] = capture_json;
   for (scene::Eye eye : {scene::Eye::left, scene::Eye::right}) {
     const core::Entity cam = render::find_camera(sc, eye);
     if (cam.is_null()) continue;

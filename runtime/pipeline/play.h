@@ -1,6 +1,8 @@
 // `mrfs play`: one frame of the MR pipeline as far as it exists today: per eye, the
-// all-in-focus render of the scene's virtual content over a frame of its recorded capture, and
-// the rendered focal stack at the focus distances of the capture's frames.
+// all-in-focus render of the scene's virtual content over a frame of its recorded capture; the
+// capture's focal stack at that frame (the sweep holding it, compensated for motion into the
+// instant of the sweep's last frame); the rendered focal stack at its focus distances; and
+// the MR stack decomposed onto the scene's layered display.
 #pragma once
 
 #include <filesystem>
@@ -10,6 +12,7 @@
 #include "engine/core/result.h"
 #include "engine/gpu/context.h"
 #include "engine/scene/components.h"
+#include "runtime/motion/compensator.h"
 
 namespace mrfs::pipeline {
 
@@ -19,6 +22,7 @@ struct PlayOptions {
   int frame = -1;    // capture frame shown; -1: the scene's CaptureBackground.frame
   int width_px = 0;  // 0: each RigCamera's own resolution
   int height_px = 0;
+  motion::FlowMethod motion = motion::FlowMethod::patchmatch;
 };
 
 struct EyeOutput {

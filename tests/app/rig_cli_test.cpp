@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <map>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -76,6 +77,62 @@ TEST(RigCli, RecordsASyntheticFocalStackVideoWithGroundTruth) {
                               log),
             0);
   EXPECT_NE(log.find("already holds a capture"), std::string::npos) << log;
+}
+
+double mean_difference(const image::Image& a, const image::Image& b) {
+  double d = 0;
+  for (int y = 0; y < a.height; ++y)
+    for (int x = 0; x < a.width; ++x)
+      for (int c = 0; c < 3; ++c) d += std::abs(a.at(x, y, c) - b.at(x, y, c));
+  return d / (3.0 * a.width * a.height);
+}
+
+TEST(RigCli, PlayCompensatesTheCaptureStackForMotion) {
+  const fs::path dir = test::temp_dir();
+  std::string log;
+  ASSERT_EQ(test::run_command(mrfs("record --source synthetic:" + scene() +
+                                   " --frames 6 --focus 3,2,1 --size 192x112 --accum-grid 3"
+                                   " --out " +
+                                   (dir / "capture").string()),
+                              log),
+            0)
+      << log;
+  // A scene over that recording, at its second stack's last frame, with something virtual.
+  std::ofstream(dir / "s.mrscene") << R"({"format": "mrscene", "version": 1, "entities": [
+      {"id": 0, "components": {"RigCamera": {"eye": "left"}}},
+      {"id": 1, "components": {"CaptureBackground": {"capture": "capture", "frame": 5}}},
+      {"id": 2, "components": {"Transform": {"translation": [0.3, 0.2, -2], "scale": [0.1, 0.1, 0.1]},
+                               "Mesh": {"asset": "builtin:sphere"}, "VirtualContent": {}}}]})";
+  const auto c = rig::load_capture(dir / "capture").value();
+  const auto truth = image::read_exr_stack(dir / "capture" / c.ground_truth[1].file).value();
+  std::map<std::string, double> error;
+  for (const char* method : {"none", "patchmatch"}) {
+    const fs::path out = dir / method;
+    ASSERT_EQ(test::run_command(
+                  "MRFS_VALIDATION=1 " + mrfs("play " + (dir / "s.mrscene").string() + " --out " +
+                                              out.string() + " --size 192x112 --motion " + method),
+                  log),
+              0)
+        << log;
+    const auto doc = nlohmann::json::parse(core::read_text_file(out / "play.json").value());
+    EXPECT_EQ(doc["capture_stack"]["frames"], nlohmann::json::array({3, 5}));
+    EXPECT_EQ(doc["capture_stack"]["motion"], method);
+    auto stack = image::read_exr_stack(out / "capture_stack.exr");
+    ASSERT_TRUE(stack) << stack.error().message;
+    ASSERT_EQ(stack.value().size(), 3u);
+    EXPECT_DOUBLE_EQ(stack.value().focus_D[0], 3.0);  // near first
+    // Frame 5 (3 D, the alternating sweep's last) is the instant shown: as captured.
+    EXPECT_LT(mean_difference(stack.value().images[0], truth.images[0]), 1e-4);
+    error[method] = mean_difference(stack.value().images[1], truth.images[1]) +
+                    mean_difference(stack.value().images[2], truth.images[2]);
+  }
+  EXPECT_LT(error["patchmatch"], 0.75 * error["none"])
+      << error["patchmatch"] << " vs " << error["none"];
+  EXPECT_NE(test::run_command(mrfs("play " + (dir / "s.mrscene").string() + " --out " +
+                                   (dir / "bad").string() + " --motion sideways"),
+                              log),
+            0);
+  EXPECT_NE(log.find("not none, patchmatch"), std::string::npos) << log;
 }
 
 TEST(RigCli, ARecordingKilledMidwayStillPlaysBack) {
