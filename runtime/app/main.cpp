@@ -38,7 +38,8 @@ usage:
       writes <eye>.png / <eye>.exr (composite, render RGBA, depth Z), <eye>_render.png,
       <eye>_alpha.png, <eye>_depth.png (16-bit, mm) and play.json into <dir>. With virtual
       content: capture_stack.exr (the capture's focal stack at that frame, compensated for
-      motion by --motion, default patchmatch), <eye>_stack.exr/.png (the rendered focal stack)
+      motion by --motion; default patchmatch for a capture of several sweeps, none for a
+      single sweep), <eye>_stack.exr/.png (the rendered focal stack)
       and, with a DisplayLayout, the layered-display panels.
   mrfs scene import <model.gltf|.glb> --into <scene.mrscene> [--name NAME]
       Adds the model's node hierarchy to the scene (creating the scene if it does not exist).

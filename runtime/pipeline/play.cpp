@@ -160,11 +160,12 @@ core::Result<Shown> show_on_display(render::FocalStackRenderer& renderer,
 struct CaptureStack {
   image::FocalStack stack;  // near focus first
   size_t first = 0, last = 0;
+  motion::FlowMethod method = motion::FlowMethod::none;
   motion::MotionTimings timings;  // of the last frame: what each new frame costs
 };
 
-core::Result<CaptureStack> capture_stack(motion::MotionKernels* kernels, const rig::Capture& c,
-                                         size_t frame, motion::FlowMethod method, int width,
+core::Result<CaptureStack> capture_stack(gpu::Context& ctx, const rig::Capture& c, size_t frame,
+                                         std::optional<motion::FlowMethod> asked, int width,
                                          int height) {
   std::vector<double> foci;
   for (const auto& f : c.frames)
@@ -184,9 +185,18 @@ core::Result<CaptureStack> capture_stack(motion::MotionKernels* kernels, const r
   CaptureStack out;
   out.first = std::min(frame / F * F, n >= F ? n - F : 0);
   out.last = std::min(out.first + F, n) - 1;
+  // A single sweep (an imported still stack) is shown as captured unless asked: it is usually
+  // static, and long flow chains through its blurred images would only distort it.
+  out.method = asked.value_or(n > F ? motion::FlowMethod::patchmatch : motion::FlowMethod::none);
+  std::unique_ptr<motion::MotionKernels> kernels;
+  if (out.method != motion::FlowMethod::none) {
+    auto k = motion::MotionKernels::create(ctx);
+    if (!k) return k.error();
+    kernels = std::move(k.value());
+  }
   motion::CompensatorOptions co;
-  co.method = method;
-  auto comp = motion::MotionCompensator::create(kernels, F, co);
+  co.method = out.method;
+  auto comp = motion::MotionCompensator::create(kernels.get(), F, co);
   if (!comp) return comp.error();
   std::optional<motion::CompensatedStack> result;
   for (size_t i = out.first >= F ? out.first - F : 0; i <= out.last; ++i) {
@@ -199,6 +209,10 @@ core::Result<CaptureStack> capture_stack(motion::MotionKernels* kernels, const r
     auto r = comp.value()->push(image::resize_cover(image::to_rgb(img.value()), width, height),
                                 focus, c.frames[i].focus_D);
     if (!r) return make_error("capture frame " + std::to_string(i) + ": " + r.error().message);
+    if (out.method != motion::FlowMethod::none)
+      core::log_info("play: motion compensation, capture frame " + std::to_string(i) + " of " +
+                     std::to_string(out.first >= F ? out.first - F : 0) + ".." +
+                     std::to_string(out.last));
     result = std::move(r.value());
   }
   if (!result)
@@ -260,13 +274,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     if (cam.is_null()) return make_error(options.scene.string() + ": no RigCamera in the scene");
     auto view = render::camera_view(sc, cam, options.width_px, options.height_px);
     if (!view) return view.error();
-    std::unique_ptr<motion::MotionKernels> kernels;
-    if (options.motion != motion::FlowMethod::none) {
-      auto k = motion::MotionKernels::create(ctx);
-      if (!k) return k.error();
-      kernels = std::move(k.value());
-    }
-    auto cs = capture_stack(kernels.get(), *capture_used, background_frame, options.motion,
+    auto cs = capture_stack(ctx, *capture_used, background_frame, options.motion,
                             view.value().width_px, view.value().height_px);
     if (!cs) return make_error(capture_used->folder.string() + ": " + cs.error().message);
     stack_focus = cs.value().stack.focus_D;
@@ -275,13 +283,13 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     if (auto st =
             image::write_exr_stack(exr, cs.value().stack,
                                    {{"mrfs.capture", capture_used->folder.string()},
-                                    {"mrfs.motion", motion::flow_method_name(options.motion)}});
+                                    {"mrfs.motion", motion::flow_method_name(cs.value().method)}});
         !st)
       return st.error();
     const motion::MotionTimings& t = cs.value().timings;
     capture_json = {{"file", exr.string()},
                     {"frames", {cs.value().first, cs.value().last}},
-                    {"motion", motion::flow_method_name(options.motion)},
+                    {"motion", motion::flow_method_name(cs.value().method)},
                     {"flows", t.flows},
                     {"concatenations", t.concatenations},
                     {"flow_ms", t.flow_ms},
@@ -289,7 +297,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                     {"remap_ms", t.remap_ms}};
     core::log_info("play: capture stack of frames " + std::to_string(cs.value().first) + ".." +
                    std::to_string(cs.value().last) + ", motion " +
-                   motion::flow_method_name(options.motion) + " (" + std::to_string(t.flows) +
+                   motion::flow_method_name(cs.value().method) + " (" + std::to_string(t.flows) +
                    " flows, " + std::to_string(t.flow_ms + t.concat_ms + t.remap_ms) +
                    " ms for the last frame)");
   }

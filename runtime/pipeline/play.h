@@ -6,6 +6,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,7 +23,9 @@ struct PlayOptions {
   int frame = -1;    // capture frame shown; -1: the scene's CaptureBackground.frame
   int width_px = 0;  // 0: each RigCamera's own resolution
   int height_px = 0;
-  motion::FlowMethod motion = motion::FlowMethod::patchmatch;
+  // Motion compensation of the capture's stack; unset: PatchMatch for a capture of several
+  // sweeps (a video), none for a single sweep (an imported still stack).
+  std::optional<motion::FlowMethod> motion;
 };
 
 struct EyeOutput {

@@ -99,9 +99,9 @@ TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
   const auto doc = nlohmann::json::parse(summary.value());
   EXPECT_EQ(doc["eyes"][0]["display"]["layout"], "2L-0.6D");
   EXPECT_EQ(doc["eyes"][0]["display"]["focus_D"].size(), 7u);
-  // The capture's stack: its one sweep, compensated for motion (PatchMatch by default).
+  // The capture's stack: its one sweep, a still stack, shown as captured unless asked.
   EXPECT_EQ(doc["capture_stack"]["frames"], nlohmann::json::array({0, 14}));
-  EXPECT_EQ(doc["capture_stack"]["motion"], "patchmatch");
+  EXPECT_EQ(doc["capture_stack"]["motion"], "none");
   auto capture_stack = image::read_exr_stack(dir / "out/capture_stack.exr");
   ASSERT_TRUE(capture_stack) << capture_stack.error().message;
   EXPECT_EQ(capture_stack.value().size(), 15u);

@@ -106,13 +106,15 @@ TEST(RigCli, PlayCompensatesTheCaptureStackForMotion) {
   const auto c = rig::load_capture(dir / "capture").value();
   const auto truth = image::read_exr_stack(dir / "capture" / c.ground_truth[1].file).value();
   std::map<std::string, double> error;
-  for (const char* method : {"none", "patchmatch"}) {
+  // --motion none, and the default for a video of sweeps: PatchMatch.
+  for (const std::string method : {"none", "patchmatch"}) {
     const fs::path out = dir / method;
-    ASSERT_EQ(test::run_command(
-                  "MRFS_VALIDATION=1 " + mrfs("play " + (dir / "s.mrscene").string() + " --out " +
-                                              out.string() + " --size 192x112 --motion " + method),
-                  log),
-              0)
+    ASSERT_EQ(
+        test::run_command("MRFS_VALIDATION=1 " + mrfs("play " + (dir / "s.mrscene").string() +
+                                                      " --out " + out.string() + " --size 192x112" +
+                                                      (method == "none" ? " --motion none" : "")),
+                          log),
+        0)
         << log;
     const auto doc = nlohmann::json::parse(core::read_text_file(out / "play.json").value());
     EXPECT_EQ(doc["capture_stack"]["frames"], nlohmann::json::array({3, 5}));
