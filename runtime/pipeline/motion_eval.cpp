@@ -229,11 +229,17 @@ std::vector<image::Image> timing_images(const fs::path& keyboard, int w, int h) 
   return base;
 }
 
-// `count` frames from those images, panning 1.5 px per frame.
-std::vector<image::Image> timing_frames(const std::vector<image::Image>& base, size_t count) {
+// Two stacks of F frames, panning 1.5 px per frame. The image at focus j is the one that far
+// across the sweep (a stack spans the sweep's range whatever its F, as a real one spans the
+// lens's), so that every F times the same kind of content.
+std::vector<image::Image> timing_frames(const std::vector<image::Image>& base, int F) {
+  const rig::LensSchedule s = schedule_for(F, 0.3, 4.0);
   std::vector<image::Image> out;
-  for (size_t k = 0; k < count; ++k)
-    out.push_back(affine_warp(base[k % base.size()], 1.5 * double(k), 0.5 * double(k), 0, 1));
+  for (size_t k = 0; k < size_t(2 * F); ++k) {
+    const size_t j = rig::focus_index(s, k);
+    const size_t pick = (base.size() - 1) * j / size_t(F - 1);
+    out.push_back(affine_warp(base[pick], 1.5 * double(k), 0.5 * double(k), 0, 1));
+  }
   return out;
 }
 
@@ -427,7 +433,7 @@ core::Result<std::string> eval_motion(gpu::Context& ctx, const MotionEvalOptions
   for (const auto& [w, h] : o.timing_sizes) {
     const std::vector<image::Image> images = timing_images(o.keyboard, w, h);
     for (int F : o.focal_images) {
-      const auto frames = timing_frames(images, size_t(2 * F));
+      const auto frames = timing_frames(images, F);
       json t = {{"width", w}, {"height", h}, {"focal_images", F}};
       for (FlowMethod m : o.methods) {
         if (m == FlowMethod::none) continue;
@@ -472,7 +478,7 @@ core::Result<std::string> bench_motion(gpu::Context& ctx, const MotionBenchOptio
   const std::vector<image::Image> images = timing_images(o.keyboard, o.width, o.height);
   for (int F : o.focal_images) {
     if (F < 2 || F > 16) return make_error("bench motion: focal images must be 2..16");
-    const auto frames = timing_frames(images, size_t(2 * F));
+    const auto frames = timing_frames(images, F);
     auto t = time_stack(*kernels.value(), FlowMethod::patchmatch, o.patchmatch, frames, F);
     if (!t) return t.error();
     json entry = timing_json(t.value());
