@@ -199,7 +199,8 @@ core::Result<CaptureStack> capture_stack(gpu::Context& ctx, const rig::Capture& 
   auto comp = motion::MotionCompensator::create(kernels.get(), F, co);
   if (!comp) return comp.error();
   std::optional<motion::CompensatedStack> result;
-  for (size_t i = out.first >= F ? out.first - F : 0; i <= out.last; ++i) {
+  const size_t feed_from = out.first >= F ? out.first - F : 0;
+  for (size_t i = feed_from; i <= out.last; ++i) {
     auto img = rig::read_capture_frame(c, i);
     if (!img) return img.error();
     const size_t focus =
@@ -211,8 +212,7 @@ core::Result<CaptureStack> capture_stack(gpu::Context& ctx, const rig::Capture& 
     if (!r) return make_error("capture frame " + std::to_string(i) + ": " + r.error().message);
     if (out.method != motion::FlowMethod::none)
       core::log_info("play: motion compensation, capture frame " + std::to_string(i) + " of " +
-                     std::to_string(out.first >= F ? out.first - F : 0) + ".." +
-                     std::to_string(out.last));
+                     std::to_string(feed_from) + ".." + std::to_string(out.last));
     result = std::move(r.value());
   }
   if (!result)
