@@ -63,8 +63,9 @@ core::Result<rig::LensSchedule> schedule_from_args(const Args& a) {
   return s;
 }
 
-core::Status write_png_file(const fs::path& path, const image::Image& img) {
-  return image::write_png(path, img, image::PngEncoding::srgb);
+// Plots hold display (sRGB-encoded) values already.
+core::Status write_plot_png(const fs::path& path, const image::Image& plot) {
+  return image::write_png(path, plot, image::PngEncoding::raw);
 }
 
 }  // namespace
@@ -176,7 +177,7 @@ int cmd_calibrate_lens(const Args& a) {
     return fail(s.error().message);
   fs::path plot = out;
   plot.replace_extension(".png");
-  if (auto s = write_png_file(plot, rig::plot_calibration(cal.value())); !s)
+  if (auto s = write_plot_png(plot, rig::plot_calibration(cal.value())); !s)
     return fail(s.error().message);
   std::printf("response time: %.3f ms\n", cal.value().response_ms);
   std::printf("shortest line: %.2f px over %zu phases\nwrote %s\nwrote %s\n",
@@ -237,7 +238,7 @@ int cmd_signal(const Args& a) {
   po.y_label = "focus (D)";
   po.width_px = 900;
   const image::PlotSeries series[] = {drive, lens, trigger};
-  if (auto s = write_png_file(dir / "signal.png", image::plot_lines(series, po)); !s)
+  if (auto s = write_plot_png(dir / "signal.png", image::plot_lines(series, po)); !s)
     return fail(s.error().message);
   std::printf("signal: %zu samples at %.0f Hz (%.3f s), %zu focal images, %.2f ms transitions\n",
               sig.t_s.size(), rate, duration, schedule.value().stack_size(),

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -291,6 +292,20 @@ json timing_json(const motion::MotionTimings& t) {
 const std::array<float, 3> method_colors[4] = {
     {0.5f, 0.5f, 0.5f}, {0.85f, 0.2f, 0.1f}, {0.1f, 0.4f, 0.85f}, {0.2f, 0.65f, 0.3f}};
 
+// A y range with the upper third of the plot left to the legend and a margin below the lowest
+// line (unless the bottom is set already).
+void leave_room_for_legend(const std::vector<image::PlotSeries>& series, image::PlotOptions& po) {
+  double lo = INFINITY, hi = -INFINITY;
+  for (const auto& s : series)
+    for (double y : s.y) {
+      lo = std::min(lo, y);
+      hi = std::max(hi, y);
+    }
+  if (!(hi > lo)) return;
+  po.y_max = hi + 0.5 * (hi - lo);
+  if (!po.y_min) po.y_min = lo - 0.05 * (hi - lo);
+}
+
 core::Status write_plots(const json& doc, const MotionEvalOptions& o) {
   // Fig. 8: quality against the interval, every method, averaged over scenes and stack sizes.
   for (const char* metric : {"psnr_mean", "ssim_mean"}) {
@@ -314,9 +329,10 @@ core::Status write_plots(const json& doc, const MotionEvalOptions& o) {
     po.width_px = 760;
     po.x_label = "interval (D)";
     po.y_label = metric[0] == 'p' ? "PSNR (dB)" : "SSIM";
+    leave_room_for_legend(series, po);
     const std::string name = std::string("fig8_") + (metric[0] == 'p' ? "psnr" : "ssim") + ".png";
     if (auto s = image::write_png(o.report / name, image::plot_lines(series, po),
-                                  image::PngEncoding::srgb);
+                                  image::PngEncoding::raw);
         !s)
       return s;
   }
@@ -340,8 +356,9 @@ core::Status write_plots(const json& doc, const MotionEvalOptions& o) {
   po.x_label = "focal images";
   po.y_label = "ms per stack";
   po.y_min = 0;
+  leave_room_for_legend(series, po);
   return image::write_png(o.report / "fig8_timing.png", image::plot_lines(series, po),
-                          image::PngEncoding::srgb);
+                          image::PngEncoding::raw);
 }
 
 std::string report_markdown(const json& doc, const MotionEvalOptions& o) {
