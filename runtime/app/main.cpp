@@ -157,6 +157,8 @@ int cmd_play(const Args& a) {
                 eye.raster_gpu_ms, eye.composite_gpu_ms);
     for (const auto& f : eye.files) std::printf("  wrote %s\n", f.string().c_str());
   }
+  if (!result.value().capture_stack.empty())
+    std::printf("capture stack: wrote %s\n", result.value().capture_stack.string().c_str());
   std::printf("summary: %s\nplay took %.2f s on %s\n", result.value().summary.string().c_str(),
               seconds, ctx.value()->device_name().c_str());
   if (ctx.value()->validation_error_count() > 0) return fail("Vulkan validation reported errors");

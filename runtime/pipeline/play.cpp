@@ -265,6 +265,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
   // The rendered focal stack J_r matches the capture's focal stack at the shown frame: one
   // image per focus distance, compensated for motion, at the left camera's (or the first
   // camera's) size.
+  PlayResult result;
   std::vector<double> stack_focus;
   std::vector<image::Image> stack_frames;
   nlohmann::ordered_json capture_json;
@@ -280,6 +281,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     stack_focus = cs.value().stack.focus_D;
     stack_frames = cs.value().stack.images;
     const fs::path exr = options.out / "capture_stack.exr";
+    result.capture_stack = exr;
     if (auto st =
             image::write_exr_stack(exr, cs.value().stack,
                                    {{"mrfs.capture", capture_used->folder.string()},
@@ -323,7 +325,6 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     }
   }
   scene::AssetCache assets;
-  PlayResult result;
   nlohmann::ordered_json summary = {{"scene", options.scene.string()},
                                     {"background", background_note},
                                     {"device", ctx.device_name()}};

@@ -39,7 +39,8 @@ struct EyeOutput {
 
 struct PlayResult {
   std::vector<EyeOutput> eyes;
-  std::filesystem::path summary;  // play.json
+  std::filesystem::path capture_stack;  // capture_stack.exr; empty when none was written
+  std::filesystem::path summary;        // play.json
 };
 
 core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options);

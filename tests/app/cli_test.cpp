@@ -55,6 +55,7 @@ TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
             0)
       << out;
   EXPECT_NE(out.find("wrote"), std::string::npos);
+  EXPECT_NE(out.find("capture stack: wrote"), std::string::npos) << out;
   for (const char* eye : {"left", "right"}) {
     for (const char* suffix : {".png", ".exr", "_render.png", "_alpha.png", "_depth.png"})
       EXPECT_TRUE(fs::exists(dir / "out" / (std::string(eye) + suffix))) << eye << suffix;
