@@ -94,6 +94,14 @@ std::vector<float> half_size_luma(const std::vector<float>& luma, int w, int h) 
   return out;
 }
 
+std::vector<std::vector<float>> luma_pyramid(const image::Image& img,
+                                             const std::vector<std::pair<int, int>>& sizes) {
+  std::vector<std::vector<float>> levels = {luma(img)};
+  for (size_t l = 1; l < sizes.size(); ++l)
+    levels.push_back(half_size_luma(levels.back(), sizes[l - 1].first, sizes[l - 1].second));
+  return levels;
+}
+
 FlowField upsample_offsets(const FlowField& coarse, int w, int h) {
   FlowField out(w, h, 2);
   for (int y = 0; y < h; ++y)
@@ -219,11 +227,7 @@ core::Result<FlowField> MotionKernels::patchmatch(const image::Image& a, const i
   };
   const auto start = clock::now();
   const auto sizes = pyramid_sizes(o, a.width, a.height);
-  std::vector<std::vector<float>> la = {luma(a)}, lb = {luma(b)};
-  for (size_t l = 1; l < sizes.size(); ++l) {
-    la.push_back(half_size_luma(la.back(), sizes[l - 1].first, sizes[l - 1].second));
-    lb.push_back(half_size_luma(lb.back(), sizes[l - 1].first, sizes[l - 1].second));
-  }
+  const auto la = luma_pyramid(a, sizes), lb = luma_pyramid(b, sizes);
   double host_ms = since(start), passes_ms = 0;
   std::optional<FlowField> field;
   for (size_t l = sizes.size(); l-- > 0;) {

@@ -47,6 +47,9 @@ std::vector<std::pair<int, int>> pyramid_sizes(const PatchMatchOptions& options,
                                                int height);
 // Luma at half size ((w + 1) / 2 x (h + 1) / 2), 2x2 box average, edges clamped.
 std::vector<float> half_size_luma(const std::vector<float>& luma, int width, int height);
+// The image's luma at each of those sizes (halved from the one before), finest first.
+std::vector<std::vector<float>> luma_pyramid(const image::Image& img,
+                                             const std::vector<std::pair<int, int>>& sizes);
 // The integer offsets of a coarser level as the start of a width x height level: each pixel
 // takes its coarse pixel's offset, doubled.
 FlowField upsample_offsets(const FlowField& coarse, int width, int height);

@@ -162,6 +162,11 @@ core::Result<json> keyboard_check(motion::MotionKernels& kernels, const MotionEv
   std::vector<image::Image> clean;
   json breathing = json::array();
   for (size_t pick : picks) {
+    if (pick == picks.back()) {  // the current image is its own geometry
+      clean.push_back(sweep.value()[pick]);
+      breathing.push_back(1.0);
+      continue;
+    }
     auto a = motion::register_affine(sweep.value()[pick], sweep.value()[picks.back()]);
     if (!a) return make_error(o.keyboard.string() + ": " + a.error().message);
     clean.push_back(motion::warp_affine(sweep.value()[pick], a.value()));
@@ -169,6 +174,7 @@ core::Result<json> keyboard_check(motion::MotionKernels& kernels, const MotionEv
         std::sqrt(std::abs(a.value()[0] * a.value()[4] - a.value()[1] * a.value()[3])), 4));
   }
   json methods = json::object();
+  std::map<std::string, Scores> scores;
   for (FlowMethod m : o.methods) {
     motion::CompensatorOptions co;
     co.method = m;
@@ -194,17 +200,17 @@ core::Result<json> keyboard_check(motion::MotionKernels& kernels, const MotionEv
       entry["per_image"].push_back(
           {{"psnr", round_to(s.psnr[k], 3)}, {"ssim", round_to(s.ssim[k], 4)}});
     methods[motion::flow_method_name(m)] = entry;
+    scores[motion::flow_method_name(m)] = std::move(s);
   }
   // The test: every shaken image comes closer on both metrics than without compensation.
-  if (methods.contains("none"))
-    for (auto& [name, entry] : methods.items()) {
+  if (scores.count("none"))
+    for (const auto& [name, s] : scores) {
       if (name == "none") continue;
+      const Scores& none = scores.at("none");
       bool closer = true;
-      for (size_t k = 0; k < entry["per_image"].size(); ++k)
-        closer = closer &&
-                 entry["per_image"][k]["psnr"] > methods["none"]["per_image"][k]["psnr"] &&
-                 entry["per_image"][k]["ssim"] > methods["none"]["per_image"][k]["ssim"];
-      entry["every_image_closer"] = closer;
+      for (size_t k = 0; k < s.psnr.size(); ++k)
+        closer = closer && s.psnr[k] > none.psnr[k] && s.ssim[k] > none.ssim[k];
+      methods[name]["every_image_closer"] = closer;
     }
   return json{{"images", picks.size()},
               {"width", o.width},

@@ -164,14 +164,19 @@ struct CaptureStack {
   motion::MotionTimings timings;  // of the last frame: what each new frame costs
 };
 
+// Where focus_D is in foci (equal within 1e-6 D); foci.size() if it is not.
+size_t index_of_focus(const std::vector<double>& foci, double focus_D) {
+  return size_t(std::find_if(foci.begin(), foci.end(),
+                             [&](double d) { return std::abs(d - focus_D) < 1e-6; }) -
+                foci.begin());
+}
+
 core::Result<CaptureStack> capture_stack(gpu::Context& ctx, const rig::Capture& c, size_t frame,
                                          std::optional<motion::FlowMethod> asked, int width,
                                          int height) {
   std::vector<double> foci;
   for (const auto& f : c.frames)
-    if (std::none_of(foci.begin(), foci.end(),
-                     [&](double d) { return std::abs(d - f.focus_D) < 1e-6; }))
-      foci.push_back(f.focus_D);
+    if (index_of_focus(foci, f.focus_D) == foci.size()) foci.push_back(f.focus_D);
   std::sort(foci.begin(), foci.end(), std::greater<>());
   const size_t F = foci.size(), n = c.frames.size();
   if (F < 2) {  // one focus distance: nothing to compensate across
@@ -203,12 +208,8 @@ core::Result<CaptureStack> capture_stack(gpu::Context& ctx, const rig::Capture& 
   for (size_t i = feed_from; i <= out.last; ++i) {
     auto img = rig::read_capture_frame(c, i);
     if (!img) return img.error();
-    const size_t focus =
-        size_t(std::find_if(foci.begin(), foci.end(),
-                            [&](double d) { return std::abs(d - c.frames[i].focus_D) < 1e-6; }) -
-               foci.begin());
     auto r = comp.value()->push(image::resize_cover(image::to_rgb(img.value()), width, height),
-                                focus, c.frames[i].focus_D);
+                                index_of_focus(foci, c.frames[i].focus_D), c.frames[i].focus_D);
     if (!r) return make_error("capture frame " + std::to_string(i) + ": " + r.error().message);
     if (out.method != motion::FlowMethod::none)
       core::log_info("play: motion compensation, capture frame " + std::to_string(i) + " of " +

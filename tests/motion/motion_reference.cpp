@@ -142,11 +142,7 @@ FlowField reference_level(const std::vector<float>& la, const std::vector<float>
 FlowField reference_patchmatch(const image::Image& a, const image::Image& b,
                                const motion::PatchMatchOptions& o) {
   const auto sizes = motion::pyramid_sizes(o, a.width, a.height);
-  std::vector<std::vector<float>> la = {motion::luma(a)}, lb = {motion::luma(b)};
-  for (size_t l = 1; l < sizes.size(); ++l) {
-    la.push_back(motion::half_size_luma(la.back(), sizes[l - 1].first, sizes[l - 1].second));
-    lb.push_back(motion::half_size_luma(lb.back(), sizes[l - 1].first, sizes[l - 1].second));
-  }
+  const auto la = motion::luma_pyramid(a, sizes), lb = motion::luma_pyramid(b, sizes);
   std::optional<FlowField> field;
   for (size_t l = sizes.size(); l-- > 0;) {
     const auto [w, h] = sizes[l];
