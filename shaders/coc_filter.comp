@@ -5,6 +5,12 @@
 // distance, so each blur's whole rings extend the running sum of the previous one: every tap
 // of the widest disk is loaded once. The sorted method passes all focal images of a
 // plane at once; the naive one dispatches each blur separately.
+//
+// Real-world occlusion (mixing, paper section 5.2) is decided here, before any blur is
+// composited: where the real surface at an output pixel is nearer than this plane, the plane's
+// blurred colour is not composited there, so the blur of virtual content behind a real object
+// never lands on it. Alongside the colour, the alpha-weighted diopters of what was composited
+// are kept (premultiplied, like the colour): the mixing pass needs the virtual depth.
 #include "mpi_common.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;
@@ -22,6 +28,8 @@ struct Blur {
 };
 layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
 layout(std430, set = 0, binding = 4) readonly buffer TileLists { uint tile_list[]; };
+layout(set = 0, binding = 5, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
+layout(set = 0, binding = 6, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -29,6 +37,8 @@ layout(push_constant) uniform Params {
   int plane;
   int first_blur;
   int blur_count;
+  float plane_D;
+  float hidden_above_D;  // the real surface hides the plane where it is nearer than this
 } pc;
 
 vec4 tap(ivec2 p) {
@@ -42,6 +52,7 @@ void main() {
   ivec2 p = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]) * 16 +
             ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
+  if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
   // running: the sum of taps [0, next). A blur's partial ring is summed once and then becomes
   // part of the running sum, since every wider blur holds it whole (or straddles the same ring).
   vec4 running = vec4(0.0), whole = vec4(0.0), ring = vec4(0.0);
@@ -60,5 +71,7 @@ void main() {
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
     ivec2 q = blur.focal_origin + p;
     imageStore(focal, q, layer + (1.0 - layer.a) * imageLoad(focal, q));
+    float behind = imageLoad(focal_depth, q).r;
+    imageStore(focal_depth, q, vec4(layer.a * pc.plane_D + (1.0 - layer.a) * behind));
   }
 }

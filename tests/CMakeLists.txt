@@ -31,7 +31,8 @@ mrfs_test(image_tests image/image_io_test.cpp image/metrics_test.cpp LIBS PkgCon
 mrfs_test(gpu_tests gpu/frame_graph_test.cpp gpu/device_test.cpp LIBS mrfs_shaders)
 mrfs_test(scene_tests scene/scene_file_test.cpp scene/gltf_test.cpp)
 mrfs_test(render_tests render/render_test.cpp render/raster_reference.cpp
-  render/focal_stack_test.cpp render/focal_stack_reference.cpp)
+  render/focal_stack_test.cpp render/focal_stack_reference.cpp render/mix_test.cpp
+  render/mix_reference.cpp)
 mrfs_test(rig_tests rig/capture_test.cpp rig/lens_schedule_test.cpp rig/scpi_peer.cpp
   rig/lens_driver_test.cpp rig/optotune_simulator.cpp rig/recording_test.cpp
   rig/calibration_test.cpp rig/synthetic_test.cpp)

@@ -56,6 +56,7 @@ struct OccupancyParams {
 struct FilterParams {
   glm::ivec2 size, tiles, plane_origin;
   int32_t plane, first_blur, blur_count;
+  float plane_D, hidden_above_D;
 };
 struct DdcParams {
   glm::ivec2 size;
@@ -125,6 +126,10 @@ bool has_visible_content(scene::Scene& scene) {
   scene.registry.view<scene::Mesh, scene::VirtualContent>().each(
       [&](core::Entity, scene::Mesh&, scene::VirtualContent& c) { found = found || c.visible; });
   return found;
+}
+
+double occlusion_tolerance_D(const scene::FocalStackSettings& s) {
+  return 0.5 * double(s.mpi_near_D - s.mpi_far_D) / (s.mpi_planes - 1);
 }
 
 double mpi_plane_D(const scene::FocalStackSettings& s, int plane) {
@@ -200,6 +205,24 @@ core::Status validate(const FocalStackSetup& setup) {
     return make_error("FocalStackSettings.accum_grid must be at least 1, got " +
                       std::to_string(s.accum_grid));
   if (setup.focus_D.empty()) return make_error("a focal stack needs at least one focus distance");
+  if (!setup.real_depth_D.empty()) {
+    const image::Image& d = setup.real_depth_D;
+    if (d.width != setup.width_px || d.height != setup.height_px || d.channels != 1)
+      return make_error("the real depth map is " + std::to_string(d.width) + "x" +
+                        std::to_string(d.height) + "x" + std::to_string(d.channels) +
+                        ", not one channel of the stack's " + std::to_string(setup.width_px) +
+                        "x" + std::to_string(setup.height_px));
+    for (size_t i = 0; i < d.pixels.size(); ++i)
+      if (!(std::isfinite(d.pixels[i]) && d.pixels[i] >= 0))
+        return make_error("the real depth map has " + std::to_string(d.pixels[i]) +
+                          " D at pixel (" + std::to_string(i % size_t(d.width)) + ", " +
+                          std::to_string(i / size_t(d.width)) +
+                          "); depths must be finite and >= 0 D (0 = far)");
+    if (s.method != scene::FocalStackMethod::five && s.method != scene::FocalStackMethod::stereo)
+      return make_error(
+          "occlusion by the real depth needs an MPI method (FocalStackSettings.method five or "
+          "stereo)");
+  }
   for (size_t i = 0; i < setup.focus_D.size(); ++i) {
     const double d = setup.focus_D[i];
     if (!(d >= s.mpi_far_D - 1e-6 && d <= s.mpi_near_D + 1e-6))
@@ -215,6 +238,9 @@ struct FocalStackRenderer::Frame {
   AtlasShape mpi_shape{}, focal_shape{};
   glm::ivec2 size{0}, tiles{0};
   gpu::Image2D mpi[2], primary_plane, focal;
+  gpu::Image2D focal_depth;  // R32F atlas like focal: alpha-weighted diopters
+  gpu::Image2D real_depth;   // R32F, diopters of the real surface (zero: nothing real)
+  bool filtered = false;     // this call ran the MPI filter (which writes focal_depth)
   gpu::Buffer occupancy, taps, blurs;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
   gpu::Buffer tile_args, tile_list;
@@ -264,7 +290,7 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding four_images[4] = {img, img, img, img};
   const gpu::DescriptorBinding dilate[4] = {img, img, img, buf};
   const gpu::DescriptorBinding occupancy[2] = {img, buf};
-  const gpu::DescriptorBinding filter[5] = {img, img, buf, buf, buf};
+  const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, buf, img, img};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
@@ -317,12 +343,13 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto focal_shape = atlas_shape(int(setup.focus_D.size()), setup.width_px, setup.height_px,
                                    max_dim, "focal images");
     if (!focal_shape) return focal_shape.error();
-    // Two MPI atlases (dilation ping-pongs), the focal atlas, the primary plane map.
+    // Two MPI atlases (dilation ping-pongs), the focal atlas and its depth, the primary plane
+    // map and the real depth.
     const double pixels = double(setup.width_px) * setup.height_px;
-    const double bytes = pixels * 16.0 *
-                             (2.0 * mpi_shape.value().columns * mpi_shape.value().rows +
-                              focal_shape.value().columns * focal_shape.value().rows) +
-                         pixels * 4.0;
+    const double focal_cells = focal_shape.value().columns * focal_shape.value().rows;
+    const double bytes =
+        pixels * 16.0 * (2.0 * mpi_shape.value().columns * mpi_shape.value().rows + focal_cells) +
+        pixels * 4.0 * (focal_cells + 2.0);
     VkPhysicalDeviceMemoryProperties memory;
     vkGetPhysicalDeviceMemoryProperties(ctx_.physical_device(), &memory);
     double heap = 0;
@@ -351,6 +378,16 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto plane = gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT);
     auto focal = gpu::Image2D::create(ctx_, w * f->focal_shape.columns, h * f->focal_shape.rows,
                                       VK_FORMAT_R32G32B32A32_SFLOAT, atlas_usage);
+    auto focal_depth =
+        gpu::Image2D::create(ctx_, w * f->focal_shape.columns, h * f->focal_shape.rows,
+                             VK_FORMAT_R32_SFLOAT, atlas_usage);
+    auto real_depth = gpu::Image2D::create(
+        ctx_, w, h, VK_FORMAT_R32_SFLOAT,
+        VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+    if (!focal_depth) return focal_depth.error();
+    if (!real_depth) return real_depth.error();
+    f->focal_depth = std::move(focal_depth.value());
+    f->real_depth = std::move(real_depth.value());
     const size_t plane_tiles = size_t(f->tiles.x) * f->tiles.y * s.mpi_planes;
     auto occ = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles,
                                    VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
@@ -418,6 +455,15 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   }
   Frame& f = *frame_;
   f.setup = setup;
+  f.filtered = false;
+  // The real depth the filter tests against: zero (far, hides nothing) when none is given.
+  const image::Image nothing_real =
+      setup.real_depth_D.empty() ? image::Image(setup.width_px, setup.height_px, 1) : image::Image();
+  if (auto st = gpu::upload(ctx_, f.real_depth,
+                            setup.real_depth_D.empty() ? nothing_real : setup.real_depth_D,
+                            VK_IMAGE_LAYOUT_GENERAL);
+      !st)
+    return st.error();
 
   // The blur table and taps depend on the lens and focus distances: rebuilt every call.
   // CoC radius per plane and focal image, and the widest per plane.
@@ -473,6 +519,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
         .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle())
         .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
+        .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
         .update(ctx_, f.filter_sets[i]);
   // How far content spreads, in tiles: dilation over all its iterations; the filter by the
   // widest blur of each plane.
@@ -545,8 +593,13 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
   const auto focal = g.import_image("focal", f.focal.handle(), f.focal.aspect());
   const auto plane =
       g.import_image("primary_plane", f.primary_plane.handle(), f.primary_plane.aspect());
-  g.add_pass("clear_focal", {{focal, Usage::transfer_dst}},
-             [&](VkCommandBuffer cmd) { clear_image(cmd, f.focal); });
+  const auto focal_depth =
+      g.import_image("focal_depth", f.focal_depth.handle(), f.focal_depth.aspect());
+  g.add_pass("clear_focal", {{focal, Usage::transfer_dst}, {focal_depth, Usage::transfer_dst}},
+             [&](VkCommandBuffer cmd) {
+               clear_image(cmd, f.focal);
+               clear_image(cmd, f.focal_depth);
+             });
   if (by_tiles) {
     const auto args = g.import_buffer("tile_args", f.tile_args.handle());
     const auto list = g.import_buffer("tile_list", f.tile_list.handle());
@@ -581,7 +634,8 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
                primary_.dispatch(cmd, set, &params, sizeof params, uint32_t(f.size.x),
                                  uint32_t(f.size.y), 8, 8);
              });
-  for (auto r : {mpi, scratch, plane, focal}) g.mark_output(r, Usage::compute_read_write);
+  for (auto r : {mpi, scratch, plane, focal, focal_depth})
+    g.mark_output(r, Usage::compute_read_write);
   auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
   t.mpi_ms += ms.value();
@@ -684,6 +738,8 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   gpu::FrameGraph k;
   const auto source = import_general(k, "mpi", f.mpi[f.result]);
   const auto focal = import_general(k, "focal", f.focal);
+  const auto focal_depth = import_general(k, "focal_depth", f.focal_depth);
+  const auto real_depth = import_general(k, "real_depth", f.real_depth);
   const auto occupancy = k.import_buffer("occupancy", f.occupancy.handle());
   const auto args = k.import_buffer("tile_args", f.tile_args.handle());
   const auto list = k.import_buffer("tile_list", f.tile_list.handle());
@@ -691,8 +747,11 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   // Sorted: one dispatch per plane covering every focal image; naive: one per plane and image.
   std::vector<FilterParams> dispatches;
   const int n = f.focal_images();
+  const double tolerance_D = occlusion_tolerance_D(s);
   auto add = [&](int plane_index, int first, int count) {
-    dispatches.push_back({f.size, f.tiles, f.mpi_origin(plane_index), plane_index, first, count});
+    const double plane_D = mpi_plane_D(s, plane_index);
+    dispatches.push_back({f.size, f.tiles, f.mpi_origin(plane_index), plane_index, first, count,
+                          float(plane_D), float(plane_D + tolerance_D)});
   };
   if (s.filter == scene::CocFilter::sorted) {
     for (int p = 0; p < s.mpi_planes; ++p) add(p, p * n, n);
@@ -707,17 +766,21 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                {{source, Usage::compute_read},
                 {args, Usage::indirect_read},
                 {list, Usage::compute_read},
-                {focal, Usage::compute_read_write}},
+                {real_depth, Usage::compute_read},
+                {focal, Usage::compute_read_write},
+                {focal_depth, Usage::compute_read_write}},
                [&, d](VkCommandBuffer cmd) {
                  filter_.dispatch_indirect(cmd, f.filter_sets[f.result], &d, sizeof d,
                                            f.tile_args.handle(),
                                            VkDeviceSize(d.plane) * 4 * sizeof(uint32_t));
                });
   k.mark_output(focal, Usage::compute_read_write);
+  k.mark_output(focal_depth, Usage::compute_read_write);
   auto ms = gpu::run_graph_timed(ctx_, k, timestamps_);
   if (!ms) return ms.error();
   t.filter_ms += ms.value();
   f.lists_cover_written_tiles = true;
+  f.filtered = true;
   return core::ok_status();
 }
 
@@ -757,6 +820,12 @@ core::Result<RenderedFocalStack> FocalStackRenderer::finish(Frame& f, FocalStack
       split_atlas(atlas.value(), f.focal_images(), f.focal_shape.columns, f.size.x, f.size.y);
   out.stack.images = std::move(images);
   out.stack.focus_D = f.setup.focus_D;
+  if (f.filtered) {
+    auto depth = gpu::download(ctx_, f.focal_depth, VK_IMAGE_LAYOUT_GENERAL);
+    if (!depth) return depth.error();
+    out.depth_D =
+        split_atlas(depth.value(), f.focal_images(), f.focal_shape.columns, f.size.x, f.size.y);
+  }
   if (f.setup.keep_mpi) {
     auto mpi = gpu::download(ctx_, f.mpi[f.result], VK_IMAGE_LAYOUT_GENERAL);
     if (!mpi) return mpi.error();
@@ -871,7 +940,7 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render(scene::Scene& scene,
       break;
     }
     case scene::FocalStackMethod::ddc: {
-      auto raster = renderer_.rasterize(scene, assets, centre);
+      auto raster = renderer_.rasterize(scene, assets, centre, Draws::virtual_only);
       if (!raster) return raster.error();
       FocalStackTimings t;
       t.views = 1;
@@ -886,7 +955,10 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render(scene::Scene& scene,
   FocalStackTimings t;
   for (size_t i = 0; i <= secondary.size(); ++i) {
     const ViewCamera view = i == 0 ? centre : offset_view(centre, secondary[i - 1]);
-    auto raster = renderer_.rasterize(scene, assets, view);
+    // Phantoms stay out of the views: they occlude through the real depth, per output pixel
+    // after the blur; cut into the views they would leave a transparent rim in the blur of
+    // virtual surfaces behind them.
+    auto raster = renderer_.rasterize(scene, assets, view, Draws::virtual_only);
     if (!raster) return raster.error();
     ++t.views;
     t.views_ms += raster.value().gpu_ms;
@@ -932,8 +1004,9 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_accum(scene::Scene& 
                    std::to_string(f.focal_images()) + " focal images");
   for (int i = 0; i < f.focal_images(); ++i) {
     for (const glm::vec2& offset : grid) {
-      auto raster = renderer_.rasterize(scene, assets,
-                                        offset_view(centre, offset, f.setup.focus_D[size_t(i)]));
+      auto raster =
+          renderer_.rasterize(scene, assets, offset_view(centre, offset, f.setup.focus_D[size_t(i)]),
+                              Draws::virtual_only);
       if (!raster) return raster.error();
       ++t.views;
       t.views_ms += raster.value().gpu_ms;

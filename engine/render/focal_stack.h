@@ -44,6 +44,9 @@ struct FocalStackTimings {
 
 struct RenderedFocalStack {
   image::FocalStack stack;  // RGBA premultiplied, linear light, one image per focus distance
+  // MPI methods: per focal image, the alpha-weighted diopters of the virtual content composited
+  // there, premultiplied like the colour (divide by alpha for the depth); empty for ddc/accum.
+  std::vector<image::Image> depth_D;
   FocalStackTimings gpu;
   std::vector<image::Image> mpi;  // the planes after dilation, far to near (if asked for)
 };
@@ -63,7 +66,15 @@ struct FocalStackSetup {
   std::vector<double> focus_D;  // one per focal image
   scene::FocalStackSettings settings;
   bool keep_mpi = false;  // download the dilated MPI into RenderedFocalStack::mpi
+  // The real world's depth in diopters (1 channel, width x height; 0 = far), for the mixing:
+  // MPI methods composite no plane at a pixel where the real surface is nearer than the plane
+  // by more than half a plane spacing. Empty: nothing real occludes.
+  image::Image real_depth_D;
 };
+
+// The margin of the occlusion test: half the MPI plane spacing, so that a virtual surface on
+// a real one (in the same plane) is not hidden by it.
+double occlusion_tolerance_D(const scene::FocalStackSettings& settings);
 
 // The setup for an eye of the scene: its RigCamera's lens and resolution (or width/height when
 // given), the scene's FocalStackSettings (or the defaults), and the focus distances.
@@ -74,7 +85,9 @@ core::Result<FocalStackSetup> focal_stack_setup(scene::Scene& scene, scene::Eye 
 // Checks a setup against the rules below; the message names the offending value.
 // - focus distances inside the MPI range [mpi_far_D, mpi_near_D], at least one;
 // - aperture > 0 (a pinhole has no focal stack), resolution >= 1;
-// - settings in range (planes >= 2, near > far >= 0, odd dilation size, grid >= 1).
+// - settings in range (planes >= 2, near > far >= 0, odd dilation size, grid >= 1);
+// - a real depth map, if given, of the stack's size with finite depths >= 0 D, and only with
+//   an MPI method (five or stereo).
 core::Status validate(const FocalStackSetup& setup);
 
 // Whether the scene has any visible VirtualContent with a Mesh (else there is nothing to render).

@@ -293,7 +293,8 @@ core::Status Renderer::use_asset_cache(const scene::AssetCache& assets) {
 
 core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& scene,
                                                                   scene::AssetCache& assets,
-                                                                  const ViewCamera& camera) {
+                                                                  const ViewCamera& camera,
+                                                                  Draws which) {
   if (auto s = use_asset_cache(assets); !s) return s.error();
   std::vector<Draw> draws;
   std::optional<core::Error> failure;
@@ -302,7 +303,9 @@ core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& 
     const auto* phantom = scene.registry.try_get<scene::PhantomOccluder>(e);
     const auto* content = scene.registry.try_get<scene::VirtualContent>(e);
     const bool is_phantom = phantom && phantom->enabled;
-    if (!is_phantom && !(content && content->visible)) return;
+    const bool is_content = !is_phantom && content && content->visible;
+    if (!(is_phantom && which != Draws::virtual_only) && !(is_content && which != Draws::phantoms))
+      return;
     auto resolved = assets.resolve(scene, mesh);
     if (!resolved) {
       failure = resolved.error();
@@ -458,8 +461,8 @@ void Renderer::record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCa
 }
 
 core::Result<RasterTargets> Renderer::rasterize(scene::Scene& scene, scene::AssetCache& assets,
-                                                const ViewCamera& camera) {
-  auto draws = collect_draws(scene, assets, camera);
+                                                const ViewCamera& camera, Draws which) {
+  auto draws = collect_draws(scene, assets, camera, which);
   if (!draws) return draws.error();
   auto targets = targets_for(camera.width_px, camera.height_px);
   if (!targets) return targets.error();
@@ -487,8 +490,8 @@ core::Result<RasterTargets> Renderer::rasterize(scene::Scene& scene, scene::Asse
 
 core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCache& assets,
                                             const ViewCamera& camera,
-                                            const image::Image* background) {
-  auto raster = rasterize(scene, assets, camera);
+                                            const image::Image* background, Draws draws) {
+  auto raster = rasterize(scene, assets, camera, draws);
   if (!raster) return raster.error();
   Targets& t = *targets_for(camera.width_px, camera.height_px).value();
   RenderedView out;

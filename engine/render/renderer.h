@@ -42,6 +42,13 @@ struct RasterTargets {
   double gpu_ms = 0;
 };
 
+// What a raster pass draws.
+enum class Draws {
+  all,          // virtual content, with phantom occluders hiding what is behind them
+  virtual_only, // virtual content alone (the focal stack: real depth occludes in the mixing)
+  phantoms,     // phantom occluders alone, into depth (the real depth of the phantom source)
+};
+
 class Renderer {
  public:
   static core::Result<std::unique_ptr<Renderer>> create(gpu::Context& ctx);
@@ -50,11 +57,12 @@ class Renderer {
   // Renders the view; `background` (any size, linear RGB(A)) is fitted to the view by
   // cover-cropping, then composited under the render.
   core::Result<RenderedView> render(scene::Scene& scene, scene::AssetCache& assets,
-                                    const ViewCamera& camera, const image::Image* background);
+                                    const ViewCamera& camera, const image::Image* background,
+                                    Draws draws = Draws::all);
 
   // Rasterizes the view and leaves the result on the GPU (for passes that consume it there).
   core::Result<RasterTargets> rasterize(scene::Scene& scene, scene::AssetCache& assets,
-                                        const ViewCamera& camera);
+                                        const ViewCamera& camera, Draws draws = Draws::all);
 
   Light light;
 
@@ -95,7 +103,7 @@ class Renderer {
   // Frees the GPU copies of another asset cache's data (see AssetCache::id).
   core::Status use_asset_cache(const scene::AssetCache& assets);
   core::Result<std::vector<Draw>> collect_draws(scene::Scene& scene, scene::AssetCache& assets,
-                                                const ViewCamera& camera);
+                                                const ViewCamera& camera, Draws which);
   core::Result<Targets*> targets_for(int width, int height);
   void record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCamera& camera,
                      const std::vector<Draw>& draws);

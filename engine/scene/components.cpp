@@ -61,6 +61,14 @@ core::TypeRegistry make_types() {
       .field("weighted_iterations", &DisplayLayout::weighted_iterations,
              "how many of them use the focal-image weights; the rest are plain SART",
              Range{0, 10000});
+  types.add<RealDepth>("RealDepth")
+      .enumeration("source", &RealDepth::source, "where the real world's depth comes from",
+                   {"phantom", "capture", "focus"})
+      .enumeration("mix", &RealDepth::mix, "how rendered and captured focal stacks are mixed",
+                   {"over", "phantom", "paper"})
+      .field("min_confidence", &RealDepth::min_confidence,
+             "focus: depth estimates below this confidence are filled from neighbours",
+             Range{0.0, 1.0});
   types.add<Animation>("Animation")
       .field("amplitude_m", &Animation::amplitude_m, "peak offset of the oscillation, m")
       .field("period_s", &Animation::period_s, "oscillation period, s", Range{1e-3, 1e6})

@@ -129,6 +129,25 @@ struct FocalStackSettings {
   int32_t accum_grid = 31;    // accum: grid x grid views over the aperture's bounding square
 };
 
+// Where the depth of the real world comes from, per eye, and how the rendered focal stack is
+// mixed with the captured one (paper section 5.2). One per scene; a scene without it mixes with
+// `paper` from its PhantomOccluder geometry if it has any, else plain `over`.
+enum class RealDepthSource {
+  phantom,  // the scene's PhantomOccluder geometry rendered to depth; far where there is none
+  capture,  // the depth channel (Z, metres) recorded with the capture's frames
+  focus,    // depth from focus, estimated from the captured focal stack itself
+};
+enum class MixMode {
+  over,     // the rendered stack "over" the captured one; real objects never occlude
+  phantom,  // virtual content behind the real surface is hidden (occlusion only)
+  paper,    // occlusion, and the defocus blur of real pixels spread over virtual ones behind
+};
+struct RealDepth {
+  RealDepthSource source = RealDepthSource::phantom;
+  MixMode mix = MixMode::paper;
+  float min_confidence = 0.2f;  // focus: pixels below it are filled from confident neighbours
+};
+
 // Moves an entity over time, for the synthetic capture that films a scene: the Transform is the
 // pose at t = 0; at time t the translation adds amplitude_m * sin(2 pi t / period_s + phase_rad)
 // and the rotation turns by spin_deg_s * t about spin_axis (in the parent frame).

@@ -106,22 +106,30 @@ void reference_dilate(ReferenceMpi& mpi, const render::FocalStackSetup& setup) {
 }
 
 image::FocalStack reference_filter(const std::vector<image::Image>& planes,
-                                   const render::FocalStackSetup& setup) {
+                                   const render::FocalStackSetup& setup,
+                                   std::vector<image::Image>* depth_D) {
   image::FocalStack stack;
+  const double tolerance = render::occlusion_tolerance_D(setup.settings);
   for (double focus : setup.focus_D) {
     image::Image out(setup.width_px, setup.height_px, 4);
+    image::Image depth(setup.width_px, setup.height_px, 1);
     for (size_t k = 0; k < planes.size(); ++k) {  // back to front
-      const float radius = float(render::coc_radius_px(
-          setup.lens, focus, render::mpi_plane_D(setup.settings, int(k))));
+      const double plane_D = render::mpi_plane_D(setup.settings, int(k));
+      const float radius = float(render::coc_radius_px(setup.lens, focus, plane_D));
       for (int y = 0; y < out.height; ++y)
         for (int x = 0; x < out.width; ++x) {
+          if (!setup.real_depth_D.empty() &&
+              setup.real_depth_D.at(x, y, 0) > float(plane_D + tolerance))
+            continue;  // the real surface hides this plane here
           float layer[4];
           disk_average(planes[k], x, y, radius, layer);
           for (int c = 0; c < 4; ++c) out.at(x, y, c) = layer[c] + (1 - layer[3]) * out.at(x, y, c);
+          depth.at(x, y, 0) = layer[3] * float(plane_D) + (1 - layer[3]) * depth.at(x, y, 0);
         }
     }
     stack.images.push_back(std::move(out));
     stack.focus_D.push_back(focus);
+    if (depth_D) depth_D->push_back(std::move(depth));
   }
   return stack;
 }

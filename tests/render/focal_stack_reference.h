@@ -19,8 +19,12 @@ struct ReferenceMpi {
 ReferenceMpi reference_mpi(std::span<const render::HostView> views,
                            const render::FocalStackSetup& setup);
 void reference_dilate(ReferenceMpi& mpi, const render::FocalStackSetup& setup);
+// With setup.real_depth_D, a plane is not composited at pixels where the real surface is
+// nearer than the plane by more than occlusion_tolerance_D; depth_D (if given) receives the
+// alpha-weighted diopters composited per focal image.
 image::FocalStack reference_filter(const std::vector<image::Image>& planes,
-                                   const render::FocalStackSetup& setup);
+                                   const render::FocalStackSetup& setup,
+                                   std::vector<image::Image>* depth_D = nullptr);
 image::FocalStack reference_ddc(const render::HostView& view, const render::FocalStackSetup& setup);
 
 }  // namespace mrfs::test

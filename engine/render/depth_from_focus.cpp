@@ -1,0 +1,302 @@
+#include "engine/render/depth_from_focus.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <glm/vec2.hpp>
+
+#include "engine/gpu/frame_graph.h"
+#include "shaders/dff_box_rows_comp.h"
+#include "shaders/dff_estimate_comp.h"
+#include "shaders/dff_fill_comp.h"
+#include "shaders/dff_measure_comp.h"
+
+namespace mrfs::render {
+using core::make_error;
+using gpu::Usage;
+
+namespace {
+constexpr int max_images = 64;  // dff_estimate.comp's array
+
+struct MeasureParams {
+  glm::ivec2 size;
+  int32_t images;
+};
+struct RowParams {
+  glm::ivec2 size;
+  int32_t images, window;
+};
+struct EstimateParams {
+  glm::ivec2 size;
+  int32_t images, window;
+  float noise_floor;
+};
+struct FillParams {
+  glm::ivec2 size;
+  int32_t step_px;
+  float inv_two_sigma_sq;
+};
+}  // namespace
+
+double DepthFromFocusResult::confident_fraction() const {
+  if (confidence.empty()) return 0;
+  const auto n = std::count_if(confidence.pixels.begin(), confidence.pixels.end(),
+                               [&](float c) { return c >= min_confidence; });
+  return double(n) / double(confidence.pixels.size());
+}
+
+core::Status validate_depth_from_focus(const image::FocalStack& stack,
+                                       const DepthFromFocusOptions& o) {
+  if (stack.size() < 2 || stack.focus_D.size() != stack.size())
+    return make_error("depth from focus needs a focal stack of at least two images with a focus "
+                      "distance each, got " + std::to_string(stack.size()) + " images");
+  if (stack.size() > size_t(max_images))
+    return make_error("depth from focus takes at most " + std::to_string(max_images) +
+                      " focal images, got " + std::to_string(stack.size()));
+  const image::Image& first = stack.images[0];
+  for (size_t i = 0; i < stack.size(); ++i) {
+    const image::Image& img = stack.images[i];
+    if (img.width != first.width || img.height != first.height || img.channels < 3)
+      return make_error("focal image " + std::to_string(i) + " is " + std::to_string(img.width) +
+                        "x" + std::to_string(img.height) + "x" + std::to_string(img.channels) +
+                        ", not RGB(A) of " + std::to_string(first.width) + "x" +
+                        std::to_string(first.height));
+    if (!std::isfinite(stack.focus_D[i]) || stack.focus_D[i] < 0)
+      return make_error("focal image " + std::to_string(i) + " has focus distance " +
+                        std::to_string(stack.focus_D[i]) + " D");
+    for (size_t j = 0; j < i; ++j)
+      if (std::abs(stack.focus_D[i] - stack.focus_D[j]) < 1e-6)
+        return make_error("focal images " + std::to_string(j) + " and " + std::to_string(i) +
+                          " have the same focus distance " + std::to_string(stack.focus_D[i]) +
+                          " D");
+  }
+  if (o.window_px < 0 || o.window_px > 32)
+    return make_error("depth from focus window must be 0-32 px, got " +
+                      std::to_string(o.window_px));
+  if (!(o.noise_per_px > 0) || !(o.fill_sigma > 0) || o.fill_passes < 0 || o.fill_passes > 16 ||
+      !(o.min_confidence >= 0 && o.min_confidence <= 1))
+    return make_error("depth from focus options out of range (noise floor and sigma > 0, fill "
+                      "passes 0-16, minimum confidence 0-1)");
+  return core::ok_status();
+}
+
+core::Result<std::unique_ptr<DepthFromFocus>> DepthFromFocus::create(gpu::Context& ctx) {
+  std::unique_ptr<DepthFromFocus> d(new DepthFromFocus(ctx));
+  if (auto s = d->init(); !s) return s.error();
+  return d;
+}
+
+DepthFromFocus::~DepthFromFocus() {
+  vkDeviceWaitIdle(ctx_.device());
+}
+
+core::Status DepthFromFocus::init() {
+  const gpu::DescriptorBinding img{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
+  const gpu::DescriptorBinding buf{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
+  const gpu::DescriptorBinding two[2] = {img, img};
+  const gpu::DescriptorBinding estimate[5] = {img, img, img, img, buf};
+  const gpu::DescriptorBinding fill[3] = {img, img, img};
+  struct Spec {
+    gpu::ComputePipeline* pipeline;
+    std::span<const uint32_t> spirv;
+    std::span<const gpu::DescriptorBinding> bindings;
+    uint32_t push_bytes;
+  };
+  const Spec specs[] = {
+      {&measure_, shaders::dff_measure_comp, two, sizeof(MeasureParams)},
+      {&rows_, shaders::dff_box_rows_comp, two, sizeof(RowParams)},
+      {&estimate_, shaders::dff_estimate_comp, estimate, sizeof(EstimateParams)},
+      {&fill_, shaders::dff_fill_comp, fill, sizeof(FillParams)},
+  };
+  for (const Spec& s : specs) {
+    auto p = gpu::ComputePipeline::create(ctx_, s.spirv, s.bindings, s.push_bytes, 4);
+    if (!p) return p.error();
+    *s.pipeline = std::move(p.value());
+  }
+  auto ts = gpu::TimestampQueries::create(ctx_, 2);
+  if (!ts) return ts.error();
+  timestamps_ = std::move(ts.value());
+  return core::ok_status();
+}
+
+core::Status DepthFromFocus::ensure_images(int width, int height, int images) {
+  const auto w = uint32_t(width), h = uint32_t(height), rows = h * uint32_t(images);
+  if (captured_.width() == w && captured_.height() == rows) return core::ok_status();
+  VkPhysicalDeviceProperties props;
+  vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
+  if (rows > props.limits.maxImageDimension2D)
+    return make_error(std::to_string(images) + " focal images of " + std::to_string(height) +
+                      " rows do not fit the device's largest image (" +
+                      std::to_string(props.limits.maxImageDimension2D) + " px)");
+  vkDeviceWaitIdle(ctx_.device());
+  const VkImageUsageFlags usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT |
+                                  VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  struct Spec {
+    gpu::Image2D* image;
+    uint32_t rows;
+    VkFormat format;
+  };
+  const Spec specs[] = {
+      {&captured_, rows, VK_FORMAT_R32G32B32A32_SFLOAT},
+      {&measure_img_, rows, VK_FORMAT_R32_SFLOAT},
+      {&row_sums_, rows, VK_FORMAT_R32_SFLOAT},
+      {&estimate_img_, h, VK_FORMAT_R32G32B32A32_SFLOAT},
+      {&guide_, h, VK_FORMAT_R32G32B32A32_SFLOAT},
+      {&state_[0], h, VK_FORMAT_R32G32B32A32_SFLOAT},
+      {&state_[1], h, VK_FORMAT_R32G32B32A32_SFLOAT},
+  };
+  for (const Spec& s : specs) {
+    auto image = gpu::Image2D::create(ctx_, w, s.rows, s.format, usage);
+    if (!image) return image.error();
+    *s.image = std::move(image.value());
+  }
+  return core::ok_status();
+}
+
+core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalStack& stack,
+                                                            const DepthFromFocusOptions& o) {
+  if (auto s = validate_depth_from_focus(stack, o); !s) return s.error();
+  const int w = stack.images[0].width, h = stack.images[0].height, n = int(stack.size());
+  if (auto s = ensure_images(w, h, n); !s) return s.error();
+  image::Image atlas(w, h * n, 4);
+  for (int i = 0; i < n; ++i) {
+    const image::Image rgba = image::to_rgba(stack.images[size_t(i)]);
+    std::copy(rgba.pixels.begin(), rgba.pixels.end(),
+              atlas.pixels.begin() + ptrdiff_t(size_t(i) * rgba.pixels.size()));
+  }
+  if (auto s = gpu::upload(ctx_, captured_, atlas, VK_IMAGE_LAYOUT_GENERAL); !s) return s.error();
+  std::vector<float> focus(stack.focus_D.begin(), stack.focus_D.end());
+  vkDeviceWaitIdle(ctx_.device());
+  auto buffer =
+      gpu::Buffer::create(ctx_, focus.size() * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  if (!buffer) return buffer.error();
+  focus_ = std::move(buffer.value());
+  focus_.write(focus.data(), focus.size() * sizeof(float));
+
+  for (auto* p : {&measure_, &rows_, &estimate_, &fill_}) p->descriptors().reset();
+  auto allocate = [](gpu::ComputePipeline& p) {
+    auto set = p.descriptors().allocate();
+    MRFS_ASSERT(set, "depth-from-focus descriptor sets exhausted");
+    return set.value();
+  };
+  const auto S = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+  const auto G = VK_IMAGE_LAYOUT_GENERAL;
+  const VkDescriptorSet measure_set = allocate(measure_), rows_set = allocate(rows_),
+                        estimate_set = allocate(estimate_);
+  const VkDescriptorSet fill_sets[2] = {allocate(fill_), allocate(fill_)};
+  gpu::DescriptorWriter().image(0, S, captured_.view(), G).image(1, S, measure_img_.view(), G)
+      .update(ctx_, measure_set);
+  gpu::DescriptorWriter().image(0, S, measure_img_.view(), G).image(1, S, row_sums_.view(), G)
+      .update(ctx_, rows_set);
+  gpu::DescriptorWriter()
+      .image(0, S, row_sums_.view(), G)
+      .image(1, S, captured_.view(), G)
+      .image(2, S, estimate_img_.view(), G)
+      .image(3, S, guide_.view(), G)
+      .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, focus_.handle())
+      .update(ctx_, estimate_set);
+  for (int i = 0; i < 2; ++i)
+    gpu::DescriptorWriter()
+        .image(0, S, state_[i].view(), G)
+        .image(1, S, guide_.view(), G)
+        .image(2, S, state_[1 - i].view(), G)
+        .update(ctx_, fill_sets[i]);
+
+  // Measure, row sums and estimate in one submit; the fill's first state (confident pixels
+  // fixed) is made on the host from the estimate, then the fill passes run in a second one.
+  gpu::FrameGraph g;
+  auto general = [&](const char* name, const gpu::Image2D& image) {
+    return g.import_image(name, image.handle(), image.aspect(), G);
+  };
+  const auto captured = general("captured", captured_);
+  const auto measure = g.import_image("measure", measure_img_.handle(), measure_img_.aspect());
+  const auto rows = g.import_image("row_sums", row_sums_.handle(), row_sums_.aspect());
+  const auto estimate = g.import_image("estimate", estimate_img_.handle(), estimate_img_.aspect());
+  const auto guide = g.import_image("guide", guide_.handle(), guide_.aspect());
+  const MeasureParams mp{{w, h}, n};
+  const RowParams rp{{w, h}, n, o.window_px};
+  const float window_area = float((2 * o.window_px + 1) * (2 * o.window_px + 1));
+  const EstimateParams ep{{w, h}, n, o.window_px, o.noise_per_px * window_area};
+  g.add_pass("dff_measure", {{captured, Usage::compute_read}, {measure, Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               measure_.dispatch(cmd, measure_set, &mp, sizeof mp, uint32_t(w), uint32_t(h * n),
+                                 8, 8);
+             });
+  g.add_pass("dff_rows", {{measure, Usage::compute_read}, {rows, Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               rows_.dispatch(cmd, rows_set, &rp, sizeof rp, uint32_t(w), uint32_t(h * n), 8, 8);
+             });
+  g.add_pass("dff_estimate",
+             {{rows, Usage::compute_read},
+              {captured, Usage::compute_read},
+              {estimate, Usage::compute_write},
+              {guide, Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               estimate_.dispatch(cmd, estimate_set, &ep, sizeof ep, uint32_t(w), uint32_t(h), 8,
+                                  8);
+             });
+  g.mark_output(estimate, Usage::compute_read_write);
+  g.mark_output(guide, Usage::compute_read_write);
+  auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
+  if (!ms) return ms.error();
+  DepthFromFocusResult out;
+  out.gpu_ms = ms.value();
+  out.min_confidence = o.min_confidence;
+  auto est = gpu::download(ctx_, estimate_img_, G);
+  if (!est) return est.error();
+  // The fill's first state: (D, 1, fixed) where confident, (0, 0, 0) elsewhere.
+  image::Image state(w, h, 4);
+  out.confidence = image::Image(w, h, 1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float d = est.value().at(x, y, 0), c = est.value().at(x, y, 1);
+      out.confidence.at(x, y, 0) = c;
+      if (c >= o.min_confidence) {
+        state.at(x, y, 0) = d;
+        state.at(x, y, 1) = 1;
+        state.at(x, y, 2) = 1;
+      }
+    }
+  if (auto s = gpu::upload(ctx_, state_[0], state, G); !s) return s.error();
+  int result = 0;
+  if (o.fill_passes > 0) {
+    gpu::FrameGraph f;
+    const auto guide_in = f.import_image("guide", guide_.handle(), guide_.aspect(), G);
+    gpu::ResourceId states[2] = {
+        f.import_image("state_a", state_[0].handle(), state_[0].aspect(), G),
+        f.import_image("state_b", state_[1].handle(), state_[1].aspect())};
+    std::vector<FillParams> params;
+    for (int k = 0; k < o.fill_passes; ++k)
+      params.push_back({{w, h}, 1 << k, 1.0f / (2.0f * o.fill_sigma * o.fill_sigma)});
+    for (int k = 0; k < o.fill_passes; ++k) {
+      const int from = k % 2;
+      f.add_pass("dff_fill",
+                 {{states[from], Usage::compute_read},
+                  {guide_in, Usage::compute_read},
+                  {states[1 - from], Usage::compute_write}},
+                 [&, k, from](VkCommandBuffer cmd) {
+                   fill_.dispatch(cmd, fill_sets[from], &params[size_t(k)], sizeof(FillParams),
+                                  uint32_t(w), uint32_t(h), 8, 8);
+                 });
+    }
+    result = o.fill_passes % 2;
+    f.mark_output(states[result], Usage::compute_read_write);
+    f.mark_output(states[1 - result], Usage::compute_read_write);
+    auto fill_ms = gpu::run_graph_timed(ctx_, f, timestamps_);
+    if (!fill_ms) return fill_ms.error();
+    out.gpu_ms += fill_ms.value();
+  }
+  auto filled = gpu::download(ctx_, state_[result], G);
+  if (!filled) return filled.error();
+  out.depth_D = image::Image(w, h, 1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      out.depth_D.at(x, y, 0) = filled.value().at(x, y, 1) > 0 ? filled.value().at(x, y, 0) : 0.0f;
+  auto aif = gpu::download(ctx_, guide_, G);
+  if (!aif) return aif.error();
+  out.all_in_focus = std::move(aif.value());
+  return out;
+}
+
+}  // namespace mrfs::render
