@@ -62,7 +62,7 @@ usage:
                    [--focal-images N] [--focus-range <near_D>:<far_D>] [--accum-grid N]
       Table 1 of the paper: PSNR/SSIM of DDC, five and stereo against the accumulation-buffer
       ground truth (grid N x N over the aperture, default 31), all composited over the scene's
-      capture, and their GPU times. Default scenes: content/eval/*.mrscene; 1024x602, 7 focal
+      capture, and their GPU times. Default scenes: content/eval/scene_*; 1024x602, 7 focal
       images over 4-0.67 D. The report folder gets report.md and crops per scene.
   mrfs display <capture dir | stack.exr> --out <dir> (--vergence D | --gaze <trace.csv>)
                [--layout <layout.json>] [--solver weighted_sart|sart|fourier] [--iterations N]
@@ -285,8 +285,9 @@ int cmd_eval_render(const Args& a) {
   for (const auto& p : a.positional) o.scenes.emplace_back(p);
   if (o.scenes.empty()) {
     std::error_code ec;
-    for (const auto& e : fs::directory_iterator("content/eval", ec))
-      if (e.path().extension() == ".mrscene") o.scenes.push_back(e.path());
+    for (const auto& e : fs::directory_iterator("content/eval", ec))  // not the mix_ scenes
+      if (e.path().extension() == ".mrscene" && e.path().filename().string().rfind("scene_", 0) == 0)
+        o.scenes.push_back(e.path());
     std::sort(o.scenes.begin(), o.scenes.end());
     if (o.scenes.empty())
       return fail(

@@ -96,7 +96,7 @@ core::Result<image::FocalStack> scene_stack(Renderers& r, const fs::path& path,
   auto capture = capture_stack(loaded.value(), width, height);
   if (!capture) return make_error(path.string() + ": " + capture.error().message);
   auto stack =
-      mr_focal_stack(*r.focal, loaded.value(), assets, capture.value(), focus, width, height);
+      mr_focal_stack(r, loaded.value(), assets, capture.value(), focus, width, height);
   if (!stack) return make_error(path.string() + ": " + stack.error().message);
   return stack;
 }

@@ -14,6 +14,12 @@ core::Result<Renderers> make_renderers(gpu::Context& ctx) {
   auto focal = render::FocalStackRenderer::create(ctx, *r.raster);
   if (!focal) return focal.error();
   r.focal = std::move(focal.value());
+  auto mixer = render::Mixer::create(ctx);
+  if (!mixer) return mixer.error();
+  r.mixer = std::move(mixer.value());
+  auto dff = render::DepthFromFocus::create(ctx);
+  if (!dff) return dff.error();
+  r.depth_from_focus = std::move(dff.value());
   return r;
 }
 
@@ -44,23 +50,14 @@ core::Result<image::FocalStack> capture_stack(scene::Scene& s, int width, int he
   return fit_stack(frames, width, height);
 }
 
-core::Result<image::FocalStack> mr_focal_stack(render::FocalStackRenderer& renderer,
-                                               scene::Scene& s, scene::AssetCache& assets,
+core::Result<image::FocalStack> mr_focal_stack(Renderers& renderers, scene::Scene& s,
+                                               scene::AssetCache& assets,
                                                const image::FocalStack& capture,
                                                std::span<const double> focus_D, int width,
                                                int height, scene::Eye eye) {
-  const std::vector<double> focus(focus_D.begin(), focus_D.end());
-  auto backgrounds = display::resample_stack(capture, focus);
-  if (!backgrounds) return make_error("capture: " + backgrounds.error().message);
-  auto rendered = renderer.render(s, assets, eye, focus_D, width, height);
-  if (!rendered) return rendered.error();
-  image::FocalStack out;
-  for (size_t i = 0; i < focus.size(); ++i) {
-    out.images.push_back(
-        image::over(rendered.value().stack.images[i], backgrounds.value().images[i]));
-    out.focus_D.push_back(focus[i]);
-  }
-  return out;
+  auto mixed = mix_mr_stack(renderers.passes(), s, assets, eye, capture, focus_D, width, height);
+  if (!mixed) return mixed.error();
+  return std::move(mixed.value().stack);
 }
 
 core::Result<std::optional<display::Layout>> scene_display_layout(scene::Scene& s) {

@@ -1,7 +1,7 @@
 // The MR focal stack of a scene as the display stage receives it: the scene's virtual content
-// rendered as a focal stack (its FocalStackSettings) "over" its recorded capture, whose frames
-// are interpolated to each focus distance. (Phantom occlusion and real blur over virtual, the
-// rest of the paper's section 5.2 mixing, are not applied here.)
+// rendered as a focal stack (its FocalStackSettings) and mixed (its RealDepth: occlusion by the
+// real depth, real blur over virtual; runtime/pipeline/mixing.h) with its recorded capture,
+// whose frames are interpolated to each focus distance.
 #pragma once
 
 #include <memory>
@@ -15,13 +15,19 @@
 #include "engine/scene/assets.h"
 #include "engine/scene/scene.h"
 #include "runtime/display/layout.h"
+#include "runtime/pipeline/mixing.h"
 
 namespace mrfs::pipeline {
 
-// The raster renderer and the focal-stack renderer on top of it, as the evaluations use them.
+// The raster renderer, the focal-stack renderer on top of it, and the mixing passes.
 struct Renderers {
   std::unique_ptr<render::Renderer> raster;
   std::unique_ptr<render::FocalStackRenderer> focal;
+  std::unique_ptr<render::Mixer> mixer;
+  std::unique_ptr<render::DepthFromFocus> depth_from_focus;
+  MixPasses passes() const {
+    return {raster.get(), focal.get(), mixer.get(), depth_from_focus.get()};
+  }
 };
 core::Result<Renderers> make_renderers(gpu::Context& ctx);
 
@@ -32,9 +38,10 @@ image::FocalStack fit_stack(const image::FocalStack& stack, int width, int heigh
 // stack (linear RGB).
 core::Result<image::FocalStack> capture_stack(scene::Scene& scene, int width, int height);
 
-// The render of `eye` over `capture` (from capture_stack) at each focus distance: linear RGB.
-core::Result<image::FocalStack> mr_focal_stack(render::FocalStackRenderer& renderer,
-                                               scene::Scene& scene, scene::AssetCache& assets,
+// The render of `eye` mixed with `capture` (from capture_stack) at each focus distance (the
+// scene's RealDepth decides how): linear RGB.
+core::Result<image::FocalStack> mr_focal_stack(Renderers& renderers, scene::Scene& scene,
+                                               scene::AssetCache& assets,
                                                const image::FocalStack& capture,
                                                std::span<const double> focus_D, int width,
                                                int height, scene::Eye eye = scene::Eye::left);

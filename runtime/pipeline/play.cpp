@@ -16,6 +16,7 @@
 #include "engine/scene/scene_file.h"
 #include "runtime/display/decomposer.h"
 #include "runtime/motion/compensator.h"
+#include "runtime/pipeline/mixing.h"
 #include "runtime/pipeline/mr_stack.h"
 #include "runtime/rig/capture_folder.h"
 
@@ -90,15 +91,51 @@ core::Result<std::vector<fs::path>> write_eye_files(const fs::path& dir, const s
   }
   return files;
 }
-// The rendered focal stack over the capture frames focused at the same distances, as one sheet
+// The MR focal stack (the render mixed with the capture at the same distances) as one sheet
 // of thumbnails (a quarter of the size each, near focus first, row by row), linear RGB.
-image::Image stack_sheet(const image::FocalStack& stack, const std::vector<image::Image>& frames) {
-  const int w = std::max(1, stack.images[0].width / 4), h = std::max(1, stack.images[0].height / 4);
+image::Image stack_sheet(const image::FocalStack& mixed) {
+  const int w = std::max(1, mixed.images[0].width / 4), h = std::max(1, mixed.images[0].height / 4);
   std::vector<image::Image> thumbnails;
-  for (size_t i = 0; i < stack.size(); ++i)
-    thumbnails.push_back(image::over(image::resize_bilinear(stack.images[i], w, h),
-                                     image::resize_cover(frames[i], w, h)));
+  for (const image::Image& img : mixed.images)
+    thumbnails.push_back(image::resize_bilinear(img, w, h));
   return image::tile(thumbnails, 4, 0, 0.0f);
+}
+
+// The real depth map: <base>_real_depth.exr (Z in metres, +inf where far or unknown; D in
+// diopters; and the depth-from-focus confidence when that was the source) and
+// <base>_real_depth.png (grey: 1 D per fifth of the range, near bright, far black).
+core::Result<std::vector<fs::path>> write_real_depth(const fs::path& base, const RealDepthMap& real,
+                                                     const image::ExrAttributes& attributes) {
+  const image::Image& d = real.depth_D;
+  const bool has_confidence = real.focus.has_value();
+  image::Image all(d.width, d.height, has_confidence ? 3 : 2);
+  image::Image grey(d.width, d.height, 1);
+  for (int y = 0; y < d.height; ++y)
+    for (int x = 0; x < d.width; ++x) {
+      const float D = d.at(x, y, 0);
+      all.at(x, y, 0) = D > 0 ? 1.0f / D : std::numeric_limits<float>::infinity();
+      all.at(x, y, 1) = D;
+      if (has_confidence) all.at(x, y, 2) = real.focus->confidence.at(x, y, 0);
+      grey.at(x, y, 0) = std::clamp(D / 5.0f, 0.0f, 1.0f);
+    }
+  std::vector<std::string> names = {"Z", "D"};
+  if (has_confidence) names.push_back("confidence");
+  const fs::path exr = base.string() + "_real_depth.exr", png = base.string() + "_real_depth.png";
+  if (auto s = image::write_exr(exr, all, names, attributes); !s) return s.error();
+  if (auto s = image::write_png(png, grey, image::PngEncoding::raw); !s) return s.error();
+  return std::vector<fs::path>{exr, png};
+}
+
+nlohmann::ordered_json mix_summary(const MrStack& m) {
+  nlohmann::ordered_json j = {{"mode", render::mix_mode_name(m.settings.mix)},
+                              {"real_depth_source", m.settings.mix == scene::MixMode::over
+                                                        ? "none"
+                                                        : real_depth_source_name(m.settings.source)},
+                              {"real_depth_gpu_ms", m.real.gpu_ms},
+                              {"focal_stack_gpu_ms", m.render_gpu_ms},
+                              {"mix_gpu_ms", m.mix_gpu_ms}};
+  if (m.real.focus) j["confident_fraction"] = m.real.focus->confident_fraction();
+  return j;
 }
 
 struct Shown {
@@ -109,17 +146,17 @@ struct Shown {
 // One eye's MR focal stack decomposed onto the display's panels: <base>_panels.exr (focus_D =
 // panel position), <base>_panels.png (the panels side by side) and <base>_perceived.png (what
 // an eye focused at the near end, centre and far end of the volume sees, left to right).
-core::Result<Shown> show_on_display(render::FocalStackRenderer& renderer,
+core::Result<Shown> show_on_display(Renderers& renderers,
                                     display::Decomposer& decomposer, scene::Scene& sc,
                                     scene::AssetCache& assets, const image::FocalStack& capture,
                                     scene::Eye eye, const fs::path& base,
                                     const image::ExrAttributes& attributes) {
   const display::Layout& l = decomposer.layout();
   const std::vector<double> focus = display::stack_focus_D(l);
-  auto target = mr_focal_stack(renderer, sc, assets, capture, focus, l.processing_width_px,
-                               l.processing_height_px, eye);
+  auto target = mix_mr_stack(renderers.passes(), sc, assets, eye, capture, focus,
+                             l.processing_width_px, l.processing_height_px);
   if (!target) return target.error();
-  auto panels = decomposer.decompose(target.value());
+  auto panels = decomposer.decompose(target.value().stack);
   if (!panels) return panels.error();
   const display::PanelImages& p = panels.value();
   Shown out;
@@ -149,6 +186,7 @@ core::Result<Shown> show_on_display(render::FocalStackRenderer& renderer,
                  {"iterations", p.timings.iterations},
                  {"precompute_gpu_ms", p.timings.precompute_ms},
                  {"iterations_gpu_ms", p.timings.iterations_ms},
+                 {"mix", mix_summary(target.value())},
                  {"perceived_at_D", {focus.front(), l.center_D, focus.back()}}};
   return out;
 }
@@ -259,10 +297,9 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                       std::to_string(capture.value().frames[size_t(frame)].focus_D) + " D)";
   }
 
-  auto renderer = render::Renderer::create(ctx);
-  if (!renderer) return renderer.error();
-  auto focal_renderer = render::FocalStackRenderer::create(ctx, *renderer.value());
-  if (!focal_renderer) return focal_renderer.error();
+  auto made = make_renderers(ctx);
+  if (!made) return made.error();
+  Renderers& renderers = made.value();
   // The rendered focal stack J_r matches the capture's focal stack at the shown frame: one
   // image per focus distance, compensated for motion, at the left camera's (or the first
   // camera's) size.
@@ -335,7 +372,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     if (cam.is_null()) continue;
     auto view = render::camera_view(sc, cam, options.width_px, options.height_px);
     if (!view) return view.error();
-    auto rendered = renderer.value()->render(sc, assets, view.value(),
+    auto rendered = renderers.raster->render(sc, assets, view.value(),
                                              background.empty() ? nullptr : &background);
     if (!rendered) return rendered.error();
     const render::RenderedView& v = rendered.value();
@@ -352,29 +389,39 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     auto written = write_eye_files(options.out, base, v, attributes);
     if (!written) return written.error();
     out.files = std::move(written.value());
+    nlohmann::ordered_json mix_json;
     if (!stack_focus.empty()) {
-      auto stack = focal_renderer.value()->render(sc, assets, eye, stack_focus, options.width_px,
-                                                  options.height_px);
-      if (!stack)
-        return make_error(options.scene.string() + ": focal stack: " + stack.error().message);
+      const image::FocalStack capture_at_frame{stack_frames, stack_focus};
+      auto mixed = mix_mr_stack(renderers.passes(), sc, assets, eye, capture_at_frame, stack_focus,
+                                options.width_px ? options.width_px : view.value().width_px,
+                                options.height_px ? options.height_px : view.value().height_px);
+      if (!mixed)
+        return make_error(options.scene.string() + ": focal stack: " + mixed.error().message);
+      const MrStack& m = mixed.value();
       const fs::path exr = options.out / (base + "_stack.exr");
       const fs::path png = options.out / (base + "_stack.png");
-      if (auto st = image::write_exr_stack(exr, stack.value().stack, attributes); !st)
-        return st.error();
-      if (auto st = image::write_png(png, stack_sheet(stack.value().stack, stack_frames),
-                                     image::PngEncoding::srgb);
-          !st)
+      if (auto st = image::write_exr_stack(exr, m.rendered, attributes); !st) return st.error();
+      if (auto st = image::write_png(png, stack_sheet(m.stack), image::PngEncoding::srgb); !st)
         return st.error();
       out.files.push_back(exr);
       out.files.push_back(png);
-      out.stack_gpu_ms = stack.value().gpu.views_ms + stack.value().gpu.stack_ms();
+      if (!m.real.depth_D.empty()) {
+        auto depth_files = write_real_depth(options.out / base, m.real, attributes);
+        if (!depth_files) return depth_files.error();
+        for (const auto& f : depth_files.value()) out.files.push_back(f);
+      }
+      out.stack_gpu_ms = m.render_gpu_ms;
+      mix_json = mix_summary(m);
       core::log_info(std::string("play: ") + base + " eye focal stack of " +
                      std::to_string(stack_focus.size()) + " images, " +
-                     std::to_string(out.stack_gpu_ms) + " ms GPU");
+                     std::to_string(out.stack_gpu_ms) + " ms GPU; mixed " +
+                     render::mix_mode_name(m.settings.mix) + " (real depth: " +
+                     mix_json["real_depth_source"].get<std::string>() + ") in " +
+                     std::to_string(m.mix_gpu_ms) + " ms GPU");
     }
     nlohmann::ordered_json display_json;
     if (decomposer) {
-      auto shown = show_on_display(*focal_renderer.value(), *decomposer, sc, assets, capture_frames,
+      auto shown = show_on_display(renderers, *decomposer, sc, assets, capture_frames,
                                    eye, options.out / base, attributes);
       if (!shown) return make_error(options.scene.string() + ": display: " + shown.error().message);
       display_json = shown.value().summary;
@@ -392,6 +439,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                                {"composite_gpu_ms", v.composite_gpu_ms},
                                {"focal_stack_gpu_ms", out.stack_gpu_ms},
                                {"focal_stack_focus_D", stack_focus},
+                               {"mix", mix_json},
                                {"display", display_json},
                                {"files", files}});
     result.eyes.push_back(std::move(out));
