@@ -20,7 +20,7 @@
 namespace mrfs::render {
 
 struct DepthFromFocusOptions {
-  int window_px = 4;            // the focus measure is summed over (2w+1)^2 pixels
+  int window_px = 2;            // the focus measure is summed over (2w+1)^2 pixels
   // The focus measure per pixel of an untextured surface (sensor noise): the confidence is
   // low where the window's peak measure is near it.
   float noise_per_px = 2.5e-4f;

@@ -19,6 +19,7 @@
 #include "runtime/app/args.h"
 #include "runtime/pipeline/display_eval.h"
 #include "runtime/pipeline/display_run.h"
+#include "runtime/pipeline/mix_eval.h"
 #include "runtime/pipeline/motion_eval.h"
 #include "runtime/pipeline/play.h"
 #include "runtime/pipeline/render_eval.h"
@@ -101,6 +102,15 @@ usage:
   mrfs bench motion [--json <file>] [--size WxH] [--focal-images 2,3,5,7] [--keyboard <dir>]
                     [--patch-size 13] [--pyramid-levels 8]
       PatchMatch compensation's GPU time per stack (flow, concatenation, remap), 1024x602.
+  mrfs eval mix [<mix_scene.mrscene>...] [--json <file>] [--report <dir>] [--size WxH]
+                [--focal-images N] [--accum-grid N]
+      Paper section 5.2: each mixing method (over, phantom, paper, paper_capture_depth, focus)
+      against the accumulation ground truth of real and virtual content together, PSNR/SSIM
+      over the image and the interaction region, and the depth-from-focus error. Default
+      scenes: content/eval/mix_*; 1024x602, 7 focal images over 4-0.67 D, 15x15 grid.
+  mrfs bench mix [<mix_scene.mrscene>] [--json <file>] [--size WxH] [--focal-images N] [--runs N]
+      Median GPU ms per frame of depth from focus, the mixing pass and the sorted filter in
+      the same run, 1024x602, 7 focal images. Default scene content/eval/mix_a_post.mrscene.
   mrfs record --source <aravis:ID|synthetic:SCENE> --frames N --out <dir> [schedule options]
               [--size WxH] [--pixel-format Mono8|Mono16|BayerRG8|RGB8] [--gain-db G]
               [--trigger Line0|free] [--accum-grid N] [--exposure-samples N] [--no-ground-truth]
@@ -442,6 +452,36 @@ int cmd_eval_motion(const Args& a) {
   return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_motion(ctx, o); });
 }
 
+int cmd_eval_mix(const Args& a) {
+  pipeline::MixEvalOptions o;
+  for (const auto& p : a.positional) o.scenes.emplace_back(p);
+  if (o.scenes.empty())
+    for (const char* s : {"mix_a_post", "mix_b_plate", "mix_c_rods"})
+      o.scenes.emplace_back(std::string("content/eval/") + s + ".mrscene");
+  if (a.has("--json")) o.json = a.options.at("--json");
+  if (a.has("--report")) o.report = a.options.at("--report");
+  if (a.has("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
+    return fail("--size: expected WxH");
+  if (!parse_count(a, "--focal-images", o.focal_images))
+    return fail("--focal-images: expected a count");
+  if (!parse_count(a, "--accum-grid", o.accum_grid)) return fail("--accum-grid: expected a count");
+  return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_mix(ctx, o); });
+}
+
+int cmd_bench_mix(const Args& a) {
+  pipeline::MixBenchOptions o;
+  o.scene = a.positional.empty() ? fs::path("content/eval/mix_a_post.mrscene")
+                                 : fs::path(a.positional[0]);
+  if (a.positional.size() > 1) return fail("usage: mrfs bench mix [<scene>] [--json <file>]");
+  if (a.has("--json")) o.json = a.options.at("--json");
+  if (a.has("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
+    return fail("--size: expected WxH");
+  if (!parse_count(a, "--focal-images", o.focal_images))
+    return fail("--focal-images: expected a count");
+  if (!parse_count(a, "--runs", o.runs)) return fail("--runs: expected a count");
+  return run_with_context([&](gpu::Context& ctx) { return pipeline::bench_mix(ctx, o); });
+}
+
 int cmd_bench_motion(const Args& a) {
   pipeline::MotionBenchOptions o;
   if (a.has("--json")) o.json = a.options.at("--json");
@@ -507,6 +547,8 @@ int main(int argc, char** argv) {
       if (verb == "eval" && sub == "display") return cmd_eval_display(a);
       if (verb == "eval" && sub == "motion") return cmd_eval_motion(a);
       if (verb == "bench" && sub == "motion") return cmd_bench_motion(a);
+      if (verb == "eval" && sub == "mix") return cmd_eval_mix(a);
+      if (verb == "bench" && sub == "mix") return cmd_bench_mix(a);
     }
   } catch (const std::exception& e) {
     return fail(std::string("internal error: ") + e.what());

@@ -100,6 +100,20 @@ TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
   const auto doc = nlohmann::json::parse(summary.value());
   EXPECT_EQ(doc["eyes"][0]["display"]["layout"], "2L-0.6D");
   EXPECT_EQ(doc["eyes"][0]["display"]["focus_D"].size(), 7u);
+  // The demo's phantom hand occludes: paper mixing from phantom depth, its depth map written.
+  EXPECT_EQ(doc["eyes"][0]["mix"]["mode"], "paper");
+  EXPECT_EQ(doc["eyes"][0]["mix"]["real_depth_source"], "phantom");
+  EXPECT_GT(double(doc["eyes"][0]["mix"]["mix_gpu_ms"]), 0.0);
+  EXPECT_EQ(doc["eyes"][0]["display"]["mix"]["mode"], "paper");
+  auto real_depth = image::read_exr(dir / "out/left_real_depth.exr");
+  ASSERT_TRUE(real_depth) << real_depth.error().message;
+  EXPECT_EQ(real_depth.value().channel_names, (std::vector<std::string>{"D", "Z"}));
+  float nearest_D = 0;
+  for (int y = 0; y < real_depth.value().image.height; ++y)
+    for (int x = 0; x < real_depth.value().image.width; ++x)
+      nearest_D = std::max(nearest_D, real_depth.value().image.at(x, y, 0));
+  EXPECT_NEAR(nearest_D, 1.0 / 0.28, 0.6);  // the hand, about 0.28 m away
+  EXPECT_TRUE(fs::exists(dir / "out/left_real_depth.png"));
   // The capture's stack: its one sweep, a still stack, shown as captured unless asked.
   EXPECT_EQ(doc["capture_stack"]["frames"], nlohmann::json::array({0, 14}));
   EXPECT_EQ(doc["capture_stack"]["motion"], "none");
@@ -209,6 +223,102 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
                         out),
       0);
   EXPECT_NE(out.find("CaptureBackground.capture"), std::string::npos) << out;
+}
+
+// Edits the RealDepth of the demo scene copied into <dir>/demo.
+void set_demo_real_depth(const fs::path& dir, const std::string& source, bool drop_phantoms) {
+  auto text = core::read_text_file(dir / "demo/desk.mrscene");
+  ASSERT_TRUE(text);
+  auto doc = nlohmann::json::parse(text.value());
+  for (auto& e : doc["entities"]) {
+    auto& c = e["components"];
+    if (c.contains("CaptureBackground"))
+      c["RealDepth"] = {{"source", source}, {"mix", "paper"}, {"min_confidence", 0.2}};
+    if (drop_phantoms && c.contains("PhantomOccluder")) c.erase("PhantomOccluder");
+  }
+  ASSERT_TRUE(core::write_text_file_atomically(dir / "demo/desk.mrscene", doc.dump(2)));
+}
+
+TEST(Cli, PlayMixesWithDepthFromFocusAndNamesASourceTheSceneLacks) {
+  const auto dir = test::temp_dir();
+  std::string out;
+  import_keyboard_capture(dir);
+  if (HasFatalFailure()) return;
+  copy_content_scenes(dir);
+  set_demo_real_depth(dir, "focus", true);
+  const std::string play =
+      mrfs("play " + (dir / "demo/desk.mrscene").string() + " --out " + (dir / "out").string() +
+           " --size 128x76");
+  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " + play, out), 0) << out;
+  auto doc = nlohmann::json::parse(core::read_text_file(dir / "out/play.json").value());
+  EXPECT_EQ(doc["eyes"][0]["mix"]["real_depth_source"], "focus");
+  const double confident = doc["eyes"][0]["mix"]["confident_fraction"];
+  EXPECT_GT(confident, 0.1);
+  EXPECT_LE(confident, 1.0);
+  auto depth = image::read_exr(dir / "out/left_real_depth.exr");
+  ASSERT_TRUE(depth);
+  EXPECT_EQ(depth.value().channel_names, (std::vector<std::string>{"D", "Z", "confidence"}));
+  // The keyboard sweep spans 4-0.5 D: every estimate lies in it (or is far, 0 D, if unknown).
+  for (int y = 0; y < 76; ++y)
+    for (int x = 0; x < 128; ++x) {
+      const float D = depth.value().image.at(x, y, 0);
+      ASSERT_TRUE(D == 0.0f || (D >= 0.5f - 1e-4f && D <= 4.0f + 1e-4f)) << D;
+    }
+  // A phantom source without phantom geometry, a capture source without a depth channel.
+  set_demo_real_depth(dir, "phantom", true);
+  EXPECT_NE(test::run_command(play, out), 0);
+  EXPECT_NE(out.find("RealDepth.source phantom: the scene has no enabled PhantomOccluder"),
+            std::string::npos)
+      << out;
+  set_demo_real_depth(dir, "capture", false);
+  EXPECT_NE(test::run_command(play, out), 0);
+  EXPECT_NE(out.find("RealDepth.source capture: the capture has no depth channel"),
+            std::string::npos)
+      << out;
+}
+
+TEST(Cli, EvalMixJudgesEveryMethodAndBenchMixTimesThePasses) {
+  const auto dir = test::temp_dir();
+  std::string out;
+  copy_content_scenes(dir);
+  const fs::path json = dir / "mix.json", report = dir / "report";
+  ASSERT_EQ(test::run_command(
+                "MRFS_VALIDATION=1 " +
+                    mrfs("eval mix " + (dir / "eval/mix_a_post.mrscene").string() +
+                         " --size 128x76 --focal-images 3 --accum-grid 5 --json " + json.string() +
+                         " --report " + report.string()),
+                out),
+            0)
+      << out;
+  const auto doc = nlohmann::json::parse(core::read_text_file(json).value());
+  ASSERT_EQ(doc["scenes"].size(), 1u);
+  const auto& scene = doc["scenes"][0];
+  EXPECT_EQ(scene["name"], "mix_a_post");
+  EXPECT_GT(double(scene["region_fraction"]), 0.0);
+  for (const char* m : {"over", "phantom", "paper", "paper_capture_depth", "focus"}) {
+    ASSERT_TRUE(scene["methods"].contains(m)) << m;
+    EXPECT_EQ(scene["methods"][m]["per_focus"].size(), 3u) << m;
+    EXPECT_GT(double(scene["methods"][m]["ssim_region"]), 0.0) << m;
+  }
+  // The post stands in front of virtual objects: painting them over it ("over") is far worse
+  // than letting it occlude them.
+  EXPECT_GT(double(scene["methods"]["paper"]["psnr_region"]),
+            double(scene["methods"]["over"]["psnr_region"]) + 3.0);
+  EXPECT_TRUE(scene["methods"]["focus"].contains("depth_error_D"));
+  EXPECT_TRUE(fs::exists(report / "report.md"));
+  EXPECT_TRUE(fs::exists(report / "mix_a_post_crops.png"));
+
+  const fs::path bench = dir / "bench.json";
+  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " +
+                                  mrfs("bench mix " + (dir / "eval/mix_a_post.mrscene").string() +
+                                       " --size 128x76 --runs 1 --json " + bench.string()),
+                              out),
+            0)
+      << out;
+  const auto b = nlohmann::json::parse(core::read_text_file(bench).value());
+  for (const char* k : {"ms_depth_from_focus", "ms_mix", "ms_sorted_filter"})
+    EXPECT_GT(double(b[k]), 0.0) << k;
+  EXPECT_FALSE(std::string(b["device"]).empty());
 }
 
 TEST(Cli, BenchRenderReportsEveryMethodWithPeakMemory) {
