@@ -128,6 +128,21 @@ bool has_visible_content(scene::Scene& scene) {
   return found;
 }
 
+core::Status check_real_depth(const image::Image& d, int width_px, int height_px) {
+  if (d.width != width_px || d.height != height_px || d.channels != 1)
+    return make_error("the real depth map is " + std::to_string(d.width) + "x" +
+                      std::to_string(d.height) + "x" + std::to_string(d.channels) +
+                      ", not one channel of the stack's " + std::to_string(width_px) + "x" +
+                      std::to_string(height_px));
+  for (size_t i = 0; i < d.pixels.size(); ++i)
+    if (!(std::isfinite(d.pixels[i]) && d.pixels[i] >= 0))
+      return make_error("the real depth map has " + std::to_string(d.pixels[i]) +
+                        " D at pixel (" + std::to_string(i % size_t(d.width)) + ", " +
+                        std::to_string(i / size_t(d.width)) +
+                        "); depths must be finite and >= 0 D (0 = far)");
+  return core::ok_status();
+}
+
 double occlusion_tolerance_D(const scene::FocalStackSettings& s) {
   return 0.5 * double(s.mpi_near_D - s.mpi_far_D) / (s.mpi_planes - 1);
 }
@@ -206,18 +221,8 @@ core::Status validate(const FocalStackSetup& setup) {
                       std::to_string(s.accum_grid));
   if (setup.focus_D.empty()) return make_error("a focal stack needs at least one focus distance");
   if (!setup.real_depth_D.empty()) {
-    const image::Image& d = setup.real_depth_D;
-    if (d.width != setup.width_px || d.height != setup.height_px || d.channels != 1)
-      return make_error("the real depth map is " + std::to_string(d.width) + "x" +
-                        std::to_string(d.height) + "x" + std::to_string(d.channels) +
-                        ", not one channel of the stack's " + std::to_string(setup.width_px) +
-                        "x" + std::to_string(setup.height_px));
-    for (size_t i = 0; i < d.pixels.size(); ++i)
-      if (!(std::isfinite(d.pixels[i]) && d.pixels[i] >= 0))
-        return make_error("the real depth map has " + std::to_string(d.pixels[i]) +
-                          " D at pixel (" + std::to_string(i % size_t(d.width)) + ", " +
-                          std::to_string(i / size_t(d.width)) +
-                          "); depths must be finite and >= 0 D (0 = far)");
+    if (auto st = check_real_depth(setup.real_depth_D, setup.width_px, setup.height_px); !st)
+      return st;
     if (s.method != scene::FocalStackMethod::five && s.method != scene::FocalStackMethod::stereo)
       return make_error(
           "occlusion by the real depth needs an MPI method (FocalStackSettings.method five or "

@@ -72,6 +72,10 @@ struct FocalStackSetup {
   image::Image real_depth_D;
 };
 
+// A real depth map must be one channel of width x height with finite depths >= 0 D (0 = far);
+// the message names the first pixel that is not.
+core::Status check_real_depth(const image::Image& depth_D, int width_px, int height_px);
+
 // The margin of the occlusion test: half the MPI plane spacing, so that a virtual surface on
 // a real one (in the same plane) is not hidden by it.
 double occlusion_tolerance_D(const scene::FocalStackSettings& settings);

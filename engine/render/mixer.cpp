@@ -35,16 +35,6 @@ image::Image stack_vertically(const std::vector<image::Image>& images, int chann
   return atlas;
 }
 
-core::Status check_depths(const image::Image& d, const std::string& what) {
-  for (size_t i = 0; i < d.pixels.size(); ++i)
-    if (!(std::isfinite(d.pixels[i]) && d.pixels[i] >= 0))
-      return make_error(what + " has " + std::to_string(d.pixels[i]) + " D at pixel (" +
-                        std::to_string(i % size_t(d.width)) + ", " +
-                        std::to_string(i / size_t(d.width)) +
-                        "); depths must be finite and >= 0 D (0 = far)");
-  return core::ok_status();
-}
-
 // The largest PSF radius of any real pixel at focus_D, and the whole-pixel reach of its taps.
 int psf_reach(const optics::LensModel& lens, const image::Image& real_depth_D, double focus_D) {
   const auto [lo, hi] = std::minmax_element(real_depth_D.pixels.begin(), real_depth_D.pixels.end());
@@ -115,15 +105,9 @@ core::Status validate(const MixInputs& in, scene::MixMode mode) {
   }
   if (!in.real_depth_D || in.real_depth_D->empty())
     return make_error(std::string("mix mode ") + mix_mode_name(mode) + " needs a real depth map");
-  const image::Image& d = *in.real_depth_D;
-  if (d.width != w || d.height != h || d.channels != 1)
-    return make_error("the real depth map is " + std::to_string(d.width) + "x" +
-                      std::to_string(d.height) + "x" + std::to_string(d.channels) +
-                      ", not one channel of the stack's " + std::to_string(w) + "x" +
-                      std::to_string(h));
   if (!(in.lens.aperture_m > 0) || !std::isfinite(in.lens.aperture_m))
     return make_error("mixing needs the rig camera's aperture (RigCamera.aperture_mm > 0)");
-  return check_depths(d, "the real depth map");
+  return check_real_depth(*in.real_depth_D, w, h);
 }
 
 core::Result<std::unique_ptr<Mixer>> Mixer::create(gpu::Context& ctx) {
