@@ -3,7 +3,8 @@
 // pixel: (D, weight, fixed). Fixed pixels (confident estimates) keep their depth; the others
 // take the average of the 3x3 taps `step` pixels apart, weighted by each tap's weight and by
 // how alike the guide colours are (a Gaussian of their distance), and as weight the
-// average weight of the taps. Passes with steps 1, 2, 4, ... reach far in few passes.
+// average weight of the taps. Passes with steps 1, 2, 4, ... reach far in few passes. Both
+// state images start as the first state, so fixed pixels are never written again.
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D state_in;
 layout(set = 0, binding = 1, rgba32f) uniform readonly image2D guide;
@@ -22,10 +23,7 @@ void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   if (any(greaterThanEqual(p, pc.size))) return;
   vec4 s = imageLoad(state_in, p);
-  if (s.b > 0.5) {
-    imageStore(state_out, p, s);
-    return;
-  }
+  if (s.b > 0.5) return;  // fixed: both states hold it from the start
   vec3 g = encoded(p);
   float depth_sum = 0.0, weight_sum = 0.0, similarity_sum = 0.0;
   for (int dy = -1; dy <= 1; ++dy)

@@ -1,9 +1,9 @@
 #version 450
 // Depth from focus, step 1: the focus measure of every pixel of every captured focal image,
-// the squared modified Laplacian of its luma (square-root encoded, so that dark and bright
-// texture count alike). Images are stacked vertically in one atlas; one dispatch covers all.
+// the squared modified Laplacian of its luma (dff_luma.comp). Images are stacked vertically in
+// one atlas; one dispatch covers all.
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(set = 0, binding = 0, rgba32f) uniform readonly image2D captured;
+layout(set = 0, binding = 0, r32f) uniform readonly image2D luma_atlas;
 layout(set = 0, binding = 1, r32f) uniform writeonly image2D measure;
 layout(push_constant) uniform Params {
   ivec2 size;  // of one focal image
@@ -12,8 +12,7 @@ layout(push_constant) uniform Params {
 
 float luma(ivec2 p, int row0) {
   p = clamp(p, ivec2(0), pc.size - 1);
-  vec3 c = max(imageLoad(captured, p + ivec2(0, row0)).rgb, vec3(0.0));
-  return sqrt(dot(c, vec3(0.2126, 0.7152, 0.0722)));
+  return imageLoad(luma_atlas, p + ivec2(0, row0)).r;
 }
 
 void main() {

@@ -13,11 +13,13 @@
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D rendered;
 layout(set = 0, binding = 1, r32f) uniform readonly image2D virtual_depth;
-layout(set = 0, binding = 2, rgba32f) uniform readonly image2D captured;
-layout(set = 0, binding = 3, r32f) uniform readonly image2D real_depth;
-layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D mixed;
+layout(set = 0, binding = 2, r32f) uniform readonly image2D real_depth;
+// Holds the captured stack; mixed in place where there is virtual content.
+layout(set = 0, binding = 3, rgba32f) uniform image2D mixed;
 // 1 / (sum of the disk weights) of radius 0.5 + k / 16 px (mixer.cpp: psf_normalizers).
-layout(std430, set = 0, binding = 5) readonly buffer Norms { float inv_norm[]; };
+layout(std430, set = 0, binding = 4) readonly buffer Norms { float inv_norm[]; };
+// The nearest real depth within the widest reach of any focal image (mix_reach.comp).
+layout(set = 0, binding = 5, r32f) uniform readonly image2D nearest_real;
 layout(push_constant) uniform Params {
   ivec2 size;
   int image_index;
@@ -35,14 +37,15 @@ void main() {
   if (any(greaterThanEqual(p, pc.size))) return;
   ivec2 q = p + ivec2(0, pc.image_index * pc.size.y);
   vec4 v = imageLoad(rendered, q);
-  vec3 c = imageLoad(captured, q).rgb;
-  if (pc.mode != 0 && v.a > alpha_floor) {
+  if (v.a <= alpha_floor) return;  // the captured colour stays
+  vec3 c = imageLoad(mixed, q).rgb;
+  if (pc.mode != 0) {
     float virtual_D = imageLoad(virtual_depth, q).r / v.a;
     float above = virtual_D + pc.tolerance_D;
     float beta = 0.0;
     if (pc.mode == 1) {
       beta = imageLoad(real_depth, p).r > above ? 1.0 : 0.0;
-    } else {
+    } else if (imageLoad(nearest_real, p).r > above) {  // else no real pixel nearby is nearer
       for (int dy = -pc.reach; dy <= pc.reach; ++dy)
         for (int dx = -pc.reach; dx <= pc.reach; ++dx) {
           ivec2 y = p + ivec2(dx, dy);

@@ -10,6 +10,7 @@
 #include "shaders/dff_box_rows_comp.h"
 #include "shaders/dff_estimate_comp.h"
 #include "shaders/dff_fill_comp.h"
+#include "shaders/dff_luma_comp.h"
 #include "shaders/dff_measure_comp.h"
 
 namespace mrfs::render {
@@ -19,6 +20,9 @@ using gpu::Usage;
 namespace {
 constexpr int max_images = 64;  // dff_estimate.comp's array
 
+struct LumaParams {
+  glm::ivec2 size;
+};
 struct MeasureParams {
   glm::ivec2 size;
   int32_t images;
@@ -104,6 +108,7 @@ core::Status DepthFromFocus::init() {
     uint32_t push_bytes;
   };
   const Spec specs[] = {
+      {&luma_, shaders::dff_luma_comp, two, sizeof(LumaParams)},
       {&measure_, shaders::dff_measure_comp, two, sizeof(MeasureParams)},
       {&rows_, shaders::dff_box_rows_comp, two, sizeof(RowParams)},
       {&estimate_, shaders::dff_estimate_comp, estimate, sizeof(EstimateParams)},
@@ -139,6 +144,7 @@ core::Status DepthFromFocus::ensure_images(int width, int height, int images) {
   };
   const Spec specs[] = {
       {&captured_, rows, VK_FORMAT_R32G32B32A32_SFLOAT},
+      {&luma_img_, rows, VK_FORMAT_R32_SFLOAT},
       {&measure_img_, rows, VK_FORMAT_R32_SFLOAT},
       {&row_sums_, rows, VK_FORMAT_R32_SFLOAT},
       {&estimate_img_, h, VK_FORMAT_R32G32B32A32_SFLOAT},
@@ -174,7 +180,7 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
   focus_ = std::move(buffer.value());
   focus_.write(focus.data(), focus.size() * sizeof(float));
 
-  for (auto* p : {&measure_, &rows_, &estimate_, &fill_}) p->descriptors().reset();
+  for (auto* p : {&luma_, &measure_, &rows_, &estimate_, &fill_}) p->descriptors().reset();
   auto allocate = [](gpu::ComputePipeline& p) {
     auto set = p.descriptors().allocate();
     MRFS_ASSERT(set, "depth-from-focus descriptor sets exhausted");
@@ -182,10 +188,13 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
   };
   const auto S = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
   const auto G = VK_IMAGE_LAYOUT_GENERAL;
-  const VkDescriptorSet measure_set = allocate(measure_), rows_set = allocate(rows_),
+  const VkDescriptorSet luma_set = allocate(luma_), measure_set = allocate(measure_),
+                        rows_set = allocate(rows_),
                         estimate_set = allocate(estimate_);
   const VkDescriptorSet fill_sets[2] = {allocate(fill_), allocate(fill_)};
-  gpu::DescriptorWriter().image(0, S, captured_.view(), G).image(1, S, measure_img_.view(), G)
+  gpu::DescriptorWriter().image(0, S, captured_.view(), G).image(1, S, luma_img_.view(), G)
+      .update(ctx_, luma_set);
+  gpu::DescriptorWriter().image(0, S, luma_img_.view(), G).image(1, S, measure_img_.view(), G)
       .update(ctx_, measure_set);
   gpu::DescriptorWriter().image(0, S, measure_img_.view(), G).image(1, S, row_sums_.view(), G)
       .update(ctx_, rows_set);
@@ -210,6 +219,7 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
     return g.import_image(name, image.handle(), image.aspect(), G);
   };
   const auto captured = general("captured", captured_);
+  const auto luma = g.import_image("luma", luma_img_.handle(), luma_img_.aspect());
   const auto measure = g.import_image("measure", measure_img_.handle(), measure_img_.aspect());
   const auto rows = g.import_image("row_sums", row_sums_.handle(), row_sums_.aspect());
   const auto estimate = g.import_image("estimate", estimate_img_.handle(), estimate_img_.aspect());
@@ -218,7 +228,12 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
   const RowParams rp{{w, h}, n, o.window_px};
   const float window_area = float((2 * o.window_px + 1) * (2 * o.window_px + 1));
   const EstimateParams ep{{w, h}, n, o.window_px, o.noise_per_px * window_area};
-  g.add_pass("dff_measure", {{captured, Usage::compute_read}, {measure, Usage::compute_write}},
+  const LumaParams lp{{w, h * n}};
+  g.add_pass("dff_luma", {{captured, Usage::compute_read}, {luma, Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               luma_.dispatch(cmd, luma_set, &lp, sizeof lp, uint32_t(w), uint32_t(h * n), 8, 8);
+             });
+  g.add_pass("dff_measure", {{luma, Usage::compute_read}, {measure, Usage::compute_write}},
              [&](VkCommandBuffer cmd) {
                measure_.dispatch(cmd, measure_set, &mp, sizeof mp, uint32_t(w), uint32_t(h * n),
                                  8, 8);
@@ -241,7 +256,7 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
   auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
   DepthFromFocusResult out;
-  out.gpu_ms = ms.value();
+  out.gpu_ms = out.estimate_ms = ms.value();
   out.min_confidence = o.min_confidence;
   auto est = gpu::download(ctx_, estimate_img_, G);
   if (!est) return est.error();
@@ -258,14 +273,15 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
         state.at(x, y, 2) = 1;
       }
     }
-  if (auto s = gpu::upload(ctx_, state_[0], state, G); !s) return s.error();
+  for (gpu::Image2D& image : state_)
+    if (auto s = gpu::upload(ctx_, image, state, G); !s) return s.error();
   int result = 0;
   if (o.fill_passes > 0) {
     gpu::FrameGraph f;
     const auto guide_in = f.import_image("guide", guide_.handle(), guide_.aspect(), G);
     gpu::ResourceId states[2] = {
         f.import_image("state_a", state_[0].handle(), state_[0].aspect(), G),
-        f.import_image("state_b", state_[1].handle(), state_[1].aspect())};
+        f.import_image("state_b", state_[1].handle(), state_[1].aspect(), G)};
     std::vector<FillParams> params;
     for (int k = 0; k < o.fill_passes; ++k)
       params.push_back({{w, h}, 1 << k, 1.0f / (2.0f * o.fill_sigma * o.fill_sigma)});
@@ -274,7 +290,7 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
       f.add_pass("dff_fill",
                  {{states[from], Usage::compute_read},
                   {guide_in, Usage::compute_read},
-                  {states[1 - from], Usage::compute_write}},
+                  {states[1 - from], Usage::compute_read_write}},
                  [&, k, from](VkCommandBuffer cmd) {
                    fill_.dispatch(cmd, fill_sets[from], &params[size_t(k)], sizeof(FillParams),
                                   uint32_t(w), uint32_t(h), 8, 8);
@@ -285,6 +301,7 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
     f.mark_output(states[1 - result], Usage::compute_read_write);
     auto fill_ms = gpu::run_graph_timed(ctx_, f, timestamps_);
     if (!fill_ms) return fill_ms.error();
+    out.fill_ms = fill_ms.value();
     out.gpu_ms += fill_ms.value();
   }
   auto filled = gpu::download(ctx_, state_[result], G);

@@ -33,7 +33,9 @@ struct DepthFromFocusResult {
   image::Image depth_D;     // 1 channel, diopters (0 = far where nothing reached)
   image::Image confidence;  // 1 channel, the estimate's confidence in [0, 1] before the fill
   image::Image all_in_focus;  // RGBA: per pixel the colour of the sharpest image
-  double gpu_ms = 0;
+  double gpu_ms = 0;       // estimate_ms + fill_ms
+  double estimate_ms = 0;  // focus measure, window sums and the estimate
+  double fill_ms = 0;
   double confident_fraction() const;  // of pixels at or above min_confidence
   float min_confidence = 0;
 };
@@ -56,9 +58,9 @@ class DepthFromFocus {
   core::Status ensure_images(int width, int height, int images);
 
   gpu::Context& ctx_;
-  gpu::ComputePipeline measure_, rows_, estimate_, fill_;
+  gpu::ComputePipeline luma_, measure_, rows_, estimate_, fill_;
   gpu::TimestampQueries timestamps_;
-  gpu::Image2D captured_, measure_img_, row_sums_, estimate_img_, guide_, state_[2];
+  gpu::Image2D captured_, luma_img_, measure_img_, row_sums_, estimate_img_, guide_, state_[2];
   gpu::Buffer focus_;
 };
 

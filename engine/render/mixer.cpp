@@ -8,6 +8,7 @@
 #include "engine/gpu/frame_graph.h"
 #include "engine/render/focal_stack.h"
 #include "shaders/mix_comp.h"
+#include "shaders/mix_reach_comp.h"
 
 namespace mrfs::render {
 using core::make_error;
@@ -16,6 +17,10 @@ using gpu::Usage;
 namespace {
 constexpr int radius_steps_per_px = 16;  // mix.comp quantizes PSF radii to 1/16 px
 
+struct ReachParams {
+  glm::ivec2 size, direction;
+  int32_t reach;
+};
 struct MixParams {
   glm::ivec2 size;
   int32_t image_index, mode;
@@ -123,10 +128,14 @@ Mixer::~Mixer() {
 core::Status Mixer::init() {
   const gpu::DescriptorBinding img{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
   const gpu::DescriptorBinding buf{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
-  const gpu::DescriptorBinding bindings[6] = {img, img, img, img, img, buf};
+  const gpu::DescriptorBinding bindings[6] = {img, img, img, img, buf, img};
   auto p = gpu::ComputePipeline::create(ctx_, shaders::mix_comp, bindings, sizeof(MixParams), 4);
   if (!p) return p.error();
   mix_ = std::move(p.value());
+  const gpu::DescriptorBinding two[2] = {img, img};
+  auto r = gpu::ComputePipeline::create(ctx_, shaders::mix_reach_comp, two, sizeof(ReachParams), 4);
+  if (!r) return r.error();
+  reach_ = std::move(r.value());
   auto ts = gpu::TimestampQueries::create(ctx_, 2);
   if (!ts) return ts.error();
   timestamps_ = std::move(ts.value());
@@ -152,10 +161,10 @@ core::Status Mixer::ensure_images(int width, int height, int images) {
   const Spec specs[] = {
       {&rendered_, h, VK_FORMAT_R32G32B32A32_SFLOAT, in},
       {&virtual_depth_, h, VK_FORMAT_R32_SFLOAT, in},
-      {&captured_, h, VK_FORMAT_R32G32B32A32_SFLOAT, in},
       {&real_depth_, uint32_t(height), VK_FORMAT_R32_SFLOAT, in},
-      {&mixed_, h, VK_FORMAT_R32G32B32A32_SFLOAT,
-       VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT},
+      {&nearest_rows_, uint32_t(height), VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT},
+      {&nearest_, uint32_t(height), VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT},
+      {&mixed_, h, VK_FORMAT_R32G32B32A32_SFLOAT, in | VK_IMAGE_USAGE_TRANSFER_SRC_BIT},
   };
   vkDeviceWaitIdle(ctx_.device());
   for (const Spec& s : specs) {
@@ -178,7 +187,8 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   if (auto s = gpu::upload(ctx_, rendered_, stack_vertically(r.images, 4), VK_IMAGE_LAYOUT_GENERAL);
       !s)
     return s.error();
-  if (auto s = gpu::upload(ctx_, captured_, stack_vertically(in.captured->images, 4),
+  // The captured stack goes straight into the output: pixels without virtual content keep it.
+  if (auto s = gpu::upload(ctx_, mixed_, stack_vertically(in.captured->images, 4),
                            VK_IMAGE_LAYOUT_GENERAL);
       !s)
     return s.error();
@@ -210,16 +220,29 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   norms_ = std::move(buffer.value());
   norms_.write(norms.data(), norms.size() * sizeof(float));
   mix_.descriptors().reset();
+  reach_.descriptors().reset();
   auto set = mix_.descriptors().allocate();
-  if (!set) return set.error();
+  auto rows_set = reach_.descriptors().allocate();
+  auto columns_set = reach_.descriptors().allocate();
+  if (!set || !rows_set || !columns_set) return make_error("out of mixing descriptor sets");
   set_ = set.value();
+  rows_set_ = rows_set.value();
+  columns_set_ = columns_set.value();
+  gpu::DescriptorWriter()
+      .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, real_depth_.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nearest_rows_.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .update(ctx_, rows_set_);
+  gpu::DescriptorWriter()
+      .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nearest_rows_.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nearest_.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .update(ctx_, columns_set_);
   gpu::DescriptorWriter()
       .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, rendered_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, virtual_depth_.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, captured_.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, real_depth_.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .image(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, mixed_.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .buffer(5, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, norms_.handle())
+      .image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, real_depth_.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, mixed_.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, norms_.handle())
+      .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nearest_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .update(ctx_, set_);
 
   gpu::FrameGraph g;
@@ -228,16 +251,28 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   };
   const auto rendered = general("rendered", rendered_);
   const auto vdepth = general("virtual_depth", virtual_depth_);
-  const auto captured = general("captured", captured_);
   const auto rdepth = general("real_depth", real_depth_);
-  const auto mixed = g.import_image("mixed", mixed_.handle(), mixed_.aspect());
+  const auto mixed = general("mixed", mixed_);
+  const auto rows = g.import_image("nearest_rows", nearest_rows_.handle(), nearest_rows_.aspect());
+  const auto nearest = g.import_image("nearest_real", nearest_.handle(), nearest_.aspect());
+  const ReachParams along_rows{{w, h}, {1, 0}, widest_reach}, along_columns{{w, h}, {0, 1}, widest_reach};
+  g.add_pass("mix_reach_rows", {{rdepth, Usage::compute_read}, {rows, Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               reach_.dispatch(cmd, rows_set_, &along_rows, sizeof along_rows, uint32_t(w),
+                               uint32_t(h), 8, 8);
+             });
+  g.add_pass("mix_reach_columns", {{rows, Usage::compute_read}, {nearest, Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               reach_.dispatch(cmd, columns_set_, &along_columns, sizeof along_columns,
+                               uint32_t(w), uint32_t(h), 8, 8);
+             });
   for (const MixParams& p : params)
     g.add_pass("mix",
                {{rendered, Usage::compute_read},
                 {vdepth, Usage::compute_read},
-                {captured, Usage::compute_read},
                 {rdepth, Usage::compute_read},
-                {mixed, Usage::compute_write}},
+                {nearest, Usage::compute_read},
+                {mixed, Usage::compute_read_write}},
                [&, p](VkCommandBuffer cmd) {
                  mix_.dispatch(cmd, set_, &p, sizeof p, uint32_t(w), uint32_t(h), 8, 8);
                });

@@ -59,10 +59,13 @@ class Mixer {
   core::Status ensure_images(int width, int height, int images);
 
   gpu::Context& ctx_;
-  gpu::ComputePipeline mix_;
+  gpu::ComputePipeline mix_, reach_;
   gpu::TimestampQueries timestamps_;
-  gpu::Image2D rendered_, virtual_depth_, captured_, real_depth_, mixed_;
-  VkDescriptorSet set_ = VK_NULL_HANDLE;
+  gpu::Image2D rendered_, virtual_depth_, real_depth_;
+  gpu::Image2D mixed_;  // holds the captured stack until the passes mix into it
+  gpu::Image2D nearest_rows_, nearest_;  // the nearest real depth within reach (mix_reach.comp)
+  VkDescriptorSet set_ = VK_NULL_HANDLE, rows_set_ = VK_NULL_HANDLE,
+                  columns_set_ = VK_NULL_HANDLE;
   gpu::Buffer norms_;
 };
 

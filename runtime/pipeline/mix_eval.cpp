@@ -312,7 +312,7 @@ core::Result<std::string> bench_mix(gpu::Context& ctx, const MixBenchOptions& o)
   image::FocalStack captured;
   for (const image::Image& img : real_stack.value().stack.images) captured.images.push_back(image::to_rgb(img));
   captured.focus_D = focus;
-  std::vector<double> dff_ms, mix_ms, filter_ms;
+  std::vector<double> dff_ms, estimate_ms, fill_ms, mix_ms, filter_ms;
   for (int run = 0; run < o.runs; ++run) {
     auto depth = r.depth_from_focus->estimate(captured);
     if (!depth) return depth.error();
@@ -327,6 +327,8 @@ core::Result<std::string> bench_mix(gpu::Context& ctx, const MixBenchOptions& o)
     auto mixed = r.mixer->mix(in, scene::MixMode::paper);
     if (!mixed) return mixed.error();
     dff_ms.push_back(depth.value().gpu_ms);
+    estimate_ms.push_back(depth.value().estimate_ms);
+    fill_ms.push_back(depth.value().fill_ms);
     filter_ms.push_back(rendered.value().gpu.filter_ms);
     mix_ms.push_back(mixed.value().gpu_ms);
     core::log_info("bench mix: run " + std::to_string(run + 1) + "/" + std::to_string(o.runs));
@@ -337,6 +339,8 @@ core::Result<std::string> bench_mix(gpu::Context& ctx, const MixBenchOptions& o)
                       {"size", std::to_string(w) + "x" + std::to_string(h)},
                       {"focal_images", o.focal_images},
                       {"ms_depth_from_focus", round_to(median(dff_ms), 2)},
+                      {"ms_depth_estimate", round_to(median(estimate_ms), 2)},
+                      {"ms_depth_fill", round_to(median(fill_ms), 2)},
                       {"ms_mix", round_to(median(mix_ms), 2)},
                       {"ms_sorted_filter", round_to(median(filter_ms), 2)}};
   const std::string text = doc.dump(2) + "\n";

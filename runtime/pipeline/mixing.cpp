@@ -1,5 +1,6 @@
 #include "runtime/pipeline/mixing.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -26,6 +27,21 @@ image::Image diopters_of(const image::Image& depth_m) {
   return out;
 }
 }  // namespace
+
+image::Image fit_depth(const image::Image& d, int width, int height) {
+  if (d.width == width && d.height == height) return d;
+  const double scale = std::max(double(width) / d.width, double(height) / d.height);
+  image::Image out(width, height, 1);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const int sx = std::clamp(int(std::floor((x + 0.5 - width / 2.0) / scale + d.width / 2.0)),
+                                0, d.width - 1);
+      const int sy = std::clamp(int(std::floor((y + 0.5 - height / 2.0) / scale + d.height / 2.0)),
+                                0, d.height - 1);
+      out.at(x, y, 0) = d.at(sx, sy, 0);
+    }
+  return out;
+}
 
 const char* real_depth_source_name(scene::RealDepthSource source) {
   switch (source) {
@@ -77,7 +93,7 @@ core::Result<RealDepthMap> real_depth_map(const MixPasses& passes, scene::Scene&
             "RealDepth.source capture: the capture has no depth channel (Z, metres) with its "
             "frames; record a synthetic capture (it stores the true depth) or choose phantom or "
             "focus");
-      out.depth_D = diopters_of(image::resize_cover(*capture_depth_m, width, height));
+      out.depth_D = diopters_of(fit_depth(*capture_depth_m, width, height));
       return out;
     }
     case scene::RealDepthSource::focus: {

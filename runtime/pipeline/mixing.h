@@ -23,6 +23,10 @@ namespace mrfs::pipeline {
 scene::RealDepth scene_mix_settings(scene::Scene& scene);
 const char* real_depth_source_name(scene::RealDepthSource source);
 
+// A depth map cover-fitted to width x height like image::resize_cover, but by nearest samples:
+// depths are not blended across an object's edge (and +inf stays +inf).
+image::Image fit_depth(const image::Image& depth, int width, int height);
+
 // The GPU passes the mixing stage drives.
 struct MixPasses {
   render::Renderer* raster = nullptr;

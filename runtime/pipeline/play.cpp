@@ -149,12 +149,12 @@ struct Shown {
 core::Result<Shown> show_on_display(Renderers& renderers,
                                     display::Decomposer& decomposer, scene::Scene& sc,
                                     scene::AssetCache& assets, const image::FocalStack& capture,
-                                    scene::Eye eye, const fs::path& base,
+                                    const image::Image& capture_depth_m, scene::Eye eye, const fs::path& base,
                                     const image::ExrAttributes& attributes) {
   const display::Layout& l = decomposer.layout();
   const std::vector<double> focus = display::stack_focus_D(l);
   auto target = mix_mr_stack(renderers.passes(), sc, assets, eye, capture, focus,
-                             l.processing_width_px, l.processing_height_px);
+                             l.processing_width_px, l.processing_height_px, &capture_depth_m);
   if (!target) return target.error();
   auto panels = decomposer.decompose(target.value().stack);
   if (!panels) return panels.error();
@@ -197,6 +197,7 @@ core::Result<Shown> show_on_display(Renderers& renderers,
 // before it is fed first, so that the same-focus flows find their images.
 struct CaptureStack {
   image::FocalStack stack;  // near focus first
+  image::Image depth_m;     // the depth stored with the sweep's last frame; empty if none
   size_t first = 0, last = 0;
   motion::FlowMethod method = motion::FlowMethod::none;
   motion::MotionTimings timings;  // of the last frame: what each new frame costs
@@ -223,6 +224,9 @@ core::Result<CaptureStack> capture_stack(gpu::Context& ctx, const rig::Capture& 
     CaptureStack out;
     out.stack = {{image::resize_cover(image::to_rgb(img.value()), width, height)}, foci};
     out.first = out.last = frame;
+    auto depth = rig::read_capture_depth(c, frame);
+    if (!depth) return depth.error();
+    if (!depth.value().empty()) out.depth_m = fit_depth(depth.value(), width, height);
     return out;
   }
   CaptureStack out;
@@ -260,6 +264,9 @@ core::Result<CaptureStack> capture_stack(gpu::Context& ctx, const rig::Capture& 
                       " focus distances");
   out.stack = std::move(result->stack);
   out.timings = result->timings;
+  auto depth = rig::read_capture_depth(c, out.last);
+  if (!depth) return depth.error();
+  if (!depth.value().empty()) out.depth_m = fit_depth(depth.value(), width, height);
   return out;
 }
 }  // namespace
@@ -306,6 +313,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
   PlayResult result;
   std::vector<double> stack_focus;
   std::vector<image::Image> stack_frames;
+  image::Image capture_depth_m;  // recorded with the capture, if it was
   nlohmann::ordered_json capture_json;
   if (capture_used && render::has_visible_content(sc)) {
     core::Entity cam = render::find_camera(sc, scene::Eye::left);
@@ -318,6 +326,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     if (!cs) return make_error(capture_used->folder.string() + ": " + cs.error().message);
     stack_focus = cs.value().stack.focus_D;
     stack_frames = cs.value().stack.images;
+    capture_depth_m = cs.value().depth_m;
     const fs::path exr = options.out / "capture_stack.exr";
     result.capture_stack = exr;
     if (auto st =
@@ -393,8 +402,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     if (!stack_focus.empty()) {
       const image::FocalStack capture_at_frame{stack_frames, stack_focus};
       auto mixed = mix_mr_stack(renderers.passes(), sc, assets, eye, capture_at_frame, stack_focus,
-                                options.width_px ? options.width_px : view.value().width_px,
-                                options.height_px ? options.height_px : view.value().height_px);
+                                view.value().width_px, view.value().height_px, &capture_depth_m);
       if (!mixed)
         return make_error(options.scene.string() + ": focal stack: " + mixed.error().message);
       const MrStack& m = mixed.value();
@@ -422,7 +430,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     nlohmann::ordered_json display_json;
     if (decomposer) {
       auto shown = show_on_display(renderers, *decomposer, sc, assets, capture_frames,
-                                   eye, options.out / base, attributes);
+                                   capture_depth_m, eye, options.out / base, attributes);
       if (!shown) return make_error(options.scene.string() + ": display: " + shown.error().message);
       display_json = shown.value().summary;
       for (const auto& f : shown.value().files) out.files.push_back(f);

@@ -150,8 +150,42 @@ core::Result<image::Image> read_capture_frame(const Capture& capture, size_t ind
   if (img.width != capture.width || img.height != capture.height)
     return make_error(path.string() + ": size " + std::to_string(img.width) + "x" +
                       std::to_string(img.height) + " differs from capture.json's");
-  if (img.channels < 3) return make_error(path.string() + ": needs R, G, B channels");
-  return image::to_rgba(img);
+  const auto& names = exr.value().channel_names;
+  if (img.channels < 3 || names[0] != "R" || names[1] != "G" || names[2] != "B")
+    return make_error(path.string() + ": needs R, G, B channels");
+  // Alpha only if the file has one: a depth channel (Z) is not alpha.
+  const bool has_alpha = img.channels > 3 && names[3] == "A";
+  image::Image rgba(img.width, img.height, 4, 1.0f);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      for (int c = 0; c < (has_alpha ? 4 : 3); ++c) rgba.at(x, y, c) = img.at(x, y, c);
+  return rgba;
+}
+
+core::Result<image::Image> read_capture_depth(const Capture& capture, size_t index) {
+  MRFS_ASSERT(index < capture.frames.size(), "capture frame index out of range");
+  const fs::path path = capture.folder / capture.frames[index].file;
+  auto exr = image::read_exr(path);
+  if (!exr) return exr.error();
+  const auto& names = exr.value().channel_names;
+  const auto z = std::find(names.begin(), names.end(), "Z");
+  if (z == names.end()) return image::Image();
+  const int channel = int(z - names.begin());
+  const image::Image& img = exr.value().image;
+  if (img.width != capture.width || img.height != capture.height)
+    return make_error(path.string() + ": size " + std::to_string(img.width) + "x" +
+                      std::to_string(img.height) + " differs from capture.json's");
+  image::Image depth(img.width, img.height, 1);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const float v = img.at(x, y, channel);
+      if (std::isnan(v) || v < 0)
+        return make_error(path.string() + ": Z at (" + std::to_string(x) + ", " +
+                          std::to_string(y) + ") is " + std::to_string(v) +
+                          "; depths must be metres >= 0 (+inf or 0 where unknown)");
+      depth.at(x, y, 0) = v;
+    }
+  return depth;
 }
 
 core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,

@@ -59,6 +59,10 @@ core::Result<Capture> load_capture(const std::filesystem::path& folder);
 // Reads frame i as linear RGBA, checking its size against the metadata.
 core::Result<image::Image> read_capture_frame(const Capture& capture, size_t index);
 
+// The depth channel (Z, metres; +inf or 0 where unknown) stored with frame i, as one channel;
+// an empty image if the frame has none. NaN or negative depths are errors naming the pixel.
+core::Result<image::Image> read_capture_depth(const Capture& capture, size_t index);
+
 struct ImportOptions {
   double near_D = 0;  // focus of the first image (by file name order)
   double far_D = 0;   // focus of the last image; the others evenly spaced in diopters

@@ -60,6 +60,9 @@ struct Frame {
   double exposure_ms = 0;
   FrameStatus status = FrameStatus::complete;
   image::Image image;  // linear RGB (mono replicated), values in [0, 1] for integer formats
+  // Optional: the real world's depth at the frame, metres along the view axis (+inf where
+  // nothing), from a depth sensor or a synthetic capture's scene; empty if the source has none.
+  image::Image depth_m;
 };
 
 // Counters since start(); every source keeps those that apply to it.

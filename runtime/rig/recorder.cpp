@@ -1,10 +1,24 @@
 #include "runtime/rig/recorder.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "engine/image/exr_io.h"
 
 namespace mrfs::rig {
+namespace {
+// The frame's colour (its first three channels) and depth as R, G, B, Z.
+image::Image with_depth(const image::Image& rgb, const image::Image& depth_m) {
+  image::Image out(rgb.width, rgb.height, 4);
+  for (int y = 0; y < rgb.height; ++y)
+    for (int x = 0; x < rgb.width; ++x) {
+      for (int c = 0; c < 3; ++c) out.at(x, y, c) = rgb.at(x, y, std::min(c, rgb.channels - 1));
+      out.at(x, y, 3) = depth_m.at(x, y, 0);
+    }
+  return out;
+}
+}  // namespace
+
 
 namespace fs = std::filesystem;
 using core::make_error;
@@ -46,7 +60,15 @@ core::Status CaptureRecorder::append(const Frame& frame) {
                       " has a timestamp before the previous frame's");
   const image::ExrAttributes attributes = {{"mrfs.focus_D", std::to_string(f.focus_D)},
                                            {"mrfs.sequence", std::to_string(f.sequence)}};
-  if (auto s = image::write_exr(capture_.folder / f.file, img, {}, attributes); !s) return s;
+  const bool has_depth = !frame.depth_m.empty();
+  if (has_depth && (frame.depth_m.width != img.width || frame.depth_m.height != img.height))
+    return make_error("recorder: frame " + std::to_string(frame.sequence) +
+                      " has a depth map of another size than its image");
+  if (auto s = has_depth ? image::write_exr(capture_.folder / f.file, with_depth(img, frame.depth_m),
+                                            {"R", "G", "B", "Z"}, attributes)
+                         : image::write_exr(capture_.folder / f.file, img, {}, attributes);
+      !s)
+    return s;
   capture_.frames.push_back(f);
   if (auto s = write_capture_metadata(capture_); !s) {
     capture_.frames.pop_back();

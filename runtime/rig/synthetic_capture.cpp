@@ -40,6 +40,17 @@ struct SyntheticCapture::State {
     return out;
   }
 
+  // The true depth of the scene posed at t_s, seen from the camera's centre (metres).
+  core::Result<image::Image> depth_at(double t_s) {
+    scene::pose_scene(scene, rest, t_s);
+    const core::Entity camera = render::find_camera(scene, scene::Eye::left);
+    auto view = render::camera_view(scene, camera, setup.width_px, setup.height_px);
+    if (!view) return view.error();
+    auto r = raster->render(scene, assets, view.value(), nullptr, render::Draws::virtual_only);
+    if (!r) return r.error();
+    return std::move(r.value().depth);
+  }
+
   // Frame k's image: at the exposure's middle with the lens's mean power, or the average of
   // exposure_samples instants across it, each posed and focused where the lens is then.
   core::Result<image::FocalStack> expose(uint64_t k) {
@@ -180,6 +191,13 @@ core::Result<std::optional<Frame>> SyntheticCapture::next_frame(std::chrono::mil
   f.focus_D = frame_focus_D(schedule, k);
   f.exposure_ms = schedule.exposure_ms;
   f.image = std::move(stack.value().images[0]);
+  auto depth = s.depth_at(mid_s);
+  if (!depth) {
+    ++s.stats.failed;
+    return make_error(describe() + ": depth of frame " + std::to_string(k) + ": " +
+                      depth.error().message);
+  }
+  f.depth_m = std::move(depth.value());
   ++s.stats.completed;
   ++s.next;
 

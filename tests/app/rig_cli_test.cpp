@@ -71,6 +71,17 @@ TEST(RigCli, RecordsASyntheticFocalStackVideoWithGroundTruth) {
   const image::Image first = image::to_rgb(rig::read_capture_frame(c, 0).value());
   EXPECT_LT(max_difference(last, truth.value().images[1]), 1e-4);
   EXPECT_GT(max_difference(first, truth.value().images[0]), 0.05);
+  // Every frame carries the scene's true depth (Z, metres) beside its colour, and its colour
+  // reads back opaque (Z is not alpha).
+  for (size_t i = 0; i < c.frames.size(); ++i) {
+    auto depth = rig::read_capture_depth(c, i);
+    ASSERT_TRUE(depth) << depth.error().message;
+    ASSERT_EQ(depth.value().width, 128);
+    size_t finite = 0;
+    for (float z : depth.value().pixels) finite += std::isfinite(z) && z > 0.05f && z < 100.0f;
+    EXPECT_GT(finite, depth.value().pixels.size() / 2) << i;
+    EXPECT_EQ(rig::read_capture_frame(c, i).value().at(5, 5, 3), 1.0f);
+  }
   // Recording over it is refused.
   ASSERT_NE(test::run_command(mrfs("record --source synthetic:" + scene() +
                                    " --frames 1 --size 128x76 --out " + out.string()),
@@ -135,6 +146,52 @@ TEST(RigCli, PlayCompensatesTheCaptureStackForMotion) {
                               log),
             0);
   EXPECT_NE(log.find("not none, patchmatch"), std::string::npos) << log;
+}
+
+// A scene mixed with the depth recorded with its synthetic capture: a virtual plane far
+// behind the scene's content is hidden wherever the recorded depth is nearer.
+TEST(RigCli, PlayMixesWithTheCapturesRecordedDepth) {
+  const fs::path dir = test::temp_dir();
+  std::string log;
+  ASSERT_EQ(test::run_command(mrfs("record --source synthetic:" + scene() +
+                                   " --frames 2 --focus 3,1 --size 128x76 --accum-grid 3"
+                                   " --out " +
+                                   (dir / "capture").string()),
+                              log),
+            0)
+      << log;
+  std::ofstream(dir / "s.mrscene") << R"({"format": "mrscene", "version": 1, "entities": [
+      {"id": 0, "components": {"RigCamera": {"eye": "left"}}},
+      {"id": 1, "components": {"CaptureBackground": {"capture": "capture", "frame": 1},
+                               "RealDepth": {"source": "capture", "mix": "phantom"}}},
+      {"id": 2, "components": {"Transform": {"translation": [0, 0, -9], "scale": [40, 40, 1]},
+                               "Mesh": {"asset": "builtin:plane"}, "VirtualContent": {},
+                               "Material": {"base_color": [1, 0, 1, 1]}}}]})";
+  const fs::path out = dir / "out";
+  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " + mrfs("play " + (dir / "s.mrscene").string() +
+                                                          " --out " + out.string() +
+                                                          " --size 128x76"),
+                              log),
+            0)
+      << log;
+  const auto doc = nlohmann::json::parse(core::read_text_file(out / "play.json").value());
+  EXPECT_EQ(doc["eyes"][0]["mix"]["real_depth_source"], "capture");
+  auto used = image::read_exr(out / "left_real_depth.exr");
+  ASSERT_TRUE(used) << used.error().message;
+  const auto c = rig::load_capture(dir / "capture").value();
+  const image::Image recorded = rig::read_capture_depth(c, 1).value();
+  // The map play used is the recorded one (Z channel, through diopters) at the same size.
+  const int z = used.value().channel_names[0] == "Z" ? 0 : 1;
+  size_t same = 0, hidden = 0;
+  auto stack = image::read_exr_stack(out / "left_stack.exr").value();
+  for (int y = 0; y < 76; ++y)
+    for (int x = 0; x < 128; ++x) {
+      const float a = recorded.at(x, y, 0), b = used.value().image.at(x, y, z);
+      same += std::abs(a - b) <= 1e-5f * a || (!std::isfinite(a) && !std::isfinite(b));
+      hidden += recorded.at(x, y, 0) < 8.0f && stack.images[0].at(x, y, 3) == 0.0f;
+    }
+  EXPECT_EQ(same, size_t(128 * 76));
+  EXPECT_GT(hidden, size_t(128 * 76 / 2));  // the real scene is nearer than 9 m almost everywhere
 }
 
 TEST(RigCli, ARecordingKilledMidwayStillPlaysBack) {
