@@ -54,7 +54,8 @@ class MixScene:
 
 def wall(m, z=-1.4):
     # The real room: a photograph on the far wall (phantom geometry too: it is part of the room).
-    m.real_shape("wall", "plane", (0.0, 0.0, z), (1.2, 0.75, 1), (1, 1, 1, 1), texture=WALL)
+    # Wider than the view (about 1.3 x 0.75 m at 1.4 m): nothing empty at the image borders.
+    m.real_shape("wall", "plane", (0.0, 0.0, z), (1.8, 1.1, 1), (1, 1, 1, 1), texture=WALL)
 
 
 def scene_a():  # a real post in front of virtual objects, a virtual sphere in front of it all

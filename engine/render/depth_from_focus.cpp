@@ -12,6 +12,7 @@
 #include "shaders/dff_fill_comp.h"
 #include "shaders/dff_luma_comp.h"
 #include "shaders/dff_measure_comp.h"
+#include "shaders/dff_seed_comp.h"
 
 namespace mrfs::render {
 using core::make_error;
@@ -36,6 +37,11 @@ struct EstimateParams {
   int32_t images, window;
   float noise_floor;
 };
+struct SeedParams {
+  glm::ivec2 size;
+  int32_t edge_radius;
+  float min_confidence, max_step_D;
+};
 struct FillParams {
   glm::ivec2 size;
   int32_t step_px;
@@ -44,10 +50,9 @@ struct FillParams {
 }  // namespace
 
 double DepthFromFocusResult::confident_fraction() const {
-  if (confidence.empty()) return 0;
-  const auto n = std::count_if(confidence.pixels.begin(), confidence.pixels.end(),
-                               [&](float c) { return c >= min_confidence; });
-  return double(n) / double(confidence.pixels.size());
+  if (kept.empty()) return 0;
+  const auto n = std::count_if(kept.pixels.begin(), kept.pixels.end(), [](float k) { return k > 0; });
+  return double(n) / double(kept.pixels.size());
 }
 
 core::Status validate_depth_from_focus(const image::FocalStack& stack,
@@ -101,6 +106,7 @@ core::Status DepthFromFocus::init() {
   const gpu::DescriptorBinding two[2] = {img, img};
   const gpu::DescriptorBinding estimate[5] = {img, img, img, img, buf};
   const gpu::DescriptorBinding fill[3] = {img, img, img};
+  const gpu::DescriptorBinding seed[3] = {img, img, img};
   struct Spec {
     gpu::ComputePipeline* pipeline;
     std::span<const uint32_t> spirv;
@@ -112,6 +118,7 @@ core::Status DepthFromFocus::init() {
       {&measure_, shaders::dff_measure_comp, two, sizeof(MeasureParams)},
       {&rows_, shaders::dff_box_rows_comp, two, sizeof(RowParams)},
       {&estimate_, shaders::dff_estimate_comp, estimate, sizeof(EstimateParams)},
+      {&seed_, shaders::dff_seed_comp, seed, sizeof(SeedParams)},
       {&fill_, shaders::dff_fill_comp, fill, sizeof(FillParams)},
   };
   for (const Spec& s : specs) {
@@ -180,7 +187,7 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
   focus_ = std::move(buffer.value());
   focus_.write(focus.data(), focus.size() * sizeof(float));
 
-  for (auto* p : {&luma_, &measure_, &rows_, &estimate_, &fill_}) p->descriptors().reset();
+  for (auto* p : {&luma_, &measure_, &rows_, &estimate_, &seed_, &fill_}) p->descriptors().reset();
   auto allocate = [](gpu::ComputePipeline& p) {
     auto set = p.descriptors().allocate();
     MRFS_ASSERT(set, "depth-from-focus descriptor sets exhausted");
@@ -190,7 +197,7 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
   const auto G = VK_IMAGE_LAYOUT_GENERAL;
   const VkDescriptorSet luma_set = allocate(luma_), measure_set = allocate(measure_),
                         rows_set = allocate(rows_),
-                        estimate_set = allocate(estimate_);
+                        estimate_set = allocate(estimate_), seed_set = allocate(seed_);
   const VkDescriptorSet fill_sets[2] = {allocate(fill_), allocate(fill_)};
   gpu::DescriptorWriter().image(0, S, captured_.view(), G).image(1, S, luma_img_.view(), G)
       .update(ctx_, luma_set);
@@ -205,6 +212,11 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
       .image(3, S, guide_.view(), G)
       .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, focus_.handle())
       .update(ctx_, estimate_set);
+  gpu::DescriptorWriter()
+      .image(0, S, estimate_img_.view(), G)
+      .image(1, S, state_[0].view(), G)
+      .image(2, S, state_[1].view(), G)
+      .update(ctx_, seed_set);
   for (int i = 0; i < 2; ++i)
     gpu::DescriptorWriter()
         .image(0, S, state_[i].view(), G)
@@ -212,8 +224,8 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
         .image(2, S, state_[1 - i].view(), G)
         .update(ctx_, fill_sets[i]);
 
-  // Measure, row sums and estimate in one submit; the fill's first state (confident pixels
-  // fixed) is made on the host from the estimate, then the fill passes run in a second one.
+  // One submit: luma, focus measure, row sums, the estimate, which estimates are kept (the
+  // seed of both fill states), and the fill passes.
   gpu::FrameGraph g;
   auto general = [&](const char* name, const gpu::Image2D& image) {
     return g.import_image(name, image.handle(), image.aspect(), G);
@@ -251,65 +263,55 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
                estimate_.dispatch(cmd, estimate_set, &ep, sizeof ep, uint32_t(w), uint32_t(h), 8,
                                   8);
              });
+  gpu::ResourceId states[2] = {g.import_image("state_a", state_[0].handle(), state_[0].aspect()),
+                                g.import_image("state_b", state_[1].handle(), state_[1].aspect())};
+  const SeedParams sp{{w, h}, o.edge_radius_px, o.min_confidence, o.max_step_D};
+  g.add_pass("dff_seed",
+             {{estimate, Usage::compute_read},
+              {states[0], Usage::compute_write},
+              {states[1], Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               seed_.dispatch(cmd, seed_set, &sp, sizeof sp, uint32_t(w), uint32_t(h), 8, 8);
+             });
+  std::vector<FillParams> params;
+  for (int k = 0; k < o.fill_passes; ++k)
+    params.push_back({{w, h}, 1 << k, 1.0f / (2.0f * o.fill_sigma * o.fill_sigma)});
+  for (int k = 0; k < o.fill_passes; ++k) {
+    const int from = k % 2;
+    g.add_pass("dff_fill",
+               {{states[from], Usage::compute_read},
+                {guide, Usage::compute_read},
+                {states[1 - from], Usage::compute_read_write}},
+               [&, k, from](VkCommandBuffer cmd) {
+                 fill_.dispatch(cmd, fill_sets[from], &params[size_t(k)], sizeof(FillParams),
+                                uint32_t(w), uint32_t(h), 8, 8);
+               });
+  }
+  const int result = o.fill_passes % 2;
   g.mark_output(estimate, Usage::compute_read_write);
   g.mark_output(guide, Usage::compute_read_write);
+  g.mark_output(states[0], Usage::compute_read_write);
+  g.mark_output(states[1], Usage::compute_read_write);
   auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
   DepthFromFocusResult out;
-  out.gpu_ms = out.estimate_ms = ms.value();
+  out.gpu_ms = ms.value();
   out.min_confidence = o.min_confidence;
   auto est = gpu::download(ctx_, estimate_img_, G);
   if (!est) return est.error();
-  // The fill's first state: (D, 1, fixed) where confident, (0, 0, 0) elsewhere.
-  image::Image state(w, h, 4);
   out.confidence = image::Image(w, h, 1);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const float d = est.value().at(x, y, 0), c = est.value().at(x, y, 1);
-      out.confidence.at(x, y, 0) = c;
-      if (c >= o.min_confidence) {
-        state.at(x, y, 0) = d;
-        state.at(x, y, 1) = 1;
-        state.at(x, y, 2) = 1;
-      }
-    }
-  for (gpu::Image2D& image : state_)
-    if (auto s = gpu::upload(ctx_, image, state, G); !s) return s.error();
-  int result = 0;
-  if (o.fill_passes > 0) {
-    gpu::FrameGraph f;
-    const auto guide_in = f.import_image("guide", guide_.handle(), guide_.aspect(), G);
-    gpu::ResourceId states[2] = {
-        f.import_image("state_a", state_[0].handle(), state_[0].aspect(), G),
-        f.import_image("state_b", state_[1].handle(), state_[1].aspect(), G)};
-    std::vector<FillParams> params;
-    for (int k = 0; k < o.fill_passes; ++k)
-      params.push_back({{w, h}, 1 << k, 1.0f / (2.0f * o.fill_sigma * o.fill_sigma)});
-    for (int k = 0; k < o.fill_passes; ++k) {
-      const int from = k % 2;
-      f.add_pass("dff_fill",
-                 {{states[from], Usage::compute_read},
-                  {guide_in, Usage::compute_read},
-                  {states[1 - from], Usage::compute_read_write}},
-                 [&, k, from](VkCommandBuffer cmd) {
-                   fill_.dispatch(cmd, fill_sets[from], &params[size_t(k)], sizeof(FillParams),
-                                  uint32_t(w), uint32_t(h), 8, 8);
-                 });
-    }
-    result = o.fill_passes % 2;
-    f.mark_output(states[result], Usage::compute_read_write);
-    f.mark_output(states[1 - result], Usage::compute_read_write);
-    auto fill_ms = gpu::run_graph_timed(ctx_, f, timestamps_);
-    if (!fill_ms) return fill_ms.error();
-    out.fill_ms = fill_ms.value();
-    out.gpu_ms += fill_ms.value();
-  }
+    for (int x = 0; x < w; ++x) out.confidence.at(x, y, 0) = est.value().at(x, y, 1);
   auto filled = gpu::download(ctx_, state_[result], G);
   if (!filled) return filled.error();
   out.depth_D = image::Image(w, h, 1);
+  out.kept = image::Image(w, h, 1);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x)
-      out.depth_D.at(x, y, 0) = filled.value().at(x, y, 1) > 0 ? filled.value().at(x, y, 0) : 0.0f;
+    for (int x = 0; x < w; ++x) {
+      const float* s = &filled.value().pixels[filled.value().index(x, y, 0)];
+      out.depth_D.at(x, y, 0) = s[1] > 0 ? s[0] : 0.0f;
+      out.kept.at(x, y, 0) = s[2];
+    }
   auto aif = gpu::download(ctx_, guide_, G);
   if (!aif) return aif.error();
   out.all_in_focus = std::move(aif.value());

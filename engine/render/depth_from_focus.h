@@ -4,8 +4,9 @@
 // 1. the focus measure of every image (squared modified Laplacian of the luma),
 // 2. summed over a window, the sharpest image per pixel, its focus distance refined by a
 //    Gaussian through its neighbours, a confidence and the sharpest image's colour,
-// 3. unconfident pixels filled edge-aware from confident neighbours (joint bilateral passes
-//    at steps 1, 2, 4, ... guided by that colour); pixels nothing reaches are far (0 D).
+// 3. unconfident pixels, and those next to a depth edge, filled edge-aware from the kept
+//    estimates (joint bilateral passes at steps 1, 2, 4, ... guided by that colour); pixels
+//    nothing reaches are far (0 D).
 // Textureless surfaces have no focus measure: they are only as good as the fill.
 #pragma once
 
@@ -25,6 +26,10 @@ struct DepthFromFocusOptions {
   // low where the window's peak measure is near it.
   float noise_per_px = 2.5e-4f;
   float min_confidence = 0.2f;  // estimates below it are filled
+  // Estimates within edge_radius px of a confident estimate more than max_step_D away are
+  // filled too (the window straddles a depth edge there).
+  int edge_radius_px = 3;
+  float max_step_D = 0.5f;
   int fill_passes = 7;          // steps 1, 2, 4, ..., 2^(passes-1) px
   float fill_sigma = 0.1f;      // colour similarity of the fill (square-root encoded)
 };
@@ -32,11 +37,10 @@ struct DepthFromFocusOptions {
 struct DepthFromFocusResult {
   image::Image depth_D;     // 1 channel, diopters (0 = far where nothing reached)
   image::Image confidence;  // 1 channel, the estimate's confidence in [0, 1] before the fill
+  image::Image kept;        // 1 channel: 1 where the estimate was kept, 0 where filled
   image::Image all_in_focus;  // RGBA: per pixel the colour of the sharpest image
-  double gpu_ms = 0;       // estimate_ms + fill_ms
-  double estimate_ms = 0;  // focus measure, window sums and the estimate
-  double fill_ms = 0;
-  double confident_fraction() const;  // of pixels at or above min_confidence
+  double gpu_ms = 0;
+  double confident_fraction() const;  // of pixels whose estimate was kept
   float min_confidence = 0;
 };
 
@@ -58,7 +62,7 @@ class DepthFromFocus {
   core::Status ensure_images(int width, int height, int images);
 
   gpu::Context& ctx_;
-  gpu::ComputePipeline luma_, measure_, rows_, estimate_, fill_;
+  gpu::ComputePipeline luma_, measure_, rows_, estimate_, seed_, fill_;
   gpu::TimestampQueries timestamps_;
   gpu::Image2D captured_, luma_img_, measure_img_, row_sums_, estimate_img_, guide_, state_[2];
   gpu::Buffer focus_;

@@ -256,6 +256,21 @@ core::Result<std::string> eval_mix(gpu::Context& ctx, const MixEvalOptions& o) {
                                {"p90", round_to(percentile(errors, 0.9), 3)}};
         mj["confident_fraction"] = round_to(mixed.value().real.focus->confident_fraction(), 3);
       }
+      if (mixed.value().real.focus && !o.report.empty()) {
+        // True depth | depth from focus | its confidence: grey D / 5 (near bright), confidence.
+        const render::DepthFromFocusResult& dff = *mixed.value().real.focus;
+        image::Image truth_D(w, h, 1), estimate_D(w, h, 1);
+        for (int y = 0; y < h; ++y)
+          for (int x = 0; x < w; ++x) {
+            truth_D.at(x, y, 0) = std::min(1.0f, diopters(true_depth_m.at(x, y, 0)) / 5.0f);
+            estimate_D.at(x, y, 0) = std::min(1.0f, mixed.value().real.depth_D.at(x, y, 0) / 5.0f);
+          }
+        const std::vector<image::Image> maps = {truth_D, estimate_D, dff.confidence};
+        if (auto st = image::write_png(o.report / (name + "_depth.png"), image::tile(maps, 3, 4, 1.0f),
+                                       image::PngEncoding::raw);
+            !st)
+          return st.error();
+      }
       if (std::isfinite(rpsnr_sum)) region_psnr[m.name].push_back(rpsnr_sum / n);
       table += "| " + name + " | " + m.name + " | " + fixed(psnr_sum / n, 2) + " | " +
                fixed(ssim_sum / n, 4) + " | " + fixed(rpsnr_sum / n, 2) + " | " +
@@ -289,7 +304,9 @@ core::Result<std::string> eval_mix(gpu::Context& ctx, const MixEvalOptions& o) {
                      ". The region: pixels within the largest CoC of a virtual pixel the real "
                      "surface occludes.\n\n" + table +
                      "\nCrops (`<scene>_crops.png`): near focus (top), far focus (bottom); ground "
-                     "truth, over, phantom, paper, focus, left to right.\n";
+                     "truth, over, phantom, paper, focus, left to right. Depth (`<scene>_depth.png`): "
+                     "the true depth, the depth from focus (grey = D / 5, near bright) and its "
+                     "confidence.\n";
     if (auto s = core::write_text_file_atomically(o.report / "report.md", md); !s) return s.error();
   }
   return text;
@@ -312,7 +329,7 @@ core::Result<std::string> bench_mix(gpu::Context& ctx, const MixBenchOptions& o)
   image::FocalStack captured;
   for (const image::Image& img : real_stack.value().stack.images) captured.images.push_back(image::to_rgb(img));
   captured.focus_D = focus;
-  std::vector<double> dff_ms, estimate_ms, fill_ms, mix_ms, filter_ms;
+  std::vector<double> dff_ms, mix_ms, filter_ms;
   for (int run = 0; run < o.runs; ++run) {
     auto depth = r.depth_from_focus->estimate(captured);
     if (!depth) return depth.error();
@@ -327,8 +344,6 @@ core::Result<std::string> bench_mix(gpu::Context& ctx, const MixBenchOptions& o)
     auto mixed = r.mixer->mix(in, scene::MixMode::paper);
     if (!mixed) return mixed.error();
     dff_ms.push_back(depth.value().gpu_ms);
-    estimate_ms.push_back(depth.value().estimate_ms);
-    fill_ms.push_back(depth.value().fill_ms);
     filter_ms.push_back(rendered.value().gpu.filter_ms);
     mix_ms.push_back(mixed.value().gpu_ms);
     core::log_info("bench mix: run " + std::to_string(run + 1) + "/" + std::to_string(o.runs));
@@ -339,8 +354,6 @@ core::Result<std::string> bench_mix(gpu::Context& ctx, const MixBenchOptions& o)
                       {"size", std::to_string(w) + "x" + std::to_string(h)},
                       {"focal_images", o.focal_images},
                       {"ms_depth_from_focus", round_to(median(dff_ms), 2)},
-                      {"ms_depth_estimate", round_to(median(estimate_ms), 2)},
-                      {"ms_depth_fill", round_to(median(fill_ms), 2)},
                       {"ms_mix", round_to(median(mix_ms), 2)},
                       {"ms_sorted_filter", round_to(median(filter_ms), 2)}};
   const std::string text = doc.dump(2) + "\n";

@@ -136,11 +136,24 @@ ReferenceDepthFromFocus reference_depth_from_focus(const image::FocalStack& stac
     bool fixed;
   };
   std::vector<State> state(size_t(w) * h);
+  // Kept: confident, and the confident estimates within edge_radius_px (itself included) span
+  // at most max_step_D.
+  auto confident = [&](int x, int y) { return out.confidence.at(x, y, 0) >= o.min_confidence; };
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
-      const bool confident = out.confidence.at(x, y, 0) >= o.min_confidence;
-      state[size_t(y) * w + x] = {confident ? estimate.at(x, y, 0) : 0.0f, confident ? 1.0f : 0.0f,
-                                  confident};
+      bool kept = confident(x, y);
+      if (kept) {
+        float lo = estimate.at(x, y, 0), hi = lo;
+        for (int dy = -o.edge_radius_px; dy <= o.edge_radius_px; ++dy)
+          for (int dx = -o.edge_radius_px; dx <= o.edge_radius_px; ++dx) {
+            const int qx = std::clamp(x + dx, 0, w - 1), qy = std::clamp(y + dy, 0, h - 1);
+            if (!confident(qx, qy)) continue;
+            lo = std::min(lo, estimate.at(qx, qy, 0));
+            hi = std::max(hi, estimate.at(qx, qy, 0));
+          }
+        kept = hi - lo <= o.max_step_D;
+      }
+      state[size_t(y) * w + x] = {kept ? estimate.at(x, y, 0) : 0.0f, kept ? 1.0f : 0.0f, kept};
     }
   auto guide = [&](int x, int y, int c) { return std::sqrt(std::max(out.all_in_focus.at(x, y, c), 0.0f)); };
   for (int pass = 0; pass < o.fill_passes; ++pass) {
