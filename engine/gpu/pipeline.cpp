@@ -272,4 +272,14 @@ core::Result<double> run_graph_timed(Context& ctx, FrameGraph& graph,
   return timestamps.elapsed_ms(0, 1);
 }
 
+core::Status create_compute_pipelines(Context& ctx, std::span<const ComputePipelineSpec> specs,
+                                      uint32_t max_sets) {
+  for (const ComputePipelineSpec& s : specs) {
+    auto p = ComputePipeline::create(ctx, s.spirv, s.bindings, s.push_constant_bytes, max_sets);
+    if (!p) return p.error();
+    *s.pipeline = std::move(p.value());
+  }
+  return core::ok_status();
+}
+
 }  // namespace mrfs::gpu

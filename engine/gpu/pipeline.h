@@ -97,6 +97,17 @@ class ComputePipeline {
   uint32_t push_constant_bytes_ = 0;
 };
 
+// A compute pipeline to create, for passes that build several at once.
+struct ComputePipelineSpec {
+  ComputePipeline* pipeline;
+  std::span<const uint32_t> spirv;
+  std::span<const DescriptorBinding> bindings;
+  uint32_t push_constant_bytes;
+};
+// Creates each spec's pipeline (with max_sets descriptor sets); the first failure is returned.
+core::Status create_compute_pipelines(Context& ctx, std::span<const ComputePipelineSpec> specs,
+                                      uint32_t max_sets);
+
 // Timestamp queries for per-pass GPU time.
 class TimestampQueries {
  public:

@@ -107,13 +107,7 @@ core::Status DepthFromFocus::init() {
   const gpu::DescriptorBinding estimate[5] = {img, img, img, img, buf};
   const gpu::DescriptorBinding fill[3] = {img, img, img};
   const gpu::DescriptorBinding seed[3] = {img, img, img};
-  struct Spec {
-    gpu::ComputePipeline* pipeline;
-    std::span<const uint32_t> spirv;
-    std::span<const gpu::DescriptorBinding> bindings;
-    uint32_t push_bytes;
-  };
-  const Spec specs[] = {
+  const gpu::ComputePipelineSpec specs[] = {
       {&luma_, shaders::dff_luma_comp, two, sizeof(LumaParams)},
       {&measure_, shaders::dff_measure_comp, two, sizeof(MeasureParams)},
       {&rows_, shaders::dff_box_rows_comp, two, sizeof(RowParams)},
@@ -121,11 +115,7 @@ core::Status DepthFromFocus::init() {
       {&seed_, shaders::dff_seed_comp, seed, sizeof(SeedParams)},
       {&fill_, shaders::dff_fill_comp, fill, sizeof(FillParams)},
   };
-  for (const Spec& s : specs) {
-    auto p = gpu::ComputePipeline::create(ctx_, s.spirv, s.bindings, s.push_bytes, 4);
-    if (!p) return p.error();
-    *s.pipeline = std::move(p.value());
-  }
+  if (auto s = gpu::create_compute_pipelines(ctx_, specs, 4); !s) return s;
   auto ts = gpu::TimestampQueries::create(ctx_, 2);
   if (!ts) return ts.error();
   timestamps_ = std::move(ts.value());

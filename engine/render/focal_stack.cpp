@@ -300,13 +300,7 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
   const gpu::DescriptorBinding clear_tiles[3] = {img, img, buf};
-  struct Spec {
-    gpu::ComputePipeline* pipeline;
-    std::span<const uint32_t> spirv;
-    std::span<const gpu::DescriptorBinding> bindings;
-    uint32_t push_bytes;
-  };
-  const Spec specs[] = {
+  const gpu::ComputePipelineSpec specs[] = {
       {&primary_, shaders::mpi_primary_comp, four_images, sizeof(MpiParams)},
       {&warp_, shaders::mpi_warp_comp, four_images, sizeof(WarpParams)},
       {&dilate_, shaders::mpi_dilate_comp, dilate, sizeof(DilateParams)},
@@ -317,11 +311,7 @@ core::Status FocalStackRenderer::init() {
       {&tile_reach_, shaders::mpi_tile_reach_comp, tile_reach, sizeof(TileReachParams)},
       {&clear_tiles_, shaders::mpi_clear_tiles_comp, clear_tiles, sizeof(ClearTilesParams)},
   };
-  for (const Spec& s : specs) {
-    auto p = gpu::ComputePipeline::create(ctx_, s.spirv, s.bindings, s.push_bytes, 64);
-    if (!p) return p.error();
-    *s.pipeline = std::move(p.value());
-  }
+  if (auto s = gpu::create_compute_pipelines(ctx_, specs, 64); !s) return s;
   auto ts = gpu::TimestampQueries::create(ctx_, 2);
   if (!ts) return ts.error();
   timestamps_ = std::move(ts.value());
