@@ -8,6 +8,7 @@
 
 #include "engine/gpu/frame_graph.h"
 #include "shaders/dff_box_rows_comp.h"
+#include "shaders/dff_edge_rows_comp.h"
 #include "shaders/dff_estimate_comp.h"
 #include "shaders/dff_fill_comp.h"
 #include "shaders/dff_luma_comp.h"
@@ -36,6 +37,11 @@ struct EstimateParams {
   glm::ivec2 size;
   int32_t images, window;
   float noise_floor;
+};
+struct EdgeRowParams {
+  glm::ivec2 size;
+  int32_t edge_radius;
+  float min_confidence;
 };
 struct SeedParams {
   glm::ivec2 size;
@@ -106,12 +112,14 @@ core::Status DepthFromFocus::init() {
   const gpu::DescriptorBinding two[2] = {img, img};
   const gpu::DescriptorBinding estimate[5] = {img, img, img, img, buf};
   const gpu::DescriptorBinding fill[3] = {img, img, img};
-  const gpu::DescriptorBinding seed[3] = {img, img, img};
+  const gpu::DescriptorBinding three[3] = {img, img, img};
+  const gpu::DescriptorBinding seed[5] = {img, img, img, img, img};
   const gpu::ComputePipelineSpec specs[] = {
       {&luma_, shaders::dff_luma_comp, two, sizeof(LumaParams)},
       {&measure_, shaders::dff_measure_comp, two, sizeof(MeasureParams)},
       {&rows_, shaders::dff_box_rows_comp, two, sizeof(RowParams)},
       {&estimate_, shaders::dff_estimate_comp, estimate, sizeof(EstimateParams)},
+      {&edge_rows_, shaders::dff_edge_rows_comp, three, sizeof(EdgeRowParams)},
       {&seed_, shaders::dff_seed_comp, seed, sizeof(SeedParams)},
       {&fill_, shaders::dff_fill_comp, fill, sizeof(FillParams)},
   };
@@ -177,7 +185,8 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
   focus_ = std::move(buffer.value());
   focus_.write(focus.data(), focus.size() * sizeof(float));
 
-  for (auto* p : {&luma_, &measure_, &rows_, &estimate_, &seed_, &fill_}) p->descriptors().reset();
+  for (auto* p : {&luma_, &measure_, &rows_, &estimate_, &edge_rows_, &seed_, &fill_})
+    p->descriptors().reset();
   auto allocate = [](gpu::ComputePipeline& p) {
     auto set = p.descriptors().allocate();
     MRFS_ASSERT(set, "depth-from-focus descriptor sets exhausted");
@@ -187,7 +196,8 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
   const auto G = VK_IMAGE_LAYOUT_GENERAL;
   const VkDescriptorSet luma_set = allocate(luma_), measure_set = allocate(measure_),
                         rows_set = allocate(rows_),
-                        estimate_set = allocate(estimate_), seed_set = allocate(seed_);
+                        estimate_set = allocate(estimate_), seed_set = allocate(seed_),
+                        edge_rows_set = allocate(edge_rows_);
   const VkDescriptorSet fill_sets[2] = {allocate(fill_), allocate(fill_)};
   gpu::DescriptorWriter().image(0, S, captured_.view(), G).image(1, S, luma_img_.view(), G)
       .update(ctx_, luma_set);
@@ -202,10 +212,18 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
       .image(3, S, guide_.view(), G)
       .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, focus_.handle())
       .update(ctx_, estimate_set);
+  // The row spans reuse the luma and measure atlases, which the estimate no longer needs.
+  gpu::DescriptorWriter()
+      .image(0, S, estimate_img_.view(), G)
+      .image(1, S, luma_img_.view(), G)
+      .image(2, S, measure_img_.view(), G)
+      .update(ctx_, edge_rows_set);
   gpu::DescriptorWriter()
       .image(0, S, estimate_img_.view(), G)
       .image(1, S, state_[0].view(), G)
       .image(2, S, state_[1].view(), G)
+      .image(3, S, luma_img_.view(), G)
+      .image(4, S, measure_img_.view(), G)
       .update(ctx_, seed_set);
   for (int i = 0; i < 2; ++i)
     gpu::DescriptorWriter()
@@ -255,9 +273,20 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
              });
   gpu::ResourceId states[2] = {g.import_image("state_a", state_[0].handle(), state_[0].aspect()),
                                 g.import_image("state_b", state_[1].handle(), state_[1].aspect())};
+  const EdgeRowParams erp{{w, h}, o.edge_radius_px, o.min_confidence};
+  g.add_pass("dff_edge_rows",
+             {{estimate, Usage::compute_read},
+              {luma, Usage::compute_write},
+              {measure, Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               edge_rows_.dispatch(cmd, edge_rows_set, &erp, sizeof erp, uint32_t(w), uint32_t(h),
+                                   8, 8);
+             });
   const SeedParams sp{{w, h}, o.edge_radius_px, o.min_confidence, o.max_step_D};
   g.add_pass("dff_seed",
              {{estimate, Usage::compute_read},
+              {luma, Usage::compute_read},
+              {measure, Usage::compute_read},
               {states[0], Usage::compute_write},
               {states[1], Usage::compute_write}},
              [&](VkCommandBuffer cmd) {

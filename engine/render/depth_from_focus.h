@@ -62,7 +62,7 @@ class DepthFromFocus {
   core::Status ensure_images(int width, int height, int images);
 
   gpu::Context& ctx_;
-  gpu::ComputePipeline luma_, measure_, rows_, estimate_, seed_, fill_;
+  gpu::ComputePipeline luma_, measure_, rows_, estimate_, edge_rows_, seed_, fill_;
   gpu::TimestampQueries timestamps_;
   gpu::Image2D captured_, luma_img_, measure_img_, row_sums_, estimate_img_, guide_, state_[2];
   gpu::Buffer focus_;
