@@ -170,13 +170,11 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
   if (auto s = validate_depth_from_focus(stack, o); !s) return s.error();
   const int w = stack.images[0].width, h = stack.images[0].height, n = int(stack.size());
   if (auto s = ensure_images(w, h, n); !s) return s.error();
-  image::Image atlas(w, h * n, 4);
-  for (int i = 0; i < n; ++i) {
-    const image::Image rgba = image::to_rgba(stack.images[size_t(i)]);
-    std::copy(rgba.pixels.begin(), rgba.pixels.end(),
-              atlas.pixels.begin() + ptrdiff_t(size_t(i) * rgba.pixels.size()));
-  }
-  if (auto s = gpu::upload(ctx_, captured_, atlas, VK_IMAGE_LAYOUT_GENERAL); !s) return s.error();
+  std::vector<image::Image> rgba;  // stacked vertically into one atlas
+  for (const image::Image& img : stack.images) rgba.push_back(image::to_rgba(img));
+  if (auto s = gpu::upload(ctx_, captured_, image::tile(rgba, 1, 0, 0.0f), VK_IMAGE_LAYOUT_GENERAL);
+      !s)
+    return s.error();
   std::vector<float> focus(stack.focus_D.begin(), stack.focus_D.end());
   vkDeviceWaitIdle(ctx_.device());
   auto buffer =
@@ -315,7 +313,6 @@ core::Result<DepthFromFocusResult> DepthFromFocus::estimate(const image::FocalSt
   if (!ms) return ms.error();
   DepthFromFocusResult out;
   out.gpu_ms = ms.value();
-  out.min_confidence = o.min_confidence;
   auto est = gpu::download(ctx_, estimate_img_, G);
   if (!est) return est.error();
   out.confidence = image::Image(w, h, 1);

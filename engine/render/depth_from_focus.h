@@ -41,7 +41,6 @@ struct DepthFromFocusResult {
   image::Image all_in_focus;  // RGBA: per pixel the colour of the sharpest image
   double gpu_ms = 0;
   double confident_fraction() const;  // of pixels whose estimate was kept
-  float min_confidence = 0;
 };
 
 // Checks the stack (two or more images of one size, distinct finite focus distances) and the

@@ -245,6 +245,7 @@ struct FocalStackRenderer::Frame {
   gpu::Image2D mpi[2], primary_plane, focal;
   gpu::Image2D focal_depth;  // R32F atlas like focal: alpha-weighted diopters
   gpu::Image2D real_depth;   // R32F, diopters of the real surface (zero: nothing real)
+  bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
   bool filtered = false;     // this call ran the MPI filter (which writes focal_depth)
   gpu::Buffer occupancy, taps, blurs;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
@@ -451,14 +452,18 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   Frame& f = *frame_;
   f.setup = setup;
   f.filtered = false;
-  // The real depth the filter tests against: zero (far, hides nothing) when none is given.
-  const image::Image nothing_real =
-      setup.real_depth_D.empty() ? image::Image(setup.width_px, setup.height_px, 1) : image::Image();
-  if (auto st = gpu::upload(ctx_, f.real_depth,
-                            setup.real_depth_D.empty() ? nothing_real : setup.real_depth_D,
-                            VK_IMAGE_LAYOUT_GENERAL);
-      !st)
-    return st.error();
+  // The real depth the filter tests against: zero (far, hides nothing) when none is given,
+  // uploaded once for as long as no call gives one.
+  if (!setup.real_depth_D.empty() || !f.real_depth_is_zero) {
+    const bool zero = setup.real_depth_D.empty();
+    const image::Image zeros = zero ? image::Image(setup.width_px, setup.height_px, 1)
+                                    : image::Image();
+    if (auto st = gpu::upload(ctx_, f.real_depth, zero ? zeros : setup.real_depth_D,
+                              VK_IMAGE_LAYOUT_GENERAL);
+        !st)
+      return st.error();
+    f.real_depth_is_zero = zero;
+  }
 
   // The blur table and taps depend on the lens and focus distances: rebuilt every call.
   // CoC radius per plane and focal image, and the widest per plane.

@@ -28,22 +28,17 @@ struct MixParams {
   int32_t reach;
 };
 
-// Images of one size on top of each other, as one atlas with `channels` channels.
-image::Image stack_vertically(const std::vector<image::Image>& images, int channels) {
-  const int w = images[0].width, h = images[0].height;
-  image::Image atlas(w, h * int(images.size()), channels);
-  for (size_t i = 0; i < images.size(); ++i) {
-    const image::Image src = channels == 4 ? image::to_rgba(images[i]) : images[i];
-    std::copy(src.pixels.begin(), src.pixels.end(),
-              atlas.pixels.begin() + ptrdiff_t(i * src.pixels.size()));
-  }
-  return atlas;
+// Images of one size on top of each other, as one atlas (RGBA or one channel, as given).
+image::Image stack_vertically(const std::vector<image::Image>& images, bool rgba) {
+  if (!rgba) return image::tile(images, 1, 0, 0.0f);
+  std::vector<image::Image> converted;
+  for (const image::Image& img : images) converted.push_back(image::to_rgba(img));
+  return image::tile(converted, 1, 0, 0.0f);
 }
 
-// The largest PSF radius of any real pixel at focus_D, and the whole-pixel reach of its taps.
-int psf_reach(const optics::LensModel& lens, const image::Image& real_depth_D, double focus_D) {
-  const auto [lo, hi] = std::minmax_element(real_depth_D.pixels.begin(), real_depth_D.pixels.end());
-  const double defocus = std::max(std::abs(*lo - focus_D), std::abs(*hi - focus_D));
+// The whole-pixel reach of the widest PSF of any real pixel (depths lo_D..hi_D) at focus_D.
+int psf_reach(const optics::LensModel& lens, float lo_D, float hi_D, double focus_D) {
+  const double defocus = std::max(std::abs(lo_D - focus_D), std::abs(hi_D - focus_D));
   const double radius = std::max(0.5, coc_radius_px(lens, focus_D, focus_D + defocus));
   return std::max(1, int(std::ceil(radius + 0.5)));
 }
@@ -172,7 +167,6 @@ core::Status Mixer::ensure_images(int width, int height, int images) {
     if (!image) return image.error();
     *s.image = std::move(image.value());
   }
-  set_ = VK_NULL_HANDLE;  // rewritten with the norms buffer in mix()
   return core::ok_status();
 }
 
@@ -184,16 +178,16 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   const bool uses_depth = mode != scene::MixMode::over;
   const image::Image none(w, h, 1);
   const std::vector<image::Image> no_depths(size_t(n), none);
-  if (auto s = gpu::upload(ctx_, rendered_, stack_vertically(r.images, 4), VK_IMAGE_LAYOUT_GENERAL);
+  if (auto s = gpu::upload(ctx_, rendered_, stack_vertically(r.images, true), VK_IMAGE_LAYOUT_GENERAL);
       !s)
     return s.error();
   // The captured stack goes straight into the output: pixels without virtual content keep it.
-  if (auto s = gpu::upload(ctx_, mixed_, stack_vertically(in.captured->images, 4),
+  if (auto s = gpu::upload(ctx_, mixed_, stack_vertically(in.captured->images, true),
                            VK_IMAGE_LAYOUT_GENERAL);
       !s)
     return s.error();
   if (auto s = gpu::upload(ctx_, virtual_depth_,
-                           stack_vertically(uses_depth ? *in.virtual_depth_D : no_depths, 1),
+                           stack_vertically(uses_depth ? *in.virtual_depth_D : no_depths, false),
                            VK_IMAGE_LAYOUT_GENERAL);
       !s)
     return s.error();
@@ -205,9 +199,15 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   std::vector<MixParams> params;
   int widest_reach = 1;
   const float coc_px_per_D = float(coc_radius_px(in.lens, 0.0, 1.0));
+  float lo_D = 0, hi_D = 0;
+  if (uses_depth) {
+    const auto [lo, hi] =
+        std::minmax_element(in.real_depth_D->pixels.begin(), in.real_depth_D->pixels.end());
+    lo_D = *lo, hi_D = *hi;
+  }
   for (int i = 0; i < n; ++i) {
     const double focus = r.focus_D[size_t(i)];
-    const int reach = uses_depth ? psf_reach(in.lens, *in.real_depth_D, focus) : 1;
+    const int reach = uses_depth ? psf_reach(in.lens, lo_D, hi_D, focus) : 1;
     widest_reach = std::max(widest_reach, reach);
     params.push_back({{w, h}, i, int32_t(mode), float(focus), coc_px_per_D,
                       float(in.tolerance_D), reach});
@@ -225,17 +225,14 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   auto rows_set = reach_.descriptors().allocate();
   auto columns_set = reach_.descriptors().allocate();
   if (!set || !rows_set || !columns_set) return make_error("out of mixing descriptor sets");
-  set_ = set.value();
-  rows_set_ = rows_set.value();
-  columns_set_ = columns_set.value();
   gpu::DescriptorWriter()
       .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, real_depth_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nearest_rows_.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .update(ctx_, rows_set_);
+      .update(ctx_, rows_set.value());
   gpu::DescriptorWriter()
       .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nearest_rows_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nearest_.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .update(ctx_, columns_set_);
+      .update(ctx_, columns_set.value());
   gpu::DescriptorWriter()
       .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, rendered_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, virtual_depth_.view(), VK_IMAGE_LAYOUT_GENERAL)
@@ -243,7 +240,7 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
       .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, mixed_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, norms_.handle())
       .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nearest_.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .update(ctx_, set_);
+      .update(ctx_, set.value());
 
   gpu::FrameGraph g;
   auto general = [&](const char* name, const gpu::Image2D& image) {
@@ -258,12 +255,12 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   const ReachParams along_rows{{w, h}, {1, 0}, widest_reach}, along_columns{{w, h}, {0, 1}, widest_reach};
   g.add_pass("mix_reach_rows", {{rdepth, Usage::compute_read}, {rows, Usage::compute_write}},
              [&](VkCommandBuffer cmd) {
-               reach_.dispatch(cmd, rows_set_, &along_rows, sizeof along_rows, uint32_t(w),
+               reach_.dispatch(cmd, rows_set.value(), &along_rows, sizeof along_rows, uint32_t(w),
                                uint32_t(h), 8, 8);
              });
   g.add_pass("mix_reach_columns", {{rows, Usage::compute_read}, {nearest, Usage::compute_write}},
              [&](VkCommandBuffer cmd) {
-               reach_.dispatch(cmd, columns_set_, &along_columns, sizeof along_columns,
+               reach_.dispatch(cmd, columns_set.value(), &along_columns, sizeof along_columns,
                                uint32_t(w), uint32_t(h), 8, 8);
              });
   for (const MixParams& p : params)
@@ -274,7 +271,7 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
                 {nearest, Usage::compute_read},
                 {mixed, Usage::compute_read_write}},
                [&, p](VkCommandBuffer cmd) {
-                 mix_.dispatch(cmd, set_, &p, sizeof p, uint32_t(w), uint32_t(h), 8, 8);
+                 mix_.dispatch(cmd, set.value(), &p, sizeof p, uint32_t(w), uint32_t(h), 8, 8);
                });
   g.mark_output(mixed, Usage::compute_read_write);
   auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);

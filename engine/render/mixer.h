@@ -64,8 +64,6 @@ class Mixer {
   gpu::Image2D rendered_, virtual_depth_, real_depth_;
   gpu::Image2D mixed_;  // holds the captured stack until the passes mix into it
   gpu::Image2D nearest_rows_, nearest_;  // the nearest real depth within reach (mix_reach.comp)
-  VkDescriptorSet set_ = VK_NULL_HANDLE, rows_set_ = VK_NULL_HANDLE,
-                  columns_set_ = VK_NULL_HANDLE;
   gpu::Buffer norms_;
 };
 

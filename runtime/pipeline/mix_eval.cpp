@@ -78,24 +78,21 @@ core::Result<render::RenderedView> centre_view(Renderers& r, scene::Scene& s,
   return r.raster->render(s, assets, view.value(), nullptr, render::Draws::virtual_only);
 }
 
-float diopters(float z) { return std::isfinite(z) && z > 0 ? 1.0f / z : 0.0f; }
-
 // Pixels within `radius` of a virtual pixel that the real surface occludes.
 struct Region {
   std::vector<uint8_t> mask;
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // bounding box, exclusive ends
   size_t count = 0;
 };
-Region interaction_region(const render::RenderedView& virtual_view, const image::Image& real_depth_m,
+Region interaction_region(const render::RenderedView& virtual_view, const image::Image& real_D,
                           double tolerance_D, int radius) {
-  const int w = real_depth_m.width, h = real_depth_m.height;
+  const int w = real_D.width, h = real_D.height;
+  const image::Image virtual_D = diopters_of(virtual_view.depth);
   std::vector<uint8_t> occluded(size_t(w) * h, 0);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
-      occluded[size_t(y) * w + x] =
-          virtual_view.color.at(x, y, 3) > 0 &&
-          diopters(real_depth_m.at(x, y, 0)) >
-              diopters(virtual_view.depth.at(x, y, 0)) + float(tolerance_D);
+      occluded[size_t(y) * w + x] = virtual_view.color.at(x, y, 3) > 0 &&
+                                    real_D.at(x, y, 0) > virtual_D.at(x, y, 0) + float(tolerance_D);
   Region r;
   r.mask.assign(size_t(w) * h, 0);
   r.x0 = w, r.y0 = h;
@@ -204,6 +201,7 @@ core::Result<std::string> eval_mix(gpu::Context& ctx, const MixEvalOptions& o) {
     auto virtual_view = centre_view(r, mr.value(), assets, w, h);
     if (!real_view || !virtual_view) return make_error(name + ": centre views failed");
     const image::Image& true_depth_m = real_view.value().depth;
+    const image::Image true_depth_D = diopters_of(true_depth_m);
 
     auto setup = render::focal_stack_setup(mr.value(), scene::Eye::left, focus, w, h);
     if (!setup) return setup.error();
@@ -213,7 +211,7 @@ core::Result<std::string> eval_mix(gpu::Context& ctx, const MixEvalOptions& o) {
       widest_defocus = std::max({widest_defocus, f, double(setup.value().settings.mpi_near_D) - f});
     const int radius = int(std::ceil(render::coc_radius_px(setup.value().lens, 0.0, widest_defocus)));
     const Region region =
-        interaction_region(virtual_view.value(), true_depth_m,
+        interaction_region(virtual_view.value(), true_depth_D,
                            render::occlusion_tolerance_D(setup.value().settings), radius);
     ordered_json scene_json = {{"name", name},
                                {"region_fraction", round_to(double(region.count) / (w * h), 4)},
@@ -251,7 +249,7 @@ core::Result<std::string> eval_mix(gpu::Context& ctx, const MixEvalOptions& o) {
         const image::Image& d = mixed.value().real.depth_D;
         for (int y = 0; y < h; ++y)
           for (int x = 0; x < w; ++x)
-            errors.push_back(std::abs(d.at(x, y, 0) - diopters(true_depth_m.at(x, y, 0))));
+            errors.push_back(std::abs(d.at(x, y, 0) - true_depth_D.at(x, y, 0)));
         mj["depth_error_D"] = {{"median", round_to(percentile(errors, 0.5), 3)},
                                {"p90", round_to(percentile(errors, 0.9), 3)}};
         mj["confident_fraction"] = round_to(mixed.value().real.focus->confident_fraction(), 3);
@@ -262,7 +260,7 @@ core::Result<std::string> eval_mix(gpu::Context& ctx, const MixEvalOptions& o) {
         image::Image truth_D(w, h, 1), estimate_D(w, h, 1);
         for (int y = 0; y < h; ++y)
           for (int x = 0; x < w; ++x) {
-            truth_D.at(x, y, 0) = std::min(1.0f, diopters(true_depth_m.at(x, y, 0)) / 5.0f);
+            truth_D.at(x, y, 0) = std::min(1.0f, true_depth_D.at(x, y, 0) / 5.0f);
             estimate_D.at(x, y, 0) = std::min(1.0f, mixed.value().real.depth_D.at(x, y, 0) / 5.0f);
           }
         const std::vector<image::Image> maps = {truth_D, estimate_D, dff.confidence};

@@ -17,7 +17,8 @@ bool has_phantoms(scene::Scene& s) {
   return found;
 }
 
-// Metres (inf, 0 or NaN where unknown) to diopters (0 = far).
+}  // namespace
+
 image::Image diopters_of(const image::Image& depth_m) {
   image::Image out(depth_m.width, depth_m.height, 1);
   for (size_t i = 0; i < out.pixels.size(); ++i) {
@@ -26,7 +27,6 @@ image::Image diopters_of(const image::Image& depth_m) {
   }
   return out;
 }
-}  // namespace
 
 image::Image fit_depth(const image::Image& d, int width, int height) {
   if (d.width == width && d.height == height) return d;
@@ -118,7 +118,8 @@ core::Result<MrStack> mix_mr_stack(const MixPasses& passes, scene::Scene& s,
                                    scene::AssetCache& assets, scene::Eye eye,
                                    const image::FocalStack& captured,
                                    std::span<const double> focus_D, int width, int height,
-                                   const image::Image* capture_depth_m) {
+                                   const image::Image* capture_depth_m,
+                                   const RealDepthMap* known_real) {
   MrStack out;
   out.settings = scene_mix_settings(s);
   const std::vector<double> focus(focus_D.begin(), focus_D.end());
@@ -131,10 +132,15 @@ core::Result<MrStack> mix_mr_stack(const MixPasses& passes, scene::Scene& s,
   auto setup = render::focal_stack_setup(s, eye, focus_D, width, height);
   if (!setup) return setup.error();
   if (out.settings.mix != scene::MixMode::over) {
-    auto real = real_depth_map(passes, s, assets, eye, out.settings, captured, capture_depth_m,
-                               width, height);
-    if (!real) return real.error();
-    out.real = std::move(real.value());
+    if (known_real) {
+      out.real = *known_real;
+      out.real.gpu_ms = 0;  // made, and timed, by the earlier call
+    } else {
+      auto real = real_depth_map(passes, s, assets, eye, out.settings, captured, capture_depth_m,
+                                 width, height);
+      if (!real) return real.error();
+      out.real = std::move(real.value());
+    }
     setup.value().real_depth_D = out.real.depth_D;
   }
   auto rendered = passes.focal->render(s, assets, eye, setup.value());

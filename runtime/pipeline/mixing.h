@@ -23,6 +23,9 @@ namespace mrfs::pipeline {
 scene::RealDepth scene_mix_settings(scene::Scene& scene);
 const char* real_depth_source_name(scene::RealDepthSource source);
 
+// Depth in metres (+inf, 0 or NaN where unknown) as diopters (0 = far), one channel.
+image::Image diopters_of(const image::Image& depth_m);
+
 // A depth map cover-fitted to width x height like image::resize_cover, but by nearest samples:
 // depths are not blended across an object's edge (and +inf stays +inf).
 image::Image fit_depth(const image::Image& depth, int width, int height);
@@ -64,10 +67,13 @@ struct MrStack {
 
 // J_mr of `eye`: `captured` (its own focus distances) interpolated to focus_D, the virtual
 // content rendered there with the real depth occluding it, and the two mixed by the mode.
+// `known_real`: the eye's real depth map at this size from an earlier call, used instead of
+// making it again (the same capture gives the same map at every set of focus distances).
 core::Result<MrStack> mix_mr_stack(const MixPasses& passes, scene::Scene& scene,
                                    scene::AssetCache& assets, scene::Eye eye,
                                    const image::FocalStack& captured,
                                    std::span<const double> focus_D, int width, int height,
-                                   const image::Image* capture_depth_m = nullptr);
+                                   const image::Image* capture_depth_m = nullptr,
+                                   const RealDepthMap* known_real = nullptr);
 
 }  // namespace mrfs::pipeline

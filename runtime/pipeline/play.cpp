@@ -149,12 +149,14 @@ struct Shown {
 core::Result<Shown> show_on_display(Renderers& renderers,
                                     display::Decomposer& decomposer, scene::Scene& sc,
                                     scene::AssetCache& assets, const image::FocalStack& capture,
-                                    const image::Image& capture_depth_m, scene::Eye eye, const fs::path& base,
-                                    const image::ExrAttributes& attributes) {
+                                    const image::Image& capture_depth_m,
+                                    const RealDepthMap* known_real, scene::Eye eye,
+                                    const fs::path& base, const image::ExrAttributes& attributes) {
   const display::Layout& l = decomposer.layout();
   const std::vector<double> focus = display::stack_focus_D(l);
   auto target = mix_mr_stack(renderers.passes(), sc, assets, eye, capture, focus,
-                             l.processing_width_px, l.processing_height_px, &capture_depth_m);
+                             l.processing_width_px, l.processing_height_px, &capture_depth_m,
+                             known_real);
   if (!target) return target.error();
   auto panels = decomposer.decompose(target.value().stack);
   if (!panels) return panels.error();
@@ -203,6 +205,14 @@ struct CaptureStack {
   motion::MotionTimings timings;  // of the last frame: what each new frame costs
 };
 
+// The depth stored with capture frame i, fitted to width x height; empty if it has none.
+core::Result<image::Image> fitted_capture_depth(const rig::Capture& c, size_t i, int width,
+                                                int height) {
+  auto depth = rig::read_capture_depth(c, i);
+  if (!depth) return depth.error();
+  return depth.value().empty() ? image::Image() : fit_depth(depth.value(), width, height);
+}
+
 // Where focus_D is in foci (equal within 1e-6 D); foci.size() if it is not.
 size_t index_of_focus(const std::vector<double>& foci, double focus_D) {
   return size_t(std::find_if(foci.begin(), foci.end(),
@@ -224,9 +234,9 @@ core::Result<CaptureStack> capture_stack(gpu::Context& ctx, const rig::Capture& 
     CaptureStack out;
     out.stack = {{image::resize_cover(image::to_rgb(img.value()), width, height)}, foci};
     out.first = out.last = frame;
-    auto depth = rig::read_capture_depth(c, frame);
+    auto depth = fitted_capture_depth(c, frame, width, height);
     if (!depth) return depth.error();
-    if (!depth.value().empty()) out.depth_m = fit_depth(depth.value(), width, height);
+    out.depth_m = std::move(depth.value());
     return out;
   }
   CaptureStack out;
@@ -264,9 +274,9 @@ core::Result<CaptureStack> capture_stack(gpu::Context& ctx, const rig::Capture& 
                       " focus distances");
   out.stack = std::move(result->stack);
   out.timings = result->timings;
-  auto depth = rig::read_capture_depth(c, out.last);
+  auto depth = fitted_capture_depth(c, out.last, width, height);
   if (!depth) return depth.error();
-  if (!depth.value().empty()) out.depth_m = fit_depth(depth.value(), width, height);
+  out.depth_m = std::move(depth.value());
   return out;
 }
 }  // namespace
@@ -399,6 +409,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     if (!written) return written.error();
     out.files = std::move(written.value());
     nlohmann::ordered_json mix_json;
+    std::optional<RealDepthMap> eye_real;  // the display's stack (same size) reuses it
     if (!stack_focus.empty()) {
       const image::FocalStack capture_at_frame{stack_frames, stack_focus};
       auto mixed = mix_mr_stack(renderers.passes(), sc, assets, eye, capture_at_frame, stack_focus,
@@ -420,6 +431,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
       }
       out.stack_gpu_ms = m.render_gpu_ms;
       mix_json = mix_summary(m);
+      if (!m.real.depth_D.empty()) eye_real = m.real;
       core::log_info(std::string("play: ") + base + " eye focal stack of " +
                      std::to_string(stack_focus.size()) + " images, " +
                      std::to_string(out.stack_gpu_ms) + " ms GPU; mixed " +
@@ -429,8 +441,10 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     }
     nlohmann::ordered_json display_json;
     if (decomposer) {
+      // The display is processed at the render's size (above): the same real depth map.
       auto shown = show_on_display(renderers, *decomposer, sc, assets, capture_frames,
-                                   capture_depth_m, eye, options.out / base, attributes);
+                                   capture_depth_m, eye_real ? &*eye_real : nullptr, eye,
+                                   options.out / base, attributes);
       if (!shown) return make_error(options.scene.string() + ": display: " + shown.error().message);
       display_json = shown.value().summary;
       for (const auto& f : shown.value().files) out.files.push_back(f);
