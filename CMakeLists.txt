@@ -36,6 +36,7 @@ add_subdirectory(runtime/rig)
 add_subdirectory(runtime/display)
 add_subdirectory(runtime/motion)
 add_subdirectory(runtime/pipeline)
+add_subdirectory(runtime/eval)
 add_subdirectory(runtime/app)
 
 if(MRFS_BUILD_TESTS)

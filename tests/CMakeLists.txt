@@ -5,7 +5,7 @@ include(GoogleTest)
 # (lavapipe on CI machines).
 
 add_library(mrfs_test_support STATIC support/test_support.cpp)
-target_link_libraries(mrfs_test_support PUBLIC mrfs_pipeline GTest::gtest nlohmann_json::nlohmann_json)
+target_link_libraries(mrfs_test_support PUBLIC mrfs_eval GTest::gtest nlohmann_json::nlohmann_json)
 target_compile_definitions(mrfs_test_support PUBLIC
   MRFS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MRFS_SHARED_DATA_DIR="${MRFS_SHARED_DATA_DIR}"

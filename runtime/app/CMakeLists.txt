@@ -1,3 +1,3 @@
 add_executable(mrfs main.cpp args.cpp rig_commands.cpp)
-target_link_libraries(mrfs PRIVATE mrfs_pipeline nlohmann_json::nlohmann_json)
+target_link_libraries(mrfs PRIVATE mrfs_eval nlohmann_json::nlohmann_json)
 mrfs_warnings(mrfs)

@@ -17,12 +17,12 @@
 #include "engine/scene/gltf_loader.h"
 #include "engine/scene/scene_file.h"
 #include "runtime/app/args.h"
-#include "runtime/pipeline/display_eval.h"
+#include "runtime/eval/display_eval.h"
 #include "runtime/pipeline/display_run.h"
-#include "runtime/pipeline/mix_eval.h"
-#include "runtime/pipeline/motion_eval.h"
+#include "runtime/eval/mix_eval.h"
+#include "runtime/eval/motion_eval.h"
 #include "runtime/pipeline/play.h"
-#include "runtime/pipeline/render_eval.h"
+#include "runtime/eval/render_eval.h"
 #include "runtime/rig/capture_folder.h"
 
 namespace fs = std::filesystem;
@@ -277,7 +277,7 @@ int cmd_bench_raster(const Args& a) {
 }
 
 int cmd_bench_render(const Args& a) {
-  pipeline::RenderBenchOptions o;
+  eval::RenderBenchOptions o;
   o.scene = a.positional.empty() ? fs::path("content/eval/scene_a_slats.mrscene")
                                  : fs::path(a.positional[0]);
   if (a.positional.size() > 1) return fail("usage: mrfs bench render [<scene>] [--json <file>]");
@@ -287,11 +287,11 @@ int cmd_bench_render(const Args& a) {
     return fail("--focal-images: expected a count");
   if (a.options.count("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
     return fail("--size: expected WxH");
-  return run_with_context([&](gpu::Context& ctx) { return pipeline::bench_render(ctx, o); });
+  return run_with_context([&](gpu::Context& ctx) { return eval::bench_render(ctx, o); });
 }
 
 int cmd_eval_render(const Args& a) {
-  pipeline::RenderEvalOptions o;
+  eval::RenderEvalOptions o;
   for (const auto& p : a.positional) o.scenes.emplace_back(p);
   if (o.scenes.empty()) {
     std::error_code ec;
@@ -318,7 +318,7 @@ int cmd_eval_render(const Args& a) {
         !parse_number(range.substr(colon + 1), o.far_D))
       return fail("--focus-range: expected <near_D>:<far_D>, e.g. 4:0.67");
   }
-  return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_render(ctx, o); });
+  return run_with_context([&](gpu::Context& ctx) { return eval::eval_render(ctx, o); });
 }
 
 int cmd_display(const Args& a) {
@@ -359,7 +359,7 @@ int cmd_display(const Args& a) {
 }
 
 int cmd_eval_decompose(const Args& a) {
-  pipeline::DecomposeEvalOptions o;
+  eval::DecomposeEvalOptions o;
   if (a.positional.size() > 1) return fail("usage: mrfs eval decompose [<scene>] [--json <file>]");
   if (!a.positional.empty()) o.scene = a.positional[0];
   if (a.options.count("--json")) o.json = a.options.at("--json");
@@ -372,11 +372,11 @@ int cmd_eval_decompose(const Args& a) {
   if (!parse_option(a, "--vergence", o.vergence_D)) return fail("--vergence: expected diopters");
   if (!parse_option(a, "--tracker-error", o.tracker_error_D))
     return fail("--tracker-error: expected diopters");
-  return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_decompose(ctx, o); });
+  return run_with_context([&](gpu::Context& ctx) { return eval::eval_decompose(ctx, o); });
 }
 
 int cmd_bench_decompose(const Args& a) {
-  pipeline::DecomposeBenchOptions o;
+  eval::DecomposeBenchOptions o;
   if (a.positional.size() > 1) return fail("usage: mrfs bench decompose [<scene>] [--json <file>]");
   if (!a.positional.empty()) o.scene = a.positional[0];
   if (a.options.count("--json")) o.json = a.options.at("--json");
@@ -384,7 +384,7 @@ int cmd_bench_decompose(const Args& a) {
     return fail("--size: expected WxH");
   if (!parse_count(a, "--iterations", o.iterations)) return fail("--iterations: expected a count");
   if (!parse_count(a, "--runs", o.runs)) return fail("--runs: expected a count");
-  return run_with_context([&](gpu::Context& ctx) { return pipeline::bench_decompose(ctx, o); });
+  return run_with_context([&](gpu::Context& ctx) { return eval::bench_decompose(ctx, o); });
 }
 
 // The shared keyboard sweep, when the checkout has the shared data beside it.
@@ -412,7 +412,7 @@ bool parse_patchmatch(const Args& a, motion::PatchMatchOptions& o) {
 }
 
 int cmd_eval_motion(const Args& a) {
-  pipeline::MotionEvalOptions o;
+  eval::MotionEvalOptions o;
   for (const auto& p : a.positional) o.scenes.emplace_back(p);
   if (o.scenes.empty())
     for (const char* s : {"moving_desk", "pendulums", "orbit", "drift", "crowd"})
@@ -449,11 +449,11 @@ int cmd_eval_motion(const Args& a) {
       o.timing_sizes.push_back({w, h});
     }
   }
-  return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_motion(ctx, o); });
+  return run_with_context([&](gpu::Context& ctx) { return eval::eval_motion(ctx, o); });
 }
 
 int cmd_eval_mix(const Args& a) {
-  pipeline::MixEvalOptions o;
+  eval::MixEvalOptions o;
   for (const auto& p : a.positional) o.scenes.emplace_back(p);
   if (o.scenes.empty())
     for (const char* s : {"mix_a_post", "mix_b_plate", "mix_c_rods"})
@@ -465,11 +465,11 @@ int cmd_eval_mix(const Args& a) {
   if (!parse_count(a, "--focal-images", o.focal_images))
     return fail("--focal-images: expected a count");
   if (!parse_count(a, "--accum-grid", o.accum_grid)) return fail("--accum-grid: expected a count");
-  return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_mix(ctx, o); });
+  return run_with_context([&](gpu::Context& ctx) { return eval::eval_mix(ctx, o); });
 }
 
 int cmd_bench_mix(const Args& a) {
-  pipeline::MixBenchOptions o;
+  eval::MixBenchOptions o;
   o.scene = a.positional.empty() ? fs::path("content/eval/mix_a_post.mrscene")
                                  : fs::path(a.positional[0]);
   if (a.positional.size() > 1) return fail("usage: mrfs bench mix [<scene>] [--json <file>]");
@@ -479,11 +479,11 @@ int cmd_bench_mix(const Args& a) {
   if (!parse_count(a, "--focal-images", o.focal_images))
     return fail("--focal-images: expected a count");
   if (!parse_count(a, "--runs", o.runs)) return fail("--runs: expected a count");
-  return run_with_context([&](gpu::Context& ctx) { return pipeline::bench_mix(ctx, o); });
+  return run_with_context([&](gpu::Context& ctx) { return eval::bench_mix(ctx, o); });
 }
 
 int cmd_bench_motion(const Args& a) {
-  pipeline::MotionBenchOptions o;
+  eval::MotionBenchOptions o;
   if (a.has("--json")) o.json = a.options.at("--json");
   o.keyboard = a.has("--keyboard") ? fs::path(a.options.at("--keyboard")) : default_keyboard();
   if (a.has("--size") && !parse_size(a.options.at("--size"), o.width, o.height))
@@ -492,11 +492,11 @@ int cmd_bench_motion(const Args& a) {
     return fail("--focal-images: expected counts, e.g. 2,3,5,7");
   if (!parse_patchmatch(a, o.patchmatch))
     return fail("--patch-size, --pyramid-levels: expected a count");
-  return run_with_context([&](gpu::Context& ctx) { return pipeline::bench_motion(ctx, o); });
+  return run_with_context([&](gpu::Context& ctx) { return eval::bench_motion(ctx, o); });
 }
 
 int cmd_eval_display(const Args& a) {
-  pipeline::DisplayEvalOptions o;
+  eval::DisplayEvalOptions o;
   for (const auto& p : a.positional) o.scenes.emplace_back(p);
   if (o.scenes.empty())
     o.scenes = {"content/eval/scene_a_slats.mrscene", "content/eval/scene_b_perforated.mrscene"};
@@ -511,7 +511,7 @@ int cmd_eval_display(const Args& a) {
     return fail("--grating-iterations: expected a count");
   if (!parse_option(a, "--offset-step", o.offset_step_D))
     return fail("--offset-step: expected diopters");
-  return run_with_context([&](gpu::Context& ctx) { return pipeline::eval_display(ctx, o); });
+  return run_with_context([&](gpu::Context& ctx) { return eval::eval_display(ctx, o); });
 }
 }  // namespace
 

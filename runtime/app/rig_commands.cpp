@@ -7,7 +7,7 @@
 #include "engine/image/plot.h"
 #include "engine/image/png_io.h"
 #include "runtime/app/args.h"
-#include "runtime/pipeline/capture_bench.h"
+#include "runtime/eval/capture_bench.h"
 #include "runtime/pipeline/record.h"
 #include "runtime/rig/laser_calibration.h"
 #include "runtime/rig/scpi.h"
@@ -101,13 +101,7 @@ int cmd_record(const Args& a) {
     o.camera.width = o.width;
     o.camera.height = o.height;
   }
-  std::unique_ptr<gpu::Context> ctx;
-  if (o.source.rfind("synthetic:", 0) == 0) {
-    auto c = make_context();
-    if (!c) return fail(c.error().message);
-    ctx = std::move(c.value());
-  }
-  auto r = pipeline::record(o, ctx.get());
+  auto r = pipeline::record(o);
   if (!r) return fail(r.error().message);
   const auto& s = r.value().statistics;
   std::printf("recorded %d frames from %s into %s\n", r.value().frames, r.value().source.c_str(),
@@ -121,7 +115,6 @@ int cmd_record(const Args& a) {
       (unsigned long long)s.completed, (unsigned long long)s.failed,
       (unsigned long long)s.timed_out, (unsigned long long)s.dropped,
       (unsigned long long)s.missing_packets, (unsigned long long)s.reconnects);
-  if (ctx && ctx->validation_error_count() > 0) return fail("Vulkan validation reported errors");
   return 0;
 }
 
@@ -264,14 +257,14 @@ int cmd_signal(const Args& a) {
 }
 
 int cmd_bench_capture(const Args& a) {
-  pipeline::CaptureBenchOptions o;
+  eval::CaptureBenchOptions o;
   if (a.has("--json")) o.json = a.options.at("--json");
   if (a.has("--size") && !parse_size(a.options.at("--size"), o.width, o.height))
     return fail("--size: expected WxH");
   if (!parse_option(a, "--fps", o.fps) || !(o.fps > 0) || o.fps > 1000)
     return fail("--fps: expected a rate");
   if (!parse_count(a, "--frames", o.frames)) return fail("--frames: expected a count");
-  auto text = pipeline::bench_capture(o);
+  auto text = eval::bench_capture(o);
   if (!text) return fail(text.error().message);
   std::fputs(text.value().c_str(), stdout);
   return 0;

@@ -18,6 +18,7 @@ struct DisplayFrame {
   std::string gaze_state;            // tracking, holding or fallback
   std::vector<double> panel_D;       // where each panel's image appears, near first
   std::vector<image::Image> panels;  // linear RGB, processing resolution
+  std::string eye;                   // "left" or "right"; empty where there is one stream
 };
 
 class DisplaySink {
@@ -26,6 +27,21 @@ class DisplaySink {
   virtual core::Status present(const DisplayFrame& frame) = 0;
   // Finishes whatever the sink keeps open (an index file, a window); after it, present fails.
   virtual core::Status close() = 0;
+};
+
+// A sink that shows nothing: for measuring the loop without output costs.
+class NullSink : public DisplaySink {
+ public:
+  core::Status present(const DisplayFrame&) override {
+    return closed_ ? core::make_error("the null sink is closed") : core::ok_status();
+  }
+  core::Status close() override {
+    closed_ = true;
+    return core::ok_status();
+  }
+
+ private:
+  bool closed_ = false;
 };
 
 }  // namespace mrfs::display

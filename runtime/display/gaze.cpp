@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <map>
 #include <random>
@@ -359,6 +360,60 @@ DisplayState GazeController::update(EyeTracker& tracker, int64_t t_ns) {
   out.panel_D = panel_positions_D(out.layout);
   out.stack_focus_D = stack_focus_D(out.layout);
   return out;
+}
+
+std::string FixedGaze::describe() const {
+  return "fixed vergence " + std::to_string(vergence_D_) + " D";
+}
+
+namespace {
+// Comma-separated finite numbers; nothing if any part is not one.
+std::optional<std::vector<double>> numbers(const std::string& text) {
+  std::vector<double> out;
+  size_t start = 0;
+  while (start <= text.size()) {
+    const size_t comma = text.find(',', start);
+    const std::string part = text.substr(start, comma - start);
+    char* end = nullptr;
+    const double v = std::strtod(part.c_str(), &end);
+    if (part.empty() || *end != '\0' || !std::isfinite(v)) return std::nullopt;
+    out.push_back(v);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+}  // namespace
+
+core::Result<std::unique_ptr<EyeTracker>> open_eye_tracker(const std::string& spec) {
+  const size_t colon = spec.find(':');
+  const std::string kind = spec.substr(0, colon);
+  const std::string rest = colon == std::string::npos ? "" : spec.substr(colon + 1);
+  const std::string forms = "fixed:D, sim:D[,BIAS,NOISE] or trace:FILE";
+  if (kind == "trace") {
+    if (rest.empty()) return core::make_error("--gaze: 'trace:' names no file");
+    auto trace = RecordedGaze::load(rest);
+    if (!trace) return trace.error();
+    return std::unique_ptr<EyeTracker>(std::move(trace.value()));
+  }
+  if (kind == "fixed" || kind == "sim") {
+    const auto v = numbers(rest);
+    const size_t most = kind == "fixed" ? 1 : 3;
+    if (!v || v->empty() || v->size() > most || (*v)[0] < 0)
+      return core::make_error("--gaze: '" + spec + "' is not " +
+                              (kind == "fixed" ? "fixed:D" : "sim:D[,BIAS,NOISE]") +
+                              " with D >= 0 diopters");
+    if (kind == "fixed") return std::unique_ptr<EyeTracker>(std::make_unique<FixedGaze>((*v)[0]));
+    const double truth = (*v)[0], bias = v->size() > 1 ? (*v)[1] : 0.0,
+                 noise = v->size() > 2 ? (*v)[2] : 0.0;
+    if (noise < 0) return core::make_error("--gaze: '" + spec + "': NOISE must not be negative");
+    return std::unique_ptr<EyeTracker>(std::make_unique<SimulatedTracker>(
+        [truth](int64_t) { return truth; }, bias, noise));
+  }
+  if (kind == "pupil")
+    return core::make_error("--gaze: live Pupil Capture gaze (pupil:HOST[:PORT]) is not built "
+                            "yet; record a trace with Pupil Player and use trace:FILE");
+  return core::make_error("--gaze: '" + spec + "' is not " + forms);
 }
 
 }  // namespace mrfs::display

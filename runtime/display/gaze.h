@@ -82,6 +82,26 @@ class SimulatedTracker : public EyeTracker {
   uint32_t seed_;
 };
 
+// A tracker that always reports one vergence, fully confident.
+class FixedGaze : public EyeTracker {
+ public:
+  explicit FixedGaze(double vergence_D) : vergence_D_(vergence_D) {}
+  std::optional<GazeSample> sample_at(int64_t t_ns) override {
+    return GazeSample{t_ns, vergence_D_, 1.0};
+  }
+  std::string describe() const override;
+
+ private:
+  double vergence_D_;
+};
+
+// A gaze source by name, as `mrfs run --gaze` takes it:
+//   fixed:D              always D
+//   sim:D[,BIAS,NOISE]   a simulated tracker measuring a user who looks at D (bias, noise in D)
+//   trace:FILE           a recorded trace (Pupil Player export or t_s,vergence_D CSV)
+// Errors name the part that is wrong.
+core::Result<std::unique_ptr<EyeTracker>> open_eye_tracker(const std::string& spec);
+
 // The vergence closest approach of two gaze rays gives, in diopters (origins in mm); 0 when
 // the rays are parallel or diverge.
 double vergence_from_rays_D(const double origin0[3], const double direction0[3],

@@ -39,20 +39,6 @@ core::Result<image::FocalStack> load_input(const fs::path& input, const display:
   return fit_stack(stack, l.processing_width_px, l.processing_height_px);
 }
 
-// A tracker that always reports one vergence.
-class FixedGaze : public display::EyeTracker {
- public:
-  explicit FixedGaze(double vergence_D) : vergence_D_(vergence_D) {}
-  std::optional<display::GazeSample> sample_at(int64_t t_ns) override {
-    return display::GazeSample{t_ns, vergence_D_, 1.0};
-  }
-  std::string describe() const override {
-    return "fixed vergence " + std::to_string(vergence_D_) + " D";
-  }
-
- private:
-  double vergence_D_;
-};
 }  // namespace
 
 core::Result<DisplayRunResult> run_display(gpu::Context& ctx, const DisplayRunOptions& o) {
@@ -81,7 +67,7 @@ core::Result<DisplayRunResult> run_display(gpu::Context& ctx, const DisplayRunOp
     if (frames == 0) frames = 1 + int(trace.value()->duration_ns() * 1e-9 * o.fps);
     tracker = std::move(trace.value());
   } else if (o.vergence_D) {
-    tracker = std::make_unique<FixedGaze>(*o.vergence_D);
+    tracker = std::make_unique<display::FixedGaze>(*o.vergence_D);
     if (frames == 0) frames = 1;
   } else {
     return make_error("display: give a gaze trace (--gaze) or a vergence (--vergence)");

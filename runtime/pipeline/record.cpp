@@ -6,9 +6,8 @@
 
 #include "engine/core/log.h"
 #include "engine/image/exr_io.h"
-#include "runtime/rig/aravis_camera.h"
+#include "runtime/pipeline/capture_sources.h"
 #include "runtime/rig/recorder.h"
-#include "runtime/rig/synthetic_capture.h"
 
 namespace mrfs::pipeline {
 
@@ -78,59 +77,32 @@ core::Status pump(rig::CaptureSource& source, rig::CaptureRecorder& recorder, in
 
 }  // namespace
 
-core::Result<RecordSummary> record(const RecordOptions& o, gpu::Context* ctx) {
+core::Result<RecordSummary> record(const RecordOptions& o) {
   if (o.frames <= 0) return make_error("record: --frames must be at least 1");
   if (auto v = rig::validate(o.schedule); !v) return v.error();
-  const size_t colon = o.source.find(':');
-  const std::string kind = o.source.substr(0, colon);
-  const std::string target = colon == std::string::npos ? "" : o.source.substr(colon + 1);
-  if ((kind != "aravis" && kind != "synthetic") || colon == std::string::npos)
+  auto spec = parse_source_spec(o.source);
+  if (!spec) return spec.error();
+  if (spec.value().kind == "playback" || spec.value().targets.size() != 1)
     return make_error("--source: '" + o.source +
                       "' is not aravis:<device id> or synthetic:<scene.mrscene>");
+  SourceOptions so;
+  so.schedule = o.schedule;
+  so.camera = o.camera;
+  so.width = o.width;
+  so.height = o.height;
+  so.accum_grid = o.accum_grid;
+  so.exposure_samples = o.exposure_samples;
+  so.ground_truth = o.ground_truth;
+  auto opened = open_source(spec.value(), 0, so);
+  if (!opened) return opened.error();
+  rig::CaptureSource* source = opened.value().source.get();
+  rig::SyntheticCapture* synthetic = opened.value().synthetic;
+  json info = json::parse(opened.value().info_json);
 
   rig::Capture header;
   header.source = o.source;
   header.stack_size = o.schedule.stack_size();
   header.schedule_json = rig::schedule_to_json(o.schedule);
-  std::unique_ptr<rig::CaptureSource> source;
-  rig::SyntheticCapture* synthetic = nullptr;
-  json info;
-  if (kind == "synthetic") {
-    if (!ctx) return make_error("record: a synthetic source needs a GPU context");
-    rig::SyntheticOptions so;
-    so.schedule = o.schedule;
-    so.width = o.width;
-    so.height = o.height;
-    so.accum_grid = o.accum_grid;
-    so.exposure_samples = o.exposure_samples;
-    so.ground_truth = o.ground_truth;
-    auto s = rig::SyntheticCapture::create(*ctx, target, so);
-    if (!s) return s.error();
-    synthetic = s.value().get();
-    info = {{"scene", target},
-            {"renderer", synthetic->renderer_description()},
-            {"focus", "the lens response model's mean focal power over each exposure"},
-            {"ground_truth", o.ground_truth ? "each stack at the middle of its last exposure, "
-                                              "at the schedule's focus distances"
-                                            : "none"}};
-    source = std::move(s.value());
-  } else {
-    rig::AravisOptions ao;
-    ao.device_id = target;
-    ao.schedule = o.schedule;
-    auto cam = rig::AravisCamera::open(ao);
-    if (!cam) return cam.error();
-    rig::CaptureConfig config = o.camera;
-    config.exposure_ms = o.schedule.exposure_ms;
-    config.frame_rate_hz = o.schedule.frame_rate_hz;
-    if (auto s = cam.value()->configure(config); !s) return s.error();
-    info = {{"device", cam.value()->describe()},
-            {"pixel_format", rig::pixel_format_name(config.pixel_format)},
-            {"trigger",
-             config.trigger == rig::TriggerMode::hardware ? config.trigger_line : "free run"},
-            {"gain_db", config.gain_db}};
-    source = std::move(cam.value());
-  }
   header.source_info_json = info.dump();
   auto recorder = rig::CaptureRecorder::create(o.out, header);
   if (!recorder) return recorder.error();
@@ -150,6 +122,8 @@ core::Result<RecordSummary> record(const RecordOptions& o, gpu::Context* ctx) {
     if (auto s = rig::write_capture_metadata(final_capture); !s) return s.error();
   }
   if (!pumped) return pumped.error();
+  if (const gpu::Context* c = opened.value().own_context.get(); c && c->validation_error_count())
+    return make_error("record: Vulkan validation reported errors while rendering the frames");
   return summary;
 }
 

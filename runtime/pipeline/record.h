@@ -36,7 +36,7 @@ struct RecordSummary {
   std::string source;
 };
 
-// ctx is needed for synthetic sources only (may be null otherwise).
-core::Result<RecordSummary> record(const RecordOptions& options, gpu::Context* ctx);
+// A synthetic source renders on a Vulkan device of its own.
+core::Result<RecordSummary> record(const RecordOptions& options);
 
 }  // namespace mrfs::pipeline

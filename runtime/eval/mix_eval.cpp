@@ -1,4 +1,4 @@
-#include "runtime/pipeline/mix_eval.h"
+#include "runtime/eval/mix_eval.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,10 +13,12 @@
 #include "engine/scene/scene_file.h"
 #include "runtime/pipeline/mixing.h"
 #include "runtime/pipeline/mr_stack.h"
-#include "runtime/pipeline/render_eval.h"
-#include "runtime/pipeline/report_support.h"
+#include "runtime/eval/render_eval.h"
+#include "runtime/eval/report_support.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
+// The evaluations drive the product path's stages.
+using namespace mrfs::pipeline;
 namespace fs = std::filesystem;
 using core::make_error;
 using nlohmann::ordered_json;
@@ -360,4 +362,4 @@ core::Result<std::string> bench_mix(gpu::Context& ctx, const MixBenchOptions& o)
   return text;
 }
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

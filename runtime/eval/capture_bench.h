@@ -8,7 +8,7 @@
 
 #include "engine/core/result.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
 
 struct CaptureBenchOptions {
   int width = 1024;
@@ -21,4 +21,4 @@ struct CaptureBenchOptions {
 
 core::Result<std::string> bench_capture(const CaptureBenchOptions& options);
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

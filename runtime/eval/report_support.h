@@ -11,7 +11,7 @@
 #include "engine/core/result.h"
 #include "engine/image/image.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
 
 // v with `digits` decimals.
 inline std::string fixed(double v, int digits) {
@@ -48,4 +48,4 @@ inline core::Status ensure_folder(const std::filesystem::path& folder) {
   return core::ok_status();
 }
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

@@ -10,7 +10,7 @@
 #include "engine/core/result.h"
 #include "engine/gpu/context.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
 
 struct DecomposeEvalOptions {
   std::filesystem::path scene = "content/eval/scene_a_slats.mrscene";
@@ -71,4 +71,4 @@ struct DisplayEvalOptions {
 //  "quality": [{"scene", "errors_D", "layouts": {name: {"psnr": [...], "ssim": [...]}}}]}
 core::Result<std::string> eval_display(gpu::Context& ctx, const DisplayEvalOptions& options);
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

@@ -1,4 +1,4 @@
-#include "runtime/pipeline/motion_eval.h"
+#include "runtime/eval/motion_eval.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,10 +13,10 @@
 #include "engine/image/plot.h"
 #include "engine/image/png_io.h"
 #include "runtime/motion/opencv_flow.h"
-#include "runtime/pipeline/report_support.h"
+#include "runtime/eval/report_support.h"
 #include "runtime/rig/synthetic_capture.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
 
 namespace fs = std::filesystem;
 using core::make_error;
@@ -521,4 +521,4 @@ core::Result<std::string> bench_motion(gpu::Context& ctx, const MotionBenchOptio
   return text;
 }
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

@@ -1,4 +1,4 @@
-#include "runtime/pipeline/capture_bench.h"
+#include "runtime/eval/capture_bench.h"
 
 #include <unistd.h>
 
@@ -11,11 +11,11 @@
 #include "engine/core/file_io.h"
 #include "engine/core/log.h"
 #include "engine/image/exr_io.h"
-#include "runtime/pipeline/report_support.h"
+#include "runtime/eval/report_support.h"
 #include "runtime/rig/aravis_camera.h"
 #include "runtime/rig/fake_gige_camera.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
 
 namespace fs = std::filesystem;
 using core::make_error;
@@ -130,4 +130,4 @@ core::Result<std::string> bench_capture(const CaptureBenchOptions& o) {
   return text;
 }
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

@@ -1,6 +1,6 @@
-#include "runtime/pipeline/render_eval.h"
+#include "runtime/eval/render_eval.h"
 #include "runtime/pipeline/mr_stack.h"
-#include "runtime/pipeline/report_support.h"
+#include "runtime/eval/report_support.h"
 
 #include <sys/resource.h>
 #include <algorithm>
@@ -16,7 +16,9 @@
 #include "engine/scene/scene_file.h"
 #include "runtime/rig/capture_folder.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
+// The evaluations drive the product path's stages.
+using namespace mrfs::pipeline;
 namespace fs = std::filesystem;
 using core::make_error;
 using nlohmann::ordered_json;
@@ -307,4 +309,4 @@ core::Result<std::string> bench_render(gpu::Context& ctx, const RenderBenchOptio
   return text;
 }
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

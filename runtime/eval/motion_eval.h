@@ -18,7 +18,7 @@
 #include "engine/gpu/context.h"
 #include "runtime/motion/compensator.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
 
 struct MotionEvalOptions {
   std::vector<std::filesystem::path> scenes;  // default: content/synthetic/*.mrscene
@@ -49,4 +49,4 @@ struct MotionBenchOptions {
 
 core::Result<std::string> bench_motion(gpu::Context& ctx, const MotionBenchOptions& options);
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

@@ -1,4 +1,4 @@
-#include "runtime/pipeline/display_eval.h"
+#include "runtime/eval/display_eval.h"
 
 #include <algorithm>
 #include <chrono>
@@ -18,9 +18,11 @@
 #include "engine/scene/scene_file.h"
 #include "runtime/display/decomposer.h"
 #include "runtime/pipeline/mr_stack.h"
-#include "runtime/pipeline/report_support.h"
+#include "runtime/eval/report_support.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
+// The evaluations drive the product path's stages.
+using namespace mrfs::pipeline;
 namespace fs = std::filesystem;
 using core::make_error;
 using display::Layout;
@@ -614,4 +616,4 @@ core::Result<std::string> eval_display(gpu::Context& ctx, const DisplayEvalOptio
   return text;
 }
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

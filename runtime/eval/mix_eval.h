@@ -11,7 +11,7 @@
 #include "engine/core/result.h"
 #include "engine/gpu/context.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
 
 struct MixEvalOptions {
   // MR scenes (mix_<name>.mrscene); each needs mix_<name>_real.mrscene (the real world the
@@ -50,4 +50,4 @@ struct MixBenchOptions {
 //  "ms_sorted_filter"}: median GPU milliseconds per frame (timestamp queries).
 core::Result<std::string> bench_mix(gpu::Context& ctx, const MixBenchOptions& options);
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

@@ -9,7 +9,7 @@
 #include "engine/core/result.h"
 #include "engine/gpu/context.h"
 
-namespace mrfs::pipeline {
+namespace mrfs::eval {
 
 struct RenderEvalOptions {
   std::vector<std::filesystem::path> scenes;  // each with a CaptureBackground
@@ -46,4 +46,4 @@ core::Result<std::string> bench_render(gpu::Context& ctx, const RenderBenchOptio
 // Focus distances equally spaced in diopters from near_D to far_D (near first).
 std::vector<double> focus_sweep(double near_D, double far_D, int count);
 
-}  // namespace mrfs::pipeline
+}  // namespace mrfs::eval

@@ -1,0 +1,109 @@
+#include "runtime/pipeline/capture_thread.h"
+
+#include "engine/core/log.h"
+#include "runtime/pipeline/mixing.h"
+#include "runtime/rig/playback_source.h"
+
+namespace mrfs::pipeline {
+
+namespace {
+int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+}  // namespace
+
+CaptureThread::CaptureThread(OpenedSource source, int width, int height, size_t capacity)
+    : source_(std::move(source)),
+      width_(width),
+      height_(height),
+      capacity_(std::max<size_t>(capacity, 1)),
+      assembler_(source_.schedule, 1) {}
+
+CaptureThread::~CaptureThread() { stop(); }
+
+core::Status CaptureThread::start() {
+  if (auto s = source_.source->start(); !s) return s;
+  running_ = true;
+  thread_ = std::thread([this] { loop(); });
+  return core::ok_status();
+}
+
+void CaptureThread::stop() {
+  running_ = false;
+  if (thread_.joinable()) thread_.join();
+  source_.source->stop();
+}
+
+uint64_t CaptureThread::incomplete_stacks() const { return incomplete_.load(); }
+
+std::optional<core::Error> CaptureThread::error() const {
+  std::lock_guard lock(mutex_);
+  return error_;
+}
+
+void CaptureThread::push(CapturedStack stack) {
+  {
+    std::lock_guard lock(mutex_);
+    if (queue_.size() >= capacity_) {
+      queue_.pop_front();
+      ++dropped_;
+    }
+    queue_.push_back(std::move(stack));
+  }
+  ++stacks_;
+  ready_.notify_one();
+}
+
+void CaptureThread::loop() {
+  double pending_ms = 0;  // thread time on the frames of the stack being assembled
+  std::string last_error;
+  while (running_) {
+    const auto start = std::chrono::steady_clock::now();
+    auto f = source_.source->next_frame(std::chrono::milliseconds(100));
+    if (!f) {
+      // A camera reconnects by itself: say what happened once and keep pulling. A recording
+      // or a synthetic scene that fails does not get better by waiting.
+      if (source_.source->describe().rfind("aravis:", 0) == 0) {
+        if (f.error().message != last_error) core::log_warning(f.error().message);
+        last_error = f.error().message;
+        continue;
+      }
+      std::lock_guard lock(mutex_);
+      error_ = f.error();
+      break;
+    }
+    if (!f.value()) {
+      // No frame in time: a recording that does not loop may have ended.
+      if (auto* p = dynamic_cast<rig::PlaybackSource*>(source_.source.get()); p && p->finished())
+        break;
+      continue;
+    }
+    rig::Frame frame = std::move(*f.value());
+    frame.image = image::to_rgb(image::resize_cover(frame.image, width_, height_));
+    if (!frame.depth_m.empty()) frame.depth_m = fit_depth(frame.depth_m, width_, height_);
+    pending_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
+                                                            start)
+                      .count();
+    auto stack = assembler_.push(std::move(frame));
+    incomplete_ = assembler_.dropped_stacks();
+    if (!stack) continue;
+    push({std::move(*stack), steady_ns(), pending_ms});
+    pending_ms = 0;
+  }
+  finished_ = true;
+  ready_.notify_all();
+}
+
+std::optional<CapturedStack> CaptureThread::take_newest(std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mutex_);
+  ready_.wait_for(lock, timeout, [&] { return !queue_.empty() || finished_.load(); });
+  if (queue_.empty()) return std::nullopt;
+  CapturedStack newest = std::move(queue_.back());
+  dropped_ += queue_.size() - 1;
+  queue_.clear();
+  return newest;
+}
+
+}  // namespace mrfs::pipeline
