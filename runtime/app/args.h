@@ -11,6 +11,7 @@
 
 #include "engine/core/result.h"
 #include "engine/gpu/context.h"
+#include "runtime/rig/lens_schedule.h"
 
 namespace mrfs::app {
 
@@ -23,7 +24,7 @@ struct Args {
 };
 
 // Options that are flags: they take no value.
-inline const std::set<std::string> flag_names = {"--simulate", "--no-ground-truth"};
+inline const std::set<std::string> flag_names = {"--simulate", "--no-ground-truth", "--unpaced", "--serial"};
 
 Args parse(int argc, char** argv, int first);
 
@@ -42,10 +43,20 @@ core::Result<std::unique_ptr<gpu::Context>> make_context();
 // Runs a verb body that needs a GPU context and prints its JSON; fails on validation errors.
 int run_with_context(const std::function<core::Result<std::string>(gpu::Context&)>& body);
 
+// The lens schedule from --schedule <file>, else from --focus, --fps, --exposure-ms,
+// --lens-model and the response time (rig_commands.cpp).
+core::Result<rig::LensSchedule> schedule_from_args(const Args& a);
+
 // The rig verbs (rig_commands.cpp).
 int cmd_record(const Args& a);
 int cmd_calibrate_lens(const Args& a);
 int cmd_signal(const Args& a);
 int cmd_bench_capture(const Args& a);
+
+// The runtime verbs (run_commands.cpp).
+int cmd_run(const Args& a);
+int cmd_bundle(const Args& a);
+int cmd_deploy(const Args& a);
+int cmd_bench_run(const Args& a);
 
 }  // namespace mrfs::app

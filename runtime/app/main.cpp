@@ -33,6 +33,22 @@ namespace {
 const char* usage = R"(mrfs: video see-through mixed reality with focus cues
 
 usage:
+  mrfs run <scene.mrscene | bundle dir> [--source aravis:ID[,ID2] | playback:DIR | synthetic:SCENE]
+           [--gaze fixed:D | sim:D[,BIAS,NOISE] | trace:FILE] [--sink files|null] [--out DIR]
+           [--frames N | --duration S] [--stats FILE] [--size WxH] [--motion M] [--watch DIR]
+           [--unpaced] [--serial] [--accum-grid N] [schedule options]
+      The headset loop: per frame and eye, the newest captured stack (capture runs on its own
+      thread) -> motion compensation -> gaze (display volume) -> focal-stack render and mix ->
+      decomposition -> sink. Default source: the scene's CaptureBackground, looping at its
+      pace. Prints a live status line; writes run.json (--out or --stats). Ctrl-C ends it
+      after the current frame. --watch: swap in bundles deployed to DIR between frames.
+  mrfs bundle <scene.mrscene> --out <dir>
+      The scene and every file it references, with manifest.json (sizes and SHA-256).
+  mrfs deploy <scene.mrscene | bundle dir> --to <dir | ssh://[user@]host[:port]/dir>
+      Copies a bundle to the headset, verifies it there, and makes it `current`.
+  mrfs bench run [<scene.mrscene>] [--json <file>] [--frames N] [--sizes WxH,...] [--source S]
+      The loop on a synthetic capture (content/synthetic/moving_desk), pipelined and serial, at
+      1024x602 and 256x150: fps, per-stage ms, latency, as JSON.
   mrfs play <scene.mrscene> --out <dir> [--frame N] [--size WxH]
             [--motion patchmatch|dis|farneback|none]
       Renders each eye's virtual content over a frame of the scene's recorded capture and
@@ -523,9 +539,13 @@ int main(int argc, char** argv) {
   const std::string verb = argv[1];
   const std::string sub = argc > 2 ? argv[2] : "";
   try {
-    if (verb == "play" || verb == "display" || verb == "record" || verb == "signal") {
+    if (verb == "play" || verb == "display" || verb == "record" || verb == "signal" ||
+        verb == "run" || verb == "bundle" || verb == "deploy") {
       Args a = parse(argc, argv, 2);
       if (!a.error.empty()) return fail(a.error);
+      if (verb == "run") return cmd_run(a);
+      if (verb == "bundle") return cmd_bundle(a);
+      if (verb == "deploy") return cmd_deploy(a);
       if (verb == "record") return cmd_record(a);
       if (verb == "signal") return cmd_signal(a);
       return verb == "play" ? cmd_play(a) : cmd_display(a);
@@ -549,6 +569,7 @@ int main(int argc, char** argv) {
       if (verb == "bench" && sub == "motion") return cmd_bench_motion(a);
       if (verb == "eval" && sub == "mix") return cmd_eval_mix(a);
       if (verb == "bench" && sub == "mix") return cmd_bench_mix(a);
+      if (verb == "bench" && sub == "run") return cmd_bench_run(a);
     }
   } catch (const std::exception& e) {
     return fail(std::string("internal error: ") + e.what());

@@ -18,6 +18,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
+
+// Plots hold display (sRGB-encoded) values already.
+core::Status write_plot_png(const fs::path& path, const image::Image& plot) {
+  return image::write_png(path, plot, image::PngEncoding::raw);
+}
+
+}  // namespace
+
 // The lens schedule from --schedule <file>, else from --focus, --fps, --exposure-ms,
 // --lens-model and the response time (--calibration <file> or --response-ms); the trigger
 // phase follows the response time unless --trigger-phase-ms says otherwise.
@@ -62,13 +70,6 @@ core::Result<rig::LensSchedule> schedule_from_args(const Args& a) {
   if (auto v = rig::validate(s); !v) return v.error();
   return s;
 }
-
-// Plots hold display (sRGB-encoded) values already.
-core::Status write_plot_png(const fs::path& path, const image::Image& plot) {
-  return image::write_png(path, plot, image::PngEncoding::raw);
-}
-
-}  // namespace
 
 int cmd_record(const Args& a) {
   if (!a.has("--source") || !a.has("--out") || !a.has("--frames"))

@@ -23,10 +23,11 @@ CaptureThread::CaptureThread(OpenedSource source, int width, int height, size_t 
 
 CaptureThread::~CaptureThread() { stop(); }
 
-core::Status CaptureThread::start() {
+core::Status CaptureThread::start(bool threaded) {
   if (auto s = source_.source->start(); !s) return s;
+  threaded_ = threaded;
   running_ = true;
-  thread_ = std::thread([this] { loop(); });
+  if (threaded_) thread_ = std::thread([this] { loop(); });
   return core::ok_status();
 }
 
@@ -52,51 +53,66 @@ void CaptureThread::push(CapturedStack stack) {
     }
     queue_.push_back(std::move(stack));
   }
-  ++stacks_;
   ready_.notify_one();
 }
 
-void CaptureThread::loop() {
-  double pending_ms = 0;  // thread time on the frames of the stack being assembled
-  std::string last_error;
-  while (running_) {
+// Pulls frames until one completes a stack (returned), the source ends or fails (finished_
+// set), or `running` turns false.
+std::optional<CapturedStack> CaptureThread::capture_stack(const std::atomic<bool>& running) {
+  double spent_ms = 0;  // on the frames of the stack being assembled
+  while (running) {
     const auto start = std::chrono::steady_clock::now();
     auto f = source_.source->next_frame(std::chrono::milliseconds(100));
     if (!f) {
       // A camera reconnects by itself: say what happened once and keep pulling. A recording
       // or a synthetic scene that fails does not get better by waiting.
       if (source_.source->describe().rfind("aravis:", 0) == 0) {
-        if (f.error().message != last_error) core::log_warning(f.error().message);
-        last_error = f.error().message;
+        if (f.error().message != last_error_) core::log_warning(f.error().message);
+        last_error_ = f.error().message;
         continue;
       }
       std::lock_guard lock(mutex_);
       error_ = f.error();
-      break;
+      finished_ = true;
+      return std::nullopt;
     }
     if (!f.value()) {
       // No frame in time: a recording that does not loop may have ended.
-      if (auto* p = dynamic_cast<rig::PlaybackSource*>(source_.source.get()); p && p->finished())
-        break;
+      if (auto* p = dynamic_cast<rig::PlaybackSource*>(source_.source.get()); p && p->finished()) {
+        finished_ = true;
+        return std::nullopt;
+      }
       continue;
     }
     rig::Frame frame = std::move(*f.value());
     frame.image = image::to_rgb(image::resize_cover(frame.image, width_, height_));
     if (!frame.depth_m.empty()) frame.depth_m = fit_depth(frame.depth_m, width_, height_);
-    pending_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
-                                                            start)
-                      .count();
+    spent_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                    .count();
     auto stack = assembler_.push(std::move(frame));
     incomplete_ = assembler_.dropped_stacks();
-    if (!stack) continue;
-    push({std::move(*stack), steady_ns(), pending_ms});
-    pending_ms = 0;
+    if (stack) {
+      ++stacks_;
+      return CapturedStack{std::move(*stack), steady_ns(), spent_ms};
+    }
+  }
+  return std::nullopt;
+}
+
+void CaptureThread::loop() {
+  while (running_ && !finished_) {
+    auto stack = capture_stack(running_);
+    if (stack) push(std::move(*stack));
   }
   finished_ = true;
   ready_.notify_all();
 }
 
 std::optional<CapturedStack> CaptureThread::take_newest(std::chrono::milliseconds timeout) {
+  if (!threaded_) {
+    const std::atomic<bool> always{true};
+    return finished_ ? std::nullopt : capture_stack(always);
+  }
   std::unique_lock lock(mutex_);
   ready_.wait_for(lock, timeout, [&] { return !queue_.empty() || finished_.load(); });
   if (queue_.empty()) return std::nullopt;

@@ -34,7 +34,9 @@ class CaptureThread {
   CaptureThread(const CaptureThread&) = delete;
   CaptureThread& operator=(const CaptureThread&) = delete;
 
-  core::Status start();
+  // threaded = false: no thread; take_newest captures the next stack itself, on the caller's
+  // thread (the serial baseline `mrfs bench run` compares the pipelined loop with).
+  core::Status start(bool threaded = true);
   void stop();
 
   // The newest complete stack, waiting at most `timeout`; older waiting stacks are dropped and
@@ -52,6 +54,7 @@ class CaptureThread {
 
  private:
   void loop();
+  std::optional<CapturedStack> capture_stack(const std::atomic<bool>& running);
   void push(CapturedStack stack);
 
   OpenedSource source_;
@@ -59,6 +62,8 @@ class CaptureThread {
   size_t capacity_;
   rig::StackAssembler assembler_;
   std::thread thread_;
+  bool threaded_ = true;
+  std::string last_error_;  // the camera's last error, said once
   std::atomic<bool> running_{false};
   std::atomic<bool> finished_{false};
   std::atomic<uint64_t> dropped_{0};

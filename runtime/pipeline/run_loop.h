@@ -39,6 +39,8 @@ struct RunOptions {
   std::filesystem::path watch;  // a deploy target: its `current` bundle is swapped in live
   const std::atomic<bool>* stop = nullptr;  // set to end the run after the current frame
   bool status_line = true;                  // the live status line on stderr
+  // false: capture on the loop's own thread, one stage after another (the serial baseline)
+  bool pipelined = true;
 };
 
 struct RunResult {
