@@ -379,8 +379,10 @@ core::Result<DeployResult> deploy_local(const fs::path& bundle, const Manifest& 
   const fs::path current = target / "current", previous = target / "previous";
   if (fs::exists(fs::symlink_status(current)) && !fs::is_symlink(fs::symlink_status(current)))
     return make_error(current.string() + " is not a link made by mrfs deploy; not touched");
-  const std::string id = release_id(m);
-  const fs::path releases = target / "releases", staging = releases / (id + ".staging");
+  const fs::path releases = target / "releases";
+  std::string id = release_id(m);
+  for (int k = 2; fs::exists(releases / id); ++k) id = release_id(m) + "-" + std::to_string(k);
+  const fs::path staging = releases / (id + ".staging");
   fs::remove_all(staging, ec);
   fs::create_directories(staging, ec);
   if (ec) return make_error(staging.string() + ": " + ec.message());
@@ -399,15 +401,29 @@ core::Result<DeployResult> deploy_local(const fs::path& bundle, const Manifest& 
   if (auto s = swap_link(current, fs::path("releases") / id); !s) return fail(s.error().message);
   if (!old.empty())
     if (auto s = swap_link(previous, old); !s) core::log_warning(s.error().message);
-  // Keep the two releases the links name; a running `mrfs run --watch` may still read the
-  // previous one until it has swapped.
+  // Keep the releases the links name: `running` is what a `mrfs run --watch` still reads.
+  const fs::path running = fs::is_symlink(fs::symlink_status(target / "running"))
+                               ? fs::read_symlink(target / "running")
+                               : fs::path();
   for (const auto& entry : fs::directory_iterator(releases, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (name != id && fs::path("releases") / name != old) fs::remove_all(entry.path(), ec);
+    const fs::path name = fs::path("releases") / entry.path().filename();
+    if (name != fs::path("releases") / id && name != old && name != running)
+      fs::remove_all(entry.path(), ec);
   }
   return DeployResult{given, "releases/" + id, m};
 }
 
+}  // namespace
+
+core::Status mark_running(const fs::path& target, const fs::path& release) {
+  std::error_code ec;
+  const fs::path releases = fs::canonical(target / "releases", ec);
+  if (ec || fs::canonical(release, ec).parent_path() != releases)
+    return make_error(release.string() + " is not a release of " + target.string());
+  return swap_link(target / "running", fs::path("releases") / release.filename());
+}
+
+namespace {
 // ---- over ssh ----
 
 std::string shell_quoted(const std::string& s) {
@@ -490,8 +506,9 @@ core::Result<DeployResult> deploy_ssh(const fs::path& bundle, const Manifest& m,
       "mv \"$s\" releases/" + id + "; old=$(readlink current || true); "
       "ln -sfn releases/" + id + " current.new && mv -T current.new current; "
       "if [ -n \"$old\" ]; then ln -sfn \"$old\" previous.new && mv -T previous.new previous; fi; "
+      "run=$(readlink running || true); "
       "for r in releases/*; do [ \"$r\" = releases/" + id + " ] || [ \"$r\" = \"$old\" ] || "
-      "rm -rf \"$r\"; done";
+      "[ \"$r\" = \"$run\" ] || rm -rf \"$r\"; done";
   const fs::path sums_file = fs::temp_directory_path() / ("mrfs-deploy-" + id + ".sha256");
   if (auto s = core::write_text_file_atomically(sums_file, sums); !s) return s.error();
   const core::Status finished =

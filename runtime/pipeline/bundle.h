@@ -17,8 +17,9 @@
 //   releases/<id>/    one verified bundle per deploy
 //   current -> releases/<id>    the running one (a link, replaced atomically by rename)
 //   previous -> releases/<id>   the one before
+//   running -> releases/<id>    the one `mrfs run --watch` reads (kept until it moves on)
 // A deploy copies into releases/<id>.staging, verifies every hash there, renames it into
-// releases/<id>, then swaps `current` (and `previous`); older releases are removed. A failed
+// releases/<id>, then swaps `current` (and `previous`); other releases are removed. A failed
 // deploy leaves `current` untouched.
 #pragma once
 
@@ -65,6 +66,11 @@ struct DeployResult {
   std::string release;  // releases/<id> on the target
   Manifest manifest;
 };
+
+// Marks `release` (a folder under target/releases) as the one a running loop reads, as the
+// link target/running: deploys keep it besides `current` and `previous`.
+core::Status mark_running(const std::filesystem::path& target,
+                          const std::filesystem::path& release);
 
 // Deploys a scene (bundled first) or a bundle folder to `target`: a local folder or
 // ssh://[user@]host[:port]/dir (through the system's OpenSSH client; the headset needs only a
