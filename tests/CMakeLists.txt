@@ -42,3 +42,8 @@ mrfs_test(app_tests app/cli_test.cpp app/rig_cli_test.cpp)
 mrfs_test(motion_tests motion/motion_test.cpp motion/motion_reference.cpp LIBS mrfs_motion)
 mrfs_test(display_tests display/display_test.cpp display/decomposition_reference.cpp
   display/gaze_test.cpp)
+mrfs_test(pipeline_tests pipeline/frame_pipeline_test.cpp pipeline/run_loop_test.cpp
+  pipeline/bundle_test.cpp)
+# Real windows on an X screen (a private Xvfb per test process, tests/support): one test at a
+# time, as the screenshots are of the whole screen.
+mrfs_test(window_tests platform/window_test.cpp PROPERTIES RESOURCE_LOCK x_screen)

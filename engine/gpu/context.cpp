@@ -51,6 +51,16 @@ bool has_layer(const char* name) {
   return false;
 }
 
+bool has_device_extension(VkPhysicalDevice device, const char* name) {
+  uint32_t n = 0;
+  vkEnumerateDeviceExtensionProperties(device, nullptr, &n, nullptr);
+  std::vector<VkExtensionProperties> extensions(n);
+  vkEnumerateDeviceExtensionProperties(device, nullptr, &n, extensions.data());
+  for (const auto& e : extensions)
+    if (std::strcmp(e.extensionName, name) == 0) return true;
+  return false;
+}
+
 // Prefers a discrete GPU, then integrated, then anything (lavapipe is a CPU device).
 int device_rank(VkPhysicalDeviceType type) {
   switch (type) {
@@ -83,6 +93,8 @@ core::Result<std::unique_ptr<Context>> Context::create(const ContextOptions& opt
     layers.push_back(validation_layer);
     extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
   }
+  for (const std::string& e : options.window_extensions) extensions.push_back(e.c_str());
+  ctx->presentation_ = !options.window_extensions.empty();
   VkDebugUtilsMessengerCreateInfoEXT messenger_info{
       VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
   messenger_info.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
@@ -143,6 +155,12 @@ core::Result<std::unique_ptr<Context>> Context::create(const ContextOptions& opt
   }
   if (!ctx->physical_device_)
     return make_error("no Vulkan 1.3 device with a graphics+compute queue and timestamps");
+  std::vector<const char*> device_extensions;
+  if (ctx->presentation_) {
+    if (!has_device_extension(ctx->physical_device_, VK_KHR_SWAPCHAIN_EXTENSION_NAME))
+      return make_error(ctx->device_name_ + " cannot present to windows (no VK_KHR_swapchain)");
+    device_extensions.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
+  }
   vkGetPhysicalDeviceMemoryProperties(ctx->physical_device_, &ctx->memory_properties_);
 
   const float priority = 1.0f;
@@ -165,6 +183,8 @@ core::Result<std::unique_ptr<Context>> Context::create(const ContextOptions& opt
   device_info.pNext = &features;
   device_info.queueCreateInfoCount = 1;
   device_info.pQueueCreateInfos = &queue_info;
+  device_info.enabledExtensionCount = uint32_t(device_extensions.size());
+  device_info.ppEnabledExtensionNames = device_extensions.data();
   if (auto s = check(vkCreateDevice(ctx->physical_device_, &device_info, nullptr, &ctx->device_),
                      "vkCreateDevice");
       !s)

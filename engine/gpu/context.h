@@ -20,6 +20,9 @@ struct ContextOptions {
   // Enables VK_LAYER_KHRONOS_validation; creation fails if the layer is missing. Defaults to
   // the environment variable MRFS_VALIDATION=1.
   bool validation = false;
+  // Instance extensions a window system needs to make surfaces (platform::
+  // vulkan_instance_extensions()); when given, the device is also made with VK_KHR_swapchain.
+  std::vector<std::string> window_extensions;
   static ContextOptions from_environment();
 };
 
@@ -38,6 +41,8 @@ class Context {
   const std::string& device_name() const { return device_name_; }
   double timestamp_period_ns() const { return timestamp_period_ns_; }
   bool validation_enabled() const { return validation_; }
+  // Whether surfaces and swapchains can be made (ContextOptions::window_extensions was given).
+  bool presentation_enabled() const { return presentation_; }
 
   // Validation errors reported so far (messages with ERROR severity).
   uint32_t validation_error_count() const { return validation_errors_.load(); }
@@ -66,6 +71,7 @@ class Context {
   std::string device_name_;
   double timestamp_period_ns_ = 1.0;
   bool validation_ = false;
+  bool presentation_ = false;
   std::atomic<uint32_t> validation_errors_{0};
   mutable std::mutex messages_mutex_;
   std::vector<std::string> messages_;

@@ -57,7 +57,7 @@ bool parse_run_options(const Args& a, pipeline::RunOptions& o, std::string& erro
 
 int cmd_run(const Args& a) {
   if (a.positional.size() != 1)
-    return fail("usage: mrfs run <scene.mrscene | bundle dir> [--source S] [--gaze G] [--sink files|null] "
+    return fail("usage: mrfs run <scene.mrscene | bundle dir> [--source S] [--gaze G] [--sink files[:DIR]|null|window|window:headset[:M,...]] "
                 "[--out DIR] [--frames N | --duration S] (see mrfs --help)");
   pipeline::RunOptions o;
   o.scene = a.positional[0];
@@ -65,7 +65,17 @@ int cmd_run(const Args& a) {
   if (!parse_run_options(a, o, error)) return fail(error);
   catch_stop_signals();
   o.stop = &stop_requested;
-  auto ctx = make_context();
+  // Windows need GLFW started before the Vulkan instance, which is made with its extensions.
+  std::unique_ptr<platform::Windowing> windowing;
+  gpu::ContextOptions context_options = gpu::ContextOptions::from_environment();
+  if (pipeline::sink_shows_windows(o.sink)) {
+    auto w = platform::Windowing::create();
+    if (!w) return fail(w.error().message);
+    windowing = std::move(w.value());
+    context_options.window_extensions = windowing->vulkan_extensions();
+    o.windowing = windowing.get();
+  }
+  auto ctx = gpu::Context::create(context_options);
   if (!ctx) return fail(ctx.error().message);
   auto r = pipeline::run(*ctx.value(), o);
   if (!r) return fail(r.error().message);

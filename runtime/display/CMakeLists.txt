@@ -1,6 +1,6 @@
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core)
 mrfs_module(display
-  SOURCES layout.cpp layer_kernels.cpp decomposer.cpp fourier.cpp gaze.cpp file_sink.cpp
-  DEPS mrfs_core mrfs_gpu mrfs_optics mrfs_image
+  SOURCES layout.cpp layer_kernels.cpp decomposer.cpp fourier.cpp gaze.cpp file_sink.cpp window_sink.cpp
+  DEPS mrfs_core mrfs_gpu mrfs_optics mrfs_image mrfs_platform
   PRIVATE_DEPS mrfs_shaders nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 target_include_directories(mrfs_display SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

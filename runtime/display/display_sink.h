@@ -27,6 +27,8 @@ class DisplaySink {
   virtual core::Status present(const DisplayFrame& frame) = 0;
   // Finishes whatever the sink keeps open (an index file, a window); after it, present fails.
   virtual core::Status close() = 0;
+  // Whether the user asked the sink to stop (closed its window): the run ends after the frame.
+  virtual bool stop_requested() const { return false; }
 };
 
 // A sink that shows nothing: for measuring the loop without output costs.

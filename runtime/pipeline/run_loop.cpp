@@ -14,6 +14,7 @@
 #include "engine/render/view.h"
 #include "engine/scene/scene_file.h"
 #include "runtime/display/file_sink.h"
+#include "runtime/display/window_sink.h"
 #include "runtime/display/gaze.h"
 #include "runtime/pipeline/bundle.h"
 #include "runtime/pipeline/capture_thread.h"
@@ -76,9 +77,13 @@ struct RunScene {
 
 core::Result<RunScene> resolve_scene(const fs::path& path) {
   if (!fs::is_directory(path)) return RunScene{path, {}, {}};
-  auto manifest = verify_bundle(path);
+  // The real folder, not a deploy target's `current` link: a later deploy moves that link.
+  std::error_code ec;
+  const fs::path bundle = fs::canonical(path, ec);
+  if (ec) return make_error(path.string() + ": " + ec.message());
+  auto manifest = verify_bundle(bundle);
   if (!manifest) return manifest.error();
-  return RunScene{path / manifest.value().scene, path, manifest.value().text};
+  return RunScene{bundle / manifest.value().scene, bundle, manifest.value().text};
 }
 
 // The scene's CaptureBackground folder as a playback source.
@@ -97,46 +102,70 @@ core::Result<std::string> default_source(scene::Scene& sc, const fs::path& scene
 // Watches a deploy target's `current` bundle and swaps it into the pipeline between frames.
 class BundleWatcher {
  public:
-  BundleWatcher(fs::path target, std::string running_manifest)
-      : target_(std::move(target)), running_(std::move(running_manifest)) {}
+  BundleWatcher(fs::path target, std::string running_manifest, int interval_ms)
+      : target_(std::move(target)), running_(std::move(running_manifest)),
+        interval_ns_(int64_t(interval_ms) * 1'000'000) {}
 
-  // Checks at most every 200 ms; returns true when a new bundle was swapped in.
+  // Checks at most every interval; returns true when a new bundle was swapped in.
   bool poll(FramePipeline& pipeline) {
     const int64_t now = steady_ns();
-    if (now - last_check_ns_ < 200'000'000) return false;
+    if (last_check_ns_ != 0 && now - last_check_ns_ < interval_ns_) return false;
     last_check_ns_ = now;
     const fs::path current = target_ / "current";
     auto text = core::read_text_file(current / "manifest.json");
-    if (!text || text.value() == running_ || text.value() == rejected_) return false;
+    if (!text || text.value() == running_) return false;
     std::error_code ec;
     const fs::path release = fs::canonical(current, ec);  // stays put while it runs
-    if (ec) return false;
+    if (ec || release.string() + "\n" + text.value() == rejected_) return false;
     auto manifest = verify_bundle(release);
     auto swap = [&]() -> core::Status {
       if (!manifest) return manifest.error();
-      auto sc = scene::load_scene(release / manifest.value().scene);
+      const fs::path file = release / manifest.value().scene;
+      auto sc = scene::load_scene(file);
       if (!sc) return sc.error();
-      return pipeline.set_scene(std::move(sc.value()));
+      auto source = default_source(sc.value(), file);
+      if (auto s = pipeline.set_scene(std::move(sc.value())); !s) return s;
+      swapped_source_ = source ? source.value() : "";
+      return core::ok_status();
     }();
     if (!swap) {
       core::log_warning("run --watch: " + release.string() +
                         " is not swapped in, the running scene stays: " + swap.error().message);
-      rejected_ = text.value();
+      rejected_ = release.string() + "\n" + text.value();  // a new deploy is tried again
       return false;
     }
     core::log_info("run --watch: swapped in " + release.string());
+    if (auto s = mark_running(target_, release); !s) core::log_warning(s.error().message);
     running_ = manifest.value().text;
     ++swaps_;
     return true;
   }
   int swaps() const { return swaps_; }
+  // The CaptureBackground of the scene last swapped in, as a source ("" if it has none).
+  const std::string& swapped_source() const { return swapped_source_; }
 
  private:
   fs::path target_;
-  std::string running_, rejected_;
+  std::string running_;   // the running bundle's manifest
+  std::string rejected_;  // the last bad release (its path and manifest)
+  std::string swapped_source_;
+  int64_t interval_ns_;
   int64_t last_check_ns_ = 0;
   int swaps_ = 0;
 };
+
+// One capture thread per source of the spec (one camera per eye where two are given).
+core::Result<std::vector<std::unique_ptr<CaptureThread>>> open_capture_threads(
+    const SourceSpec& spec, const SourceOptions& options) {
+  std::vector<std::unique_ptr<CaptureThread>> threads;
+  for (size_t i = 0; i < spec.targets.size(); ++i) {
+    auto opened = open_source(spec, i, options);
+    if (!opened) return opened.error();
+    threads.push_back(std::make_unique<CaptureThread>(std::move(opened.value()), options.width,
+                                                      options.height));
+  }
+  return threads;
+}
 
 json stage_json(const StageSamples& s) {
   return {{"ms_p50", percentile(s.ms, 0.5)},
@@ -162,11 +191,25 @@ void print_status(int shown, int total, double fps, uint64_t dropped, double lat
 }
 }  // namespace
 
-core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& o) {
+bool sink_shows_windows(const std::string& sink) { return sink.rfind("window", 0) == 0; }
+
+core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& given) {
+  RunOptions o = given;
   if (o.frames < 0 || o.duration_s < 0) return make_error("run: --frames and --duration must not be negative");
-  if (o.sink != "files" && o.sink != "null")
-    return make_error("--sink: '" + o.sink + "' is not files or null (window output is not built yet)");
-  if (o.sink == "files" && o.out.empty()) return make_error("run: the files sink needs --out DIR");
+  if (o.sink.rfind("files:", 0) == 0) {
+    o.out = o.sink.substr(6);
+    o.sink = "files";
+  }
+  std::optional<display::WindowSinkOptions> window_options;
+  if (sink_shows_windows(o.sink)) {
+    auto w = display::parse_window_sink(o.sink);
+    if (!w) return w.error();
+    if (!o.windowing) return make_error("--sink " + o.sink + ": windowing is not started");
+    window_options = w.value();
+  } else if (o.sink != "files" && o.sink != "null") {
+    return make_error("--sink: '" + o.sink + "' is not files[:DIR], null, window or window:headset");
+  }
+  if (o.sink == "files" && o.out.empty()) return make_error("run: the files sink needs --out DIR (or files:DIR)");
   auto run_scene = resolve_scene(o.scene);
   if (!run_scene) return run_scene.error();
   auto loaded = scene::load_scene(run_scene.value().file);
@@ -198,13 +241,9 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& o) {
   so.accum_grid = o.accum_grid;
   so.ground_truth = false;
   so.realtime = o.realtime;
-  std::vector<std::unique_ptr<CaptureThread>> threads;
-  for (size_t i = 0; i < spec.value().targets.size(); ++i) {
-    auto opened = open_source(spec.value(), i, so);
-    if (!opened) return opened.error();
-    threads.push_back(std::make_unique<CaptureThread>(std::move(opened.value()),
-                                                      settings.width_px, settings.height_px));
-  }
+  auto opened_threads = open_capture_threads(spec.value(), so);
+  if (!opened_threads) return opened_threads.error();
+  std::vector<std::unique_ptr<CaptureThread>> threads = std::move(opened_threads.value());
   const size_t stack_size = threads[0]->source().schedule.stack_size();
   std::string motion_reason = "given";
   if (o.motion) {
@@ -242,11 +281,22 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& o) {
     auto sink = std::make_unique<display::FileSink>(o.out, p.layout(), fo);
     file_sink = sink.get();
     p.set_sink(std::move(sink));
+  } else if (window_options) {
+    window_options->eyes.clear();
+    for (scene::Eye e : eyes) window_options->eyes.push_back(scene::eye_name(e));
+    auto sink = display::WindowSink::create(ctx, *o.windowing, p.layout(), settings.width_px,
+                                            settings.height_px, *window_options);
+    if (!sink) return sink.error();
+    p.set_sink(std::move(sink.value()));
   } else {
     p.set_sink(std::make_unique<display::NullSink>());
   }
   std::optional<BundleWatcher> watcher;
-  if (!o.watch.empty()) watcher.emplace(o.watch, run_scene.value().manifest_text);
+  if (!o.watch.empty()) {
+    watcher.emplace(o.watch, run_scene.value().manifest_text, o.watch_interval_ms);
+    // A loop started from one of the target's releases keeps it from being pruned.
+    if (!run_scene.value().bundle.empty()) (void)mark_running(o.watch, run_scene.value().bundle);
+  }
 
   for (auto& t : threads)
     if (auto s = t->start(o.pipelined); !s) return s.error();
@@ -263,9 +313,22 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& o) {
   auto elapsed_s = [&] { return (steady_ns() - start_ns) * 1e-9; };
   while (true) {
     if (o.stop && o.stop->load()) { ended = "signal"; break; }
+    if (p.sink()->stop_requested()) { ended = "window closed"; break; }
     if (o.frames > 0 && shown >= o.frames) break;
     if (o.duration_s > 0 && elapsed_s() >= o.duration_s) { ended = "duration"; break; }
-    if (watcher) watcher->poll(p);
+    if (watcher && watcher->poll(p) && o.source.empty() && !watcher->swapped_source().empty()) {
+      // The default source follows the scene: the new bundle's own recording.
+      auto new_spec = parse_source_spec(watcher->swapped_source());
+      auto fresh = new_spec ? open_capture_threads(new_spec.value(), so)
+                            : core::Result<std::vector<std::unique_ptr<CaptureThread>>>(new_spec.error());
+      if (!fresh) { failure = fresh.error(); break; }
+      for (auto& t : threads) t->stop();
+      threads = std::move(fresh.value());
+      for (auto& t : threads)
+        if (auto s = t->start(o.pipelined); !s) failure = s;
+      if (!failure) break;
+      last_index.assign(threads.size(), UINT64_MAX);
+    }
     std::vector<CapturedStack> got;
     bool source_ended = false;
     for (auto& t : threads) {
@@ -303,6 +366,7 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& o) {
     if (shown == 1 || shown % 30 == 0) rss.push_back({{"frame", shown}, {"rss_mb", resident_mb()}});
     uint64_t dropped = 0;
     for (auto& t : threads) dropped += t->dropped_stacks();
+    if (o.on_frame) o.on_frame(shown);
     if (o.status_line)
       print_status(shown, o.frames, shown / std::max(elapsed_s(), 1e-9), dropped,
                    latencies_ms.back(), stages, tty);

@@ -12,11 +12,13 @@
 
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 
 #include "engine/core/result.h"
 #include "engine/gpu/context.h"
+#include "engine/platform/window.h"
 #include "runtime/motion/compensator.h"
 #include "runtime/rig/lens_schedule.h"
 
@@ -26,8 +28,9 @@ struct RunOptions {
   std::filesystem::path scene;  // a .mrscene, or a bundle folder (its manifest.json)
   std::string source;           // empty: the scene's CaptureBackground, looping playback
   std::string gaze;             // empty: the layout's own volume centre
-  std::string sink = "files";   // files | null (window: not built yet)
-  std::filesystem::path out;    // files sink folder; run.json goes there too
+  // files[:DIR] | null | window | window:headset[:M0,M1,...] (display/window_sink.h)
+  std::string sink = "files";
+  std::filesystem::path out;    // files sink folder (files:DIR sets it); run.json goes there too
   std::filesystem::path stats;  // run.json elsewhere
   int frames = 0;               // frames to show (0: until --duration, the end, or a signal)
   double duration_s = 0;
@@ -37,11 +40,19 @@ struct RunOptions {
   rig::LensSchedule schedule;                // aravis and synthetic sources
   int accum_grid = 3;                        // synthetic source: views per side
   std::filesystem::path watch;  // a deploy target: its `current` bundle is swapped in live
+  int watch_interval_ms = 200;  // how often `current` is looked at (0: before every frame)
   const std::atomic<bool>* stop = nullptr;  // set to end the run after the current frame
   bool status_line = true;                  // the live status line on stderr
   // false: capture on the loop's own thread, one stage after another (the serial baseline)
   bool pipelined = true;
+  // Called on the loop's thread after each frame is shown (both eyes), with the frames shown.
+  std::function<void(int shown)> on_frame;
+  // Window sinks open their windows here; ctx must have been made with its extensions.
+  platform::Windowing* windowing = nullptr;
 };
+
+// Whether a --sink spec shows windows (and so needs platform::Windowing before the context).
+bool sink_shows_windows(const std::string& sink);
 
 struct RunResult {
   int frames = 0;

@@ -1,5 +1,9 @@
 #include "tests/support/test_support.h"
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -45,6 +49,44 @@ gpu::Context& gpu_context() {
     return std::move(c.value());
   }();
   return *ctx;
+}
+
+namespace {
+pid_t xvfb_pid = 0;
+void stop_xvfb() {
+  if (xvfb_pid > 0) {
+    kill(xvfb_pid, SIGTERM);
+    waitpid(xvfb_pid, nullptr, 0);
+  }
+}
+}  // namespace
+
+std::string ensure_x_screen() {
+  if (const char* d = std::getenv("DISPLAY"); d && *d) return d;
+  // Xvfb writes its display number to the pipe once it accepts connections (-displayfd).
+  int ready[2];
+  if (pipe(ready) != 0) std::abort();
+  xvfb_pid = fork();
+  if (xvfb_pid == 0) {
+    close(ready[0]);
+    const std::string fd = std::to_string(ready[1]);
+    execlp("Xvfb", "Xvfb", "-displayfd", fd.c_str(), "-screen", "0", "1280x1024x24", "-nolisten",
+           "tcp", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  close(ready[1]);
+  std::string number;
+  char c;
+  while (read(ready[0], &c, 1) == 1 && c != '\n') number += c;
+  close(ready[0]);
+  if (number.empty()) {
+    std::fprintf(stderr, "Xvfb did not start (Debian package xvfb)\n");
+    std::abort();
+  }
+  std::atexit(stop_xvfb);
+  const std::string display = ":" + number;
+  setenv("DISPLAY", display.c_str(), 1);
+  return display;
 }
 
 void expect_no_validation_errors() {

@@ -35,6 +35,10 @@ void expect_matches_golden(const image::Image& actual_srgb_png_values, const std
 std::vector<std::filesystem::path> shared_models();
 std::string model_test_name(const std::filesystem::path& model);
 
+// Makes sure there is an X screen to open windows on: keeps $DISPLAY when it is set, else
+// starts a private Xvfb (1280x1024x24, stopped when the test binary exits) and points $DISPLAY
+// at it. Returns the display name.
+std::string ensure_x_screen();
 // Runs a shell command; returns its exit status and fills `output` with stdout+stderr.
 int run_command(const std::string& command, std::string& output);
 

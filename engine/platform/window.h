@@ -1,0 +1,124 @@
+// Windows on the screen and what they show: GLFW windows with a Vulkan surface and a FIFO
+// swapchain (presentation paced by the display), monitors, and the events that close a window.
+// The one place that knows about windows: the runtime's display windows and the editor use it.
+//
+//   platform::Windowing windowing;                          // GLFW, once per process
+//   auto ctx = gpu::Context::create({.window_extensions = windowing.vulkan_extensions()});
+//   auto window = platform::Window::create(*ctx, {.title = "panels", .width = 640, .height = 360});
+//   window->show(linear_rgb_image);                         // waits for the display's vsync
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <vulkan/vulkan.h>
+
+#include "engine/core/result.h"
+#include "engine/gpu/context.h"
+#include "engine/image/image.h"
+
+struct GLFWwindow;
+
+namespace mrfs::platform {
+
+struct Monitor {
+  std::string name;
+  int x = 0, y = 0;           // top-left corner on the virtual desktop
+  int width = 0, height = 0;  // current video mode
+};
+
+// GLFW, started for the lifetime of this object (one at a time per process). Creation fails
+// with a message naming $DISPLAY when there is no screen to open windows on.
+class Windowing {
+ public:
+  static core::Result<std::unique_ptr<Windowing>> create();
+  ~Windowing();
+  Windowing(const Windowing&) = delete;
+  Windowing& operator=(const Windowing&) = delete;
+
+  // The instance extensions a gpu::Context needs to make surfaces here.
+  std::vector<std::string> vulkan_extensions() const;
+  std::vector<Monitor> monitors() const;
+  // Handles pending window events (close buttons, resizes, minimising); call once per frame.
+  void poll_events() const;
+
+ private:
+  Windowing() = default;
+};
+
+struct WindowOptions {
+  std::string title = "mrfs";
+  int width = 640, height = 360;  // client area, in screen pixels
+  // -1: an ordinary decorated window. Otherwise the window covers that monitor (borderless, at
+  // the monitor's position and size): a panel of a layered display is a monitor.
+  int monitor = -1;
+};
+
+// What happened to a window's presentation over its life.
+struct WindowCounters {
+  int presented = 0;           // images shown
+  int skipped_minimised = 0;   // images not shown because the window had no area
+  int swapchain_rebuilds = 0;  // after a resize or an out-of-date swapchain
+  int surface_losses = 0;      // the surface was lost and made again
+};
+
+class Window {
+ public:
+  static core::Result<std::unique_ptr<Window>> create(gpu::Context& ctx,
+                                                      const WindowOptions& options);
+  ~Window();
+  Window(const Window&) = delete;
+  Window& operator=(const Window&) = delete;
+
+  // Shows a linear-light image (grey, RGB or RGBA; alpha ignored): scaled to fit the window
+  // with its aspect ratio kept (black bars), sRGB-encoded, 8 bits per channel. Blocks until the
+  // swapchain takes it (FIFO: paced by the display). A minimised window skips the image.
+  core::Status show(const image::Image& linear);
+
+  bool close_requested() const;
+  // The drawable area in pixels (0 x 0 while minimised) and the client area's position.
+  int framebuffer_width() const;
+  int framebuffer_height() const;
+  void position(int& x, int& y) const;
+  // Asks the window system for a new client-area size (the user may resize it too).
+  void request_size(int width, int height);
+  const WindowCounters& counters() const { return counters_; }
+  // Tests and tools: pretends the surface was lost, as when a display is unplugged.
+  void simulate_surface_loss() { surface_lost_ = true; }
+
+ private:
+  explicit Window(gpu::Context& ctx) : ctx_(ctx) {}
+  core::Status make_surface();
+  core::Status make_swapchain();
+  void destroy_swapchain();
+  core::Status ensure_staging(VkDeviceSize bytes);
+  core::Status present_pixels(const std::vector<uint32_t>& pixels, int width, int height);
+
+  gpu::Context& ctx_;
+  GLFWwindow* window_ = nullptr;
+  VkSurfaceKHR surface_ = VK_NULL_HANDLE;
+  VkSwapchainKHR swapchain_ = VK_NULL_HANDLE;
+  VkFormat format_ = VK_FORMAT_UNDEFINED;
+  VkExtent2D extent_{};
+  std::vector<VkImage> images_;
+  std::vector<VkSemaphore> image_done_;  // one per swapchain image: the copy into it finished
+  VkSemaphore acquired_ = VK_NULL_HANDLE;
+  VkFence copied_ = VK_NULL_HANDLE;
+  VkCommandPool pool_ = VK_NULL_HANDLE;
+  VkCommandBuffer commands_ = VK_NULL_HANDLE;
+  VkBuffer staging_ = VK_NULL_HANDLE;
+  VkDeviceMemory staging_memory_ = VK_NULL_HANDLE;
+  VkDeviceSize staging_bytes_ = 0;
+  void* staging_mapped_ = nullptr;
+  bool surface_lost_ = false;
+  bool rebuild_ = false;
+  WindowCounters counters_;
+};
+
+// The image as the window would show it in a w x h area: fitted with its aspect ratio kept,
+// centred on black, sRGB-encoded, packed as 0xAARRGGBB. Exposed so tests can compare a
+// screenshot with it.
+std::vector<uint32_t> fit_to_area(const image::Image& linear, int width, int height);
+
+}  // namespace mrfs::platform
