@@ -40,8 +40,11 @@ mrfs_test(rig_tests rig/capture_test.cpp rig/lens_schedule_test.cpp rig/scpi_pee
 mrfs_test(aravis_tests rig/aravis_test.cpp PROPERTIES RESOURCE_LOCK gige_port)
 mrfs_test(app_tests app/cli_test.cpp app/rig_cli_test.cpp)
 mrfs_test(motion_tests motion/motion_test.cpp motion/motion_reference.cpp LIBS mrfs_motion)
+# The fake Pupil Capture peer speaks ZeroMQ and msgpack itself.
+find_package(cppzmq 4.9 CONFIG REQUIRED)
+pkg_check_modules(MSGPACK REQUIRED IMPORTED_TARGET msgpack)
 mrfs_test(display_tests display/display_test.cpp display/decomposition_reference.cpp
-  display/gaze_test.cpp)
+  display/gaze_test.cpp display/pupil_network_test.cpp LIBS cppzmq PkgConfig::MSGPACK)
 mrfs_test(pipeline_tests pipeline/frame_pipeline_test.cpp pipeline/run_loop_test.cpp
   pipeline/bundle_test.cpp)
 # Real windows on an X screen (a private Xvfb per test process, tests/support): one test at a

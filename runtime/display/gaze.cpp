@@ -1,5 +1,7 @@
 #include "runtime/display/gaze.h"
 
+#include "runtime/display/pupil_network.h"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -13,6 +15,19 @@
 
 namespace mrfs::display {
 using core::make_error;
+
+double VergenceSmoother::add(int64_t t_ns, double vergence_D) {
+  const double tau_s = options_.time_constant_ms * 1e-3;
+  const bool restart = !last_t_ns_ || (t_ns - *last_t_ns_) * 1e-6 > options_.gap_ms;
+  if (restart || tau_s <= 0) {
+    filtered_D_ = vergence_D;
+  } else {
+    const double dt_s = (t_ns - *last_t_ns_) * 1e-9;
+    filtered_D_ += (1.0 - std::exp(-dt_s / tau_s)) * (vergence_D - filtered_D_);
+  }
+  last_t_ns_ = t_ns;
+  return filtered_D_;
+}
 
 namespace {
 // Splits one CSV line; fields may be quoted (Pupil's base_data is), quotes doubled inside.
@@ -99,7 +114,7 @@ struct TraceBuilder {
   std::vector<GazeSample> samples;
   double first_t_s = std::nan("");
   double last_t_s = -1e300;
-  double filtered_D = 0;
+  VergenceSmoother smoother{options};
 
   // Call for every data row in file order, valid or not, so that out-of-order times anywhere
   // are found.
@@ -112,14 +127,7 @@ struct TraceBuilder {
     last_t_s = t_s;
     if (!vergence_D) return core::ok_status();
     const int64_t t_ns = int64_t(std::llround((t_s - first_t_s) * 1e9));
-    const double tau_s = options.time_constant_ms * 1e-3;
-    const bool restart = samples.empty() || (t_ns - samples.back().t_ns) * 1e-6 > options.gap_ms;
-    if (restart || tau_s <= 0) {
-      filtered_D = *vergence_D;
-    } else {
-      const double dt_s = (t_ns - samples.back().t_ns) * 1e-9;
-      filtered_D += (1.0 - std::exp(-dt_s / tau_s)) * (*vergence_D - filtered_D);
-    }
+    const double filtered_D = smoother.add(t_ns, *vergence_D);
     samples.push_back({t_ns, filtered_D, confidence});
     return core::ok_status();
   }
@@ -389,7 +397,7 @@ core::Result<std::unique_ptr<EyeTracker>> open_eye_tracker(const std::string& sp
   const size_t colon = spec.find(':');
   const std::string kind = spec.substr(0, colon);
   const std::string rest = colon == std::string::npos ? "" : spec.substr(colon + 1);
-  const std::string forms = "fixed:D, sim:D[,BIAS,NOISE] or trace:FILE";
+  const std::string forms = "fixed:D, sim:D[,BIAS,NOISE], trace:FILE or pupil:HOST[:PORT]";
   if (kind == "trace") {
     if (rest.empty()) return core::make_error("--gaze: 'trace:' names no file");
     auto trace = RecordedGaze::load(rest);
@@ -410,9 +418,13 @@ core::Result<std::unique_ptr<EyeTracker>> open_eye_tracker(const std::string& sp
     return std::unique_ptr<EyeTracker>(std::make_unique<SimulatedTracker>(
         [truth](int64_t) { return truth; }, bias, noise));
   }
-  if (kind == "pupil")
-    return core::make_error("--gaze: live Pupil Capture gaze (pupil:HOST[:PORT]) is not built "
-                            "yet; record a trace with Pupil Player and use trace:FILE");
+  if (kind == "pupil") {
+    auto address = parse_pupil_address(rest.empty() ? "127.0.0.1" : rest);
+    if (!address) return address.error();
+    auto tracker = PupilNetworkTracker::connect(address.value());
+    if (!tracker) return tracker.error();
+    return std::unique_ptr<EyeTracker>(std::move(tracker.value()));
+  }
   return core::make_error("--gaze: '" + spec + "' is not " + forms);
 }
 

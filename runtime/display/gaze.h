@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "engine/core/result.h"
@@ -21,6 +22,19 @@ struct GazeTraceOptions {
   // than gap_ms restarts the filter at the next sample.
   double time_constant_ms = 50.0;
   double gap_ms = 250.0;
+};
+
+// The smoothing GazeTraceOptions describe, sample by sample: recorded and live gaze share it.
+class VergenceSmoother {
+ public:
+  explicit VergenceSmoother(const GazeTraceOptions& options) : options_(options) {}
+  // The smoothed vergence after a sample taken at t_ns (times must not go back).
+  double add(int64_t t_ns, double vergence_D);
+
+ private:
+  GazeTraceOptions options_;
+  std::optional<int64_t> last_t_ns_;
+  double filtered_D_ = 0;
 };
 
 struct GazeTraceStats {
@@ -99,6 +113,7 @@ class FixedGaze : public EyeTracker {
 //   fixed:D              always D
 //   sim:D[,BIAS,NOISE]   a simulated tracker measuring a user who looks at D (bias, noise in D)
 //   trace:FILE           a recorded trace (Pupil Player export or t_s,vergence_D CSV)
+//   pupil:HOST[:PORT]    live gaze from Pupil Capture's network API (pupil_network.h)
 // Errors name the part that is wrong.
 core::Result<std::unique_ptr<EyeTracker>> open_eye_tracker(const std::string& spec);
 
