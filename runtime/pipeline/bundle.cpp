@@ -460,14 +460,19 @@ core::Result<SshTarget> parse_ssh_target(const std::string& url) {
   return t;
 }
 
-// Runs a shell command line; its output goes to ours. The exit status, or an error.
-core::Status run_command(const std::string& command, const std::string& what) {
-  const int status = std::system(command.c_str());
+// Runs a shell command line; its standard output comes back (its errors go to ours).
+core::Result<std::string> run_command(const std::string& command, const std::string& what) {
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return make_error(what + ": could not start a shell");
+  std::string output;
+  char buffer[4096];
+  for (size_t n; (n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0;) output.append(buffer, n);
+  const int status = pclose(pipe);
   if (status == -1) return make_error(what + ": could not start a shell");
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
     return make_error(what + " failed (exit status " +
                       std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
-  return core::ok_status();
+  return output;
 }
 
 core::Result<DeployResult> deploy_ssh(const fs::path& bundle, const Manifest& m,
@@ -484,15 +489,20 @@ core::Result<DeployResult> deploy_ssh(const fs::path& bundle, const Manifest& m,
   // 1. The manifest and its files, as a tar stream, into the staging folder.
   std::string files = "manifest.json";
   for (const BundleFile& f : m.files) files += " " + shell_quoted(f.path);
-  const std::string unpack = "set -e; mkdir -p " + dir + "/" + staging + "; tar -xf - -C " +
-                             dir + "/" + staging;
+  // (A staging folder an interrupted deploy left behind is replaced, not added to.)
+  const std::string unpack = "set -e; rm -rf " + dir + "/" + staging + "; mkdir -p " + dir + "/" +
+                             staging + "; tar -xf - -C " + dir + "/" + staging;
   if (auto s = run_command("tar -C " + shell_quoted(bundle.string()) + " -cf - " + files + " | " +
                                ssh + shell_quoted(unpack),
                            "copying to " + url);
       !s)
     return s.error();
+  // A release of the same bundle may be there already (redeployed): the new one gets -2, -3...
   // 2. Every hash checked there, no links, no unlisted file; then the links swapped.
-  std::string sums;
+  // The manifest is checked too: a run --watch on the target trusts it.
+  auto manifest_sha = sha256_file(bundle / "manifest.json");
+  if (!manifest_sha) return manifest_sha.error();
+  std::string sums = manifest_sha.value() + "  manifest.json\n";
   for (const BundleFile& f : m.files) sums += f.sha256 + "  " + f.path + "\n";
   const std::string count = std::to_string(m.files.size() + 1);
   const std::string finish =
@@ -503,21 +513,27 @@ core::Result<DeployResult> deploy_ssh(const fs::path& bundle, const Manifest& m,
       "echo 'the copy on the target does not match the manifest' >&2; exit 3; fi; "
       "if [ -e current ] && [ ! -L current ]; then cleanup; echo 'current is not a link' >&2; "
       "exit 4; fi; "
-      "mv \"$s\" releases/" + id + "; old=$(readlink current || true); "
-      "ln -sfn releases/" + id + " current.new && mv -T current.new current; "
+      "id=" + id + "; k=2; while [ -e releases/$id ]; do id=" + id + "-$k; k=$((k+1)); done; "
+      "mv \"$s\" releases/$id; old=$(readlink current || true); "
+      "ln -sfn releases/$id current.new && mv -T current.new current; "
       "if [ -n \"$old\" ]; then ln -sfn \"$old\" previous.new && mv -T previous.new previous; fi; "
       "run=$(readlink running || true); "
-      "for r in releases/*; do [ \"$r\" = releases/" + id + " ] || [ \"$r\" = \"$old\" ] || "
-      "[ \"$r\" = \"$run\" ] || rm -rf \"$r\"; done";
+      "for r in releases/*; do [ \"$r\" = releases/$id ] || [ \"$r\" = \"$old\" ] || "
+      "[ \"$r\" = \"$run\" ] || rm -rf \"$r\"; done; echo releases/$id";
   const fs::path sums_file = fs::temp_directory_path() / ("mrfs-deploy-" + id + ".sha256");
   if (auto s = core::write_text_file_atomically(sums_file, sums); !s) return s.error();
-  const core::Status finished =
+  const auto finished =
       run_command(ssh + shell_quoted(finish) + " < " + shell_quoted(sums_file.string()),
                   "verifying and swapping on " + url);
   std::error_code ec;
   fs::remove(sums_file, ec);
   if (!finished) return make_error(finished.error().message + " (current is untouched)");
-  return DeployResult{url, "releases/" + id, m};
+  std::string release = finished.value();
+  while (!release.empty() && (release.back() == '\n' || release.back() == '\r')) release.pop_back();
+  if (release.rfind("releases/", 0) != 0)
+    return make_error("deploying to " + url + ": the target answered '" + release +
+                      "' where it names the new release");
+  return DeployResult{url, release, m};
 }
 }  // namespace
 

@@ -1,5 +1,11 @@
 // Bundles (every referenced file, hashed) and deploys (verified on the target, swapped in
 // atomically, refused without touching `current`).
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cstdlib>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -163,6 +169,107 @@ TEST(Deploy, SwapsCurrentAtomicallyKeepsPreviousAndRefusesBadBundlesWithoutTouch
   auto refused = pipeline::deploy(dir / "good", other.string());
   ASSERT_FALSE(refused);
   EXPECT_NE(refused.error().message.find("not a link"), std::string::npos);
+}
+
+// A real OpenSSH server on 127.0.0.1 with throwaway host and client keys, stopped at the end.
+class LoopbackSshd {
+ public:
+  explicit LoopbackSshd(const fs::path& dir) : dir_(dir) {
+    std::string out;
+    for (const char* key : {"host_key", "client_key"})
+      EXPECT_EQ(test::run_command("ssh-keygen -q -t ed25519 -N '' -f " + (dir / key).string(), out), 0)
+          << out;
+    fs::copy_file(dir / "client_key.pub", dir / "authorized_keys");
+    fs::create_directories("/run/sshd");  // sshd's privilege separation folder
+    port_ = free_port();
+    const std::string config =
+        "Port " + std::to_string(port_) + "\nListenAddress 127.0.0.1\nHostKey " +
+        (dir / "host_key").string() + "\nAuthorizedKeysFile " + (dir / "authorized_keys").string() +
+        "\nPidFile " + (dir / "sshd.pid").string() +
+        "\nUsePAM no\nStrictModes no\nPermitRootLogin yes\nPasswordAuthentication no\n"
+        "KbdInteractiveAuthentication no\n";
+    EXPECT_TRUE(core::write_text_file_atomically(dir / "sshd_config", config));
+    started_ = test::run_command("/usr/sbin/sshd -f " + (dir / "sshd_config").string() + " -E " +
+                                     (dir / "sshd.log").string(),
+                                 out) == 0;
+    EXPECT_TRUE(started_) << "sshd: " << out;
+    ssh_ = "ssh -i " + (dir / "client_key").string() +
+           " -o BatchMode=yes -o StrictHostKeyChecking=no -o UserKnownHostsFile=/dev/null"
+           " -o LogLevel=ERROR";
+  }
+  ~LoopbackSshd() {
+    std::string out;
+    if (started_) test::run_command("kill $(cat " + (dir_ / "sshd.pid").string() + ")", out);
+  }
+  int port() const { return port_; }
+  const std::string& ssh_command() const { return ssh_; }  // for MRFS_SSH
+
+ private:
+  static int free_port() {
+    const int s = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    socklen_t n = sizeof a;
+    getsockname(s, reinterpret_cast<sockaddr*>(&a), &n);
+    close(s);
+    return ntohs(a.sin_port);
+  }
+  fs::path dir_;
+  int port_ = 0;
+  bool started_ = false;
+  std::string ssh_;
+};
+
+TEST(Deploy, OverSshToARealSshdVerifiesOnTheTargetAndSwapsCurrent) {
+  const fs::path dir = test::temp_dir();
+  const fs::path scene = test::make_demo_over_small_capture(dir);
+  ASSERT_TRUE(pipeline::make_bundle(scene, dir / "good"));
+  LoopbackSshd sshd(dir);
+  setenv("MRFS_SSH", sshd.ssh_command().c_str(), 1);
+  const char* user = std::getenv("USER");
+  const fs::path target = dir / "headset";
+  const std::string url = "ssh://" + std::string(user && *user ? user : "root") +
+                          "@127.0.0.1:" + std::to_string(sshd.port()) + target.string();
+  auto first = pipeline::deploy(dir / "good", url);
+  ASSERT_TRUE(first) << first.error().message;
+  EXPECT_EQ(fs::read_symlink(target / "current"), first.value().release);
+  EXPECT_TRUE(pipeline::verify_bundle(target / "current"));
+  // The same bundle again: a release of its own beside the first, which becomes previous.
+  auto second = pipeline::deploy(dir / "good", url);
+  ASSERT_TRUE(second) << second.error().message;
+  EXPECT_NE(second.value().release, first.value().release);
+  EXPECT_EQ(fs::read_symlink(target / "current"), second.value().release);
+  EXPECT_EQ(fs::read_symlink(target / "previous"), first.value().release);
+  // A bundle changed after it was made is refused here, before anything is copied.
+  fs::copy(dir / "good", dir / "bad", fs::copy_options::recursive);
+  flip_first_byte(dir / "bad/scene.mrscene");
+  EXPECT_FALSE(pipeline::deploy(dir / "bad", url));
+  // A copy damaged on the way (a link that flips a bit of the manifest, the tar stream's first
+  // file) fails the hash check on the target, which keeps its current release.
+  const std::string flaky = (dir / "flaky_ssh.sh").string();
+  ASSERT_TRUE(core::write_text_file_atomically(
+      flaky, "case \"$*\" in *'tar -xf'*) python3 -c 'import sys; d = bytearray(sys.stdin.buffer."
+             "read()); d[520] ^= 1; sys.stdout.buffer.write(d)' | " + sshd.ssh_command() +
+             " \"$@\";; *) exec " + sshd.ssh_command() + " \"$@\";; esac\n"));
+  setenv("MRFS_SSH", ("sh " + flaky).c_str(), 1);
+  auto damaged = pipeline::deploy(dir / "good", url);
+  ASSERT_FALSE(damaged);
+  EXPECT_NE(damaged.error().message.find("current is untouched"), std::string::npos)
+      << damaged.error().message;
+  EXPECT_EQ(fs::read_symlink(target / "current"), second.value().release);
+  setenv("MRFS_SSH", sshd.ssh_command().c_str(), 1);
+  // A target whose `current` mrfs did not make is left alone.
+  fs::create_directories(dir / "other/current");
+  auto refused = pipeline::deploy(dir / "good", "ssh://127.0.0.1:" + std::to_string(sshd.port()) +
+                                                    (dir / "other").string());
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("current is untouched"), std::string::npos)
+      << refused.error().message;
+  EXPECT_TRUE(fs::is_directory(dir / "other/current"));
+  EXPECT_EQ(fs::read_symlink(target / "current"), second.value().release);
+  unsetenv("MRFS_SSH");
 }
 
 }  // namespace
