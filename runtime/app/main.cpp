@@ -34,14 +34,19 @@ const char* usage = R"(mrfs: video see-through mixed reality with focus cues
 
 usage:
   mrfs run <scene.mrscene | bundle dir> [--source aravis:ID[,ID2] | playback:DIR | synthetic:SCENE]
-           [--gaze fixed:D | sim:D[,BIAS,NOISE] | trace:FILE] [--sink files|null] [--out DIR]
+           [--gaze fixed:D | sim:D[,BIAS,NOISE] | trace:FILE | pupil:HOST[:PORT]]
+           [--sink files[:DIR] | null | window | window:headset[:M0,M1,...]] [--out DIR]
            [--frames N | --duration S] [--stats FILE] [--size WxH] [--motion M] [--watch DIR]
-           [--unpaced] [--serial] [--accum-grid N] [schedule options]
+           [--display-lens sim | optotune:PORT] [--unpaced] [--serial] [--accum-grid N]
+           [schedule options]
       The headset loop: per frame and eye, the newest captured stack (capture runs on its own
       thread) -> motion compensation -> gaze (display volume) -> focal-stack render and mix ->
       decomposition -> sink. Default source: the scene's CaptureBackground, looping at its
-      pace. Prints a live status line; writes run.json (--out or --stats). Ctrl-C ends it
-      after the current frame. --watch: swap in bundles deployed to DIR between frames.
+      pace. Prints a live status line; writes run.json (--out or --stats). Ctrl-C, SIGTERM
+      or closing a window ends it after the current frame. --watch: swap in bundles deployed
+      to DIR between frames. Sinks: files (panels, perceived views, frames.json), a tiled
+      debug window (panels and perceived view per eye), headset windows (one per eye and
+      panel, each covering monitor Mi), or null.
   mrfs bundle <scene.mrscene> --out <dir>
       The scene and every file it references, with manifest.json (sizes and SHA-256).
   mrfs deploy <scene.mrscene | bundle dir> --to <dir | ssh://[user@]host[:port]/dir>

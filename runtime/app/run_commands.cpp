@@ -5,6 +5,7 @@
 #include "engine/core/file_io.h"
 #include "engine/core/log.h"
 #include "runtime/app/args.h"
+#include "runtime/display/window_sink.h"
 #include "runtime/eval/run_bench.h"
 #include "runtime/pipeline/bundle.h"
 #include "runtime/pipeline/run_loop.h"
@@ -30,6 +31,7 @@ void catch_stop_signals() {
 bool parse_run_options(const Args& a, pipeline::RunOptions& o, std::string& error) {
   if (a.has("--source")) o.source = a.options.at("--source");
   if (a.has("--gaze")) o.gaze = a.options.at("--gaze");
+  if (a.has("--display-lens")) o.display_lens = a.options.at("--display-lens");
   if (a.has("--sink")) o.sink = a.options.at("--sink");
   if (a.has("--out")) o.out = a.options.at("--out");
   if (a.has("--stats")) o.stats = a.options.at("--stats");
@@ -69,6 +71,7 @@ int cmd_run(const Args& a) {
   std::unique_ptr<platform::Windowing> windowing;
   gpu::ContextOptions context_options = gpu::ContextOptions::from_environment();
   if (pipeline::sink_shows_windows(o.sink)) {
+    if (auto spec = display::parse_window_sink(o.sink); !spec) return fail(spec.error().message);
     auto w = platform::Windowing::create();
     if (!w) return fail(w.error().message);
     windowing = std::move(w.value());

@@ -15,6 +15,8 @@
 #include "engine/scene/scene_file.h"
 #include "runtime/display/file_sink.h"
 #include "runtime/display/window_sink.h"
+#include "runtime/rig/optotune_driver.h"
+#include "runtime/rig/simulated_lens.h"
 #include "runtime/display/gaze.h"
 #include "runtime/pipeline/bundle.h"
 #include "runtime/pipeline/capture_thread.h"
@@ -167,6 +169,18 @@ core::Result<std::vector<std::unique_ptr<CaptureThread>>> open_capture_threads(
   return threads;
 }
 
+core::Result<std::unique_ptr<rig::LensDriver>> open_display_lens(const std::string& spec) {
+  if (spec == "sim")
+    return std::unique_ptr<rig::LensDriver>(std::make_unique<rig::SimulatedLens>(
+        rig::LensResponse{}, [] { return steady_ns() * 1e-9; }));
+  if (spec.rfind("optotune:", 0) == 0 && spec.size() > 9) {
+    auto lens = rig::OptotuneDriver::open(spec.substr(9));
+    if (!lens) return lens.error();
+    return std::unique_ptr<rig::LensDriver>(std::move(lens.value()));
+  }
+  return make_error("--display-lens: '" + spec + "' is not sim or optotune:PORT");
+}
+
 json stage_json(const StageSamples& s) {
   return {{"ms_p50", percentile(s.ms, 0.5)},
           {"ms_p95", percentile(s.ms, 0.95)},
@@ -273,6 +287,13 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& given) {
     if (!tracker) return tracker.error();
     gaze_text = tracker.value()->describe();
     p.set_tracker(std::move(tracker.value()));
+  }
+  std::unique_ptr<rig::LensDriver> display_lens;
+  if (!o.display_lens.empty()) {
+    auto lens = open_display_lens(o.display_lens);
+    if (!lens) return lens.error();
+    display_lens = std::move(lens.value());
+    p.set_display_lens(display_lens.get());
   }
   display::FileSink* file_sink = nullptr;
   if (o.sink == "files") {
@@ -419,6 +440,7 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& given) {
               {"serial_ms_per_frame", serial_ms},
               {"ended_by", failure ? ended : "error"},
               {"scene_swaps", r.scene_swaps},
+              {"display_lens", display_lens ? display_lens->describe() : "none"},
               {"display_lens_commands", p.lens_commands()},
               {"rss", rss}};
   if (file_sink) doc["files_written"] = file_sink->written().size();

@@ -28,6 +28,9 @@ struct RunOptions {
   std::filesystem::path scene;  // a .mrscene, or a bundle folder (its manifest.json)
   std::string source;           // empty: the scene's CaptureBackground, looping playback
   std::string gaze;             // empty: the layout's own volume centre
+  // The display's focus-tunable lens, commanded with the volume centre when it moves:
+  // empty (none), sim (a simulated lens) or optotune:PORT.
+  std::string display_lens;
   // files[:DIR] | null | window | window:headset[:M0,M1,...] (display/window_sink.h)
   std::string sink = "files";
   std::filesystem::path out;    // files sink folder (files:DIR sets it); run.json goes there too

@@ -4,11 +4,15 @@
 #include <cstdlib>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
 
 #include "engine/image/png_io.h"
 #include "engine/platform/window.h"
 #include "runtime/display/file_sink.h"
 #include "runtime/display/window_sink.h"
+#include "tests/pipeline/demo_fixture.h"
 #include "tests/support/test_support.h"
 
 namespace mrfs {
@@ -238,6 +242,25 @@ TEST(WindowSink, HeadsetModeOpensAWindowPerEyeAndPanelOnItsMonitor) {
   EXPECT_FALSE(display::parse_window_sink("window:headset:0,x"));
   EXPECT_FALSE(display::parse_window_sink("windows"));
   expect_no_validation_errors();
+}
+
+// mrfs run with the debug window, as a user starts it on a desktop.
+TEST(WindowSink, RunShowsItsFramesInAWindowFromTheCommandLine) {
+  screen();  // $DISPLAY
+  const fs::path dir = test::temp_dir();
+  const fs::path scene = test::make_demo_over_small_capture(dir);
+  std::string out;
+  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " + test::binary_path().string() + " run " +
+                                  scene.string() + " --frames 3 --size 48x28 --sink window "
+                                  "--stats " + (dir / "run.json").string(),
+                              out),
+            0)
+      << out;
+  auto text = core::read_text_file(dir / "run.json");
+  ASSERT_TRUE(text);
+  const auto run = nlohmann::json::parse(text.value());
+  EXPECT_EQ(run["sink"], "window");
+  EXPECT_EQ(run["frames"], 3);
 }
 
 }  // namespace
