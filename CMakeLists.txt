@@ -39,6 +39,7 @@ add_subdirectory(runtime/motion)
 add_subdirectory(runtime/pipeline)
 add_subdirectory(runtime/eval)
 add_subdirectory(runtime/app)
+add_subdirectory(editor)
 
 if(MRFS_BUILD_TESTS)
   find_package(GTest 1.12 REQUIRED)

@@ -257,6 +257,20 @@ core::Result<Scene> scene_from_json(const std::string& text, const std::string& 
   return scene;
 }
 
+core::Result<FieldValue> parse_field_value(const core::FieldInfo& field,
+                                           const std::string& json_text) {
+  if (field.kind == FieldKind::entity)
+    return make_error(field.name + ": an entity reference, not a value");
+  const json j = json::parse(json_text, nullptr, false);
+  if (j.is_discarded()) return make_error(field.name + ": '" + json_text + "' is not JSON");
+  FieldValue value;
+  std::optional<int64_t> unused;
+  if (auto error = field_from_json(field, j, value, unused); !error.empty())
+    return make_error(field.name + ": " + error);
+  if (auto error = field.check(value); !error.empty()) return make_error(field.name + ": " + error);
+  return value;
+}
+
 core::Status save_scene(const fs::path& path, Scene& scene) {
   return core::write_text_file_atomically(path, scene_to_json(scene));
 }
