@@ -34,8 +34,10 @@ core::Result<std::string> bench_run(gpu::Context& ctx, const pipeline::RunOption
           {"stages", stats["stages"]},
           {"motion", stats["motion"]}};
     }
-    // One frame is both eyes; the sum of stages is what a loop without overlap would take.
-    const double serial_ms = entry["pipelined"]["serial_ms_per_frame"].get<double>();
+    // One frame is both eyes; the sum of stages is what a loop without overlap takes: the
+    // serial run's stage times (its capture is the time to make a stack, where the pipelined
+    // run's is only the wait for one).
+    const double serial_ms = entry["serial"]["serial_ms_per_frame"].get<double>();
     const double fps = entry["pipelined"]["fps"].get<double>();
     entry["sum_of_stages_fps"] = serial_ms > 0 ? 1000.0 / serial_ms : 0.0;
     entry["speedup_over_sum_of_stages"] = fps * serial_ms / 1000.0;

@@ -14,11 +14,13 @@ int64_t steady_ns() {
 }
 }  // namespace
 
-CaptureThread::CaptureThread(OpenedSource source, int width, int height, size_t capacity)
+CaptureThread::CaptureThread(OpenedSource source, int width, int height, bool free_running,
+                             size_t capacity)
     : source_(std::move(source)),
       width_(width),
       height_(height),
-      capacity_(std::max<size_t>(capacity, 1)),
+      free_running_(free_running),
+      capacity_(free_running ? std::max<size_t>(capacity, 1) : 1),
       assembler_(source_.schedule, 1) {}
 
 CaptureThread::~CaptureThread() { stop(); }
@@ -33,6 +35,7 @@ core::Status CaptureThread::start(bool threaded) {
 
 void CaptureThread::stop() {
   running_ = false;
+  taken_.notify_all();
   if (thread_.joinable()) thread_.join();
   source_.source->stop();
 }
@@ -101,6 +104,11 @@ std::optional<CapturedStack> CaptureThread::capture_stack(const std::atomic<bool
 
 void CaptureThread::loop() {
   while (running_ && !finished_) {
+    if (!free_running_) {  // one stack ahead of the loop, no more
+      std::unique_lock lock(mutex_);
+      taken_.wait(lock, [&] { return queue_.empty() || !running_; });
+      if (!running_) break;
+    }
     auto stack = capture_stack(running_);
     if (stack) push(std::move(*stack));
   }
@@ -119,6 +127,8 @@ std::optional<CapturedStack> CaptureThread::take_newest(std::chrono::millisecond
   CapturedStack newest = std::move(queue_.back());
   dropped_ += queue_.size() - 1;
   queue_.clear();
+  lock.unlock();
+  taken_.notify_one();
   return newest;
 }
 

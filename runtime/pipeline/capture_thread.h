@@ -29,7 +29,13 @@ struct CapturedStack {
 
 class CaptureThread {
  public:
-  CaptureThread(OpenedSource source, int width, int height, size_t capacity = 2);
+  // free_running: the source keeps its own time (a camera, or a recording or synthetic scene
+  // played at the pace of its timestamps): it is read continuously and the newest stack wins.
+  // Otherwise the source waits for the loop (unpaced playback and synthetic scenes): the thread
+  // captures the next stack while the loop works on the last one, and then waits for room,
+  // so no stack is made only to be dropped.
+  CaptureThread(OpenedSource source, int width, int height, bool free_running = true,
+                size_t capacity = 2);
   ~CaptureThread();  // stops the thread
   CaptureThread(const CaptureThread&) = delete;
   CaptureThread& operator=(const CaptureThread&) = delete;
@@ -59,6 +65,7 @@ class CaptureThread {
 
   OpenedSource source_;
   int width_, height_;
+  bool free_running_;
   size_t capacity_;
   rig::StackAssembler assembler_;
   std::thread thread_;
@@ -70,7 +77,8 @@ class CaptureThread {
   std::atomic<uint64_t> stacks_{0};
   std::atomic<uint64_t> incomplete_{0};
   mutable std::mutex mutex_;
-  std::condition_variable ready_;
+  std::condition_variable ready_;  // a stack was queued, or the source ended
+  std::condition_variable taken_;  // the loop took the queued stacks
   std::deque<CapturedStack> queue_;
   std::optional<core::Error> error_;
 };

@@ -163,8 +163,10 @@ core::Result<std::vector<std::unique_ptr<CaptureThread>>> open_capture_threads(
   for (size_t i = 0; i < spec.targets.size(); ++i) {
     auto opened = open_source(spec, i, options);
     if (!opened) return opened.error();
+    // A camera, or a source played at its own pace, runs free; an unpaced one waits for the loop.
+    const bool free_running = spec.kind == "aravis" || options.realtime;
     threads.push_back(std::make_unique<CaptureThread>(std::move(opened.value()), options.width,
-                                                      options.height));
+                                                      options.height, free_running));
   }
   return threads;
 }
@@ -426,6 +428,9 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& given) {
                               {"p95", percentile(latencies_ms, 0.95)}}},
               {"software_device", defaults.software},
               {"pipelined", o.pipelined},
+              // A camera or paced source is read continuously (the newest stack wins); an
+              // unpaced one is captured one stack ahead of the loop.
+              {"capture_free_running", spec.value().kind == "aravis" || so.realtime},
               {"motion", motion::flow_method_name(settings.motion)},
               {"motion_reason", motion_reason},
               {"motion_restarts", motion_restarts},

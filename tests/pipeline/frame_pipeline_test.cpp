@@ -1,6 +1,7 @@
 // The frame pipeline (one eye's frame through every stage) and the capture thread's bounded
 // queue.
 #include <future>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -58,7 +59,7 @@ TEST(CaptureThread, KeepsTheNewestStacksAndCountsTheOnesThatGaveWay) {
   pipeline::OpenedSource source;
   source.schedule = two_focus_schedule();
   source.source = std::make_unique<CountingSource>(source.schedule, 10, drained);  // 5 stacks
-  pipeline::CaptureThread thread(std::move(source), 8, 5, /*capacity=*/2);
+  pipeline::CaptureThread thread(std::move(source), 8, 5, /*free_running=*/true, /*capacity=*/2);
   ASSERT_TRUE(thread.start());
   drained.get_future().wait();  // stacks 0..4 captured; 3 gave way in a queue of 2
   auto newest = thread.take_newest(std::chrono::milliseconds(1000));
@@ -75,6 +76,24 @@ TEST(CaptureThread, KeepsTheNewestStacksAndCountsTheOnesThatGaveWay) {
   ASSERT_TRUE(thread.error().has_value());
   EXPECT_NE(thread.error()->message.find("no more frames"), std::string::npos);
   EXPECT_FALSE(thread.take_newest(std::chrono::milliseconds(0)).has_value());
+}
+
+TEST(CaptureThread, AnUnpacedSourceIsCapturedOneStackAheadOfTheLoopAndNeverDropped) {
+  std::promise<void> drained;
+  pipeline::OpenedSource source;
+  source.schedule = two_focus_schedule();
+  source.source = std::make_unique<CountingSource>(source.schedule, 10, drained);  // 5 stacks
+  pipeline::CaptureThread thread(std::move(source), 8, 5, /*free_running=*/false);
+  ASSERT_TRUE(thread.start());
+  for (uint64_t k = 0; k < 3; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the loop is busy
+    EXPECT_EQ(thread.stacks(), k + 1);  // one ready, no more made
+    auto s = thread.take_newest(std::chrono::milliseconds(1000));
+    ASSERT_TRUE(s.has_value());
+    EXPECT_EQ(s->stack.index, k);
+  }
+  EXPECT_EQ(thread.dropped_stacks(), 0u);
+  thread.stop();
 }
 
 TEST(CaptureThread, SerialModeCapturesOnTheCallersThread) {
