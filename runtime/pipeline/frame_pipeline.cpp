@@ -73,7 +73,7 @@ core::Result<FramePipeline::Eye*> FramePipeline::eye_stages(scene::Eye eye, size
                                                             bool restart_motion) {
   Eye& e = eyes_[eye == scene::Eye::left ? 0 : 1];
   if (restart_motion) e.compensator.reset();
-  if (!e.compensator) {
+  if (!e.compensator && focal_images > 0) {
     if (settings_.motion != motion::FlowMethod::none && !motion_kernels_) {
       auto k = motion::MotionKernels::create(ctx_);
       if (!k) return k.error();
@@ -133,16 +133,32 @@ core::Result<EyeFrame> FramePipeline::process(scene::Eye eye, const rig::Assembl
   if (stack.frames.empty()) return make_error("stack " + std::to_string(stack.index) + " is empty");
   auto stages = eye_stages(eye, stack.frames.size(), restart_motion);
   if (!stages) return stages.error();
-  EyeFrame out;
-  out.eye = eye;
-  out.stack_index = stack.index;
-  out.capture_t_ns = stack.frames[stack.capture_order.back()].host_time_ns;
-
   StageTime motion_time{"motion"};
   auto compensated = compensate(*stages.value(), stack, motion_time);
   if (!compensated) return compensated.error();
-  out.captured = std::move(compensated.value().stack);
-  out.stages.push_back(motion_time);
+  const rig::Frame& last = stack.frames[stack.capture_order.back()];
+  const image::Image depth_m =
+      last.depth_m.empty() ? image::Image()
+                           : fit_depth(last.depth_m, settings_.width_px, settings_.height_px);
+  auto out = process_compensated(eye, std::move(compensated.value().stack), depth_m, now_ns);
+  if (!out) return out.error();
+  out.value().stack_index = stack.index;
+  out.value().capture_t_ns = last.host_time_ns;
+  out.value().stages.insert(out.value().stages.begin(), motion_time);
+  return out;
+}
+
+core::Result<EyeFrame> FramePipeline::process_compensated(scene::Eye eye,
+                                                          image::FocalStack captured,
+                                                          const image::Image& depth_m,
+                                                          int64_t now_ns,
+                                                          const RealDepthMap* known_real) {
+  if (captured.images.empty()) return make_error("the captured stack is empty");
+  auto stages = eye_stages(eye, 0, false);  // no motion stage: the decomposer only
+  if (!stages) return stages.error();
+  EyeFrame out;
+  out.eye = eye;
+  out.captured = std::move(captured);
 
   out.display = gaze(now_ns);
   display::Decomposer& decomposer = *stages.value()->decomposer;
@@ -156,13 +172,9 @@ core::Result<EyeFrame> FramePipeline::process(scene::Eye eye, const rig::Assembl
   }
 
   auto start = std::chrono::steady_clock::now();
-  const rig::Frame& last = stack.frames[stack.capture_order.back()];
-  const image::Image depth_m =
-      last.depth_m.empty() ? image::Image()
-                           : fit_depth(last.depth_m, settings_.width_px, settings_.height_px);
   auto mixed = mix_(renderers_.passes(), scene_, *assets_, eye, out.captured,
                     out.display.stack_focus_D, settings_.width_px, settings_.height_px,
-                    depth_m.empty() ? nullptr : &depth_m, nullptr);
+                    depth_m.empty() ? nullptr : &depth_m, known_real);
   if (!mixed) return make_error("mix: " + mixed.error().message);
   out.mixed = std::move(mixed.value());
   out.stages.push_back(

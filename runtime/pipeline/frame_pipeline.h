@@ -82,6 +82,13 @@ class FramePipeline {
   // stacks), so the motion history is dropped first.
   core::Result<EyeFrame> process(scene::Eye eye, const rig::AssembledStack& stack, int64_t now_ns,
                                  bool restart_motion = false);
+  // The stages after motion compensation, for a stack compensated already (play's one frame,
+  // the editor's preview): gaze -> render and mix -> decompose. `depth_m`: the depth recorded
+  // with the stack (or empty); `known_real`: this eye's real depth map at the processing size
+  // when the caller has made it already (else null).
+  core::Result<EyeFrame> process_compensated(scene::Eye eye, image::FocalStack captured,
+                                             const image::Image& depth_m, int64_t now_ns,
+                                             const RealDepthMap* known_real = nullptr);
   // Sends the frame's panels to the sink (if one is set), adding the sink's stage time.
   core::Status present(EyeFrame& frame, int64_t sequence);
 
@@ -110,6 +117,7 @@ class FramePipeline {
   };
   FramePipeline(gpu::Context& ctx, scene::Scene scene, FramePipelineSettings settings,
                 display::Layout layout, Renderers renderers);
+  // The eye's stages, made on first use; focal_images 0: the decomposer only (no motion).
   core::Result<Eye*> eye_stages(scene::Eye eye, size_t focal_images, bool restart_motion);
   core::Result<motion::CompensatedStack> compensate(Eye& stages, const rig::AssembledStack& stack,
                                                     StageTime& time);

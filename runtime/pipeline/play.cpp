@@ -16,6 +16,7 @@
 #include "engine/scene/scene_file.h"
 #include "runtime/display/decomposer.h"
 #include "runtime/motion/compensator.h"
+#include "runtime/pipeline/frame_pipeline.h"
 #include "runtime/pipeline/mixing.h"
 #include "runtime/pipeline/mr_stack.h"
 #include "runtime/rig/capture_folder.h"
@@ -143,24 +144,19 @@ struct Shown {
   nlohmann::ordered_json summary;
 };
 
-// One eye's MR focal stack decomposed onto the display's panels: <base>_panels.exr (focus_D =
-// panel position), <base>_panels.png (the panels side by side) and <base>_perceived.png (what
+// One eye's MR focal stack decomposed onto the display's panels, through the frame pipeline's
+// stages after motion (the capture's stack is compensated already): <base>_panels.exr (focus_D
+// = panel position), <base>_panels.png (the panels side by side) and <base>_perceived.png (what
 // an eye focused at the near end, centre and far end of the volume sees, left to right).
-core::Result<Shown> show_on_display(Renderers& renderers,
-                                    display::Decomposer& decomposer, scene::Scene& sc,
-                                    scene::AssetCache& assets, const image::FocalStack& capture,
+core::Result<Shown> show_on_display(FramePipeline& pipeline, const image::FocalStack& capture,
                                     const image::Image& capture_depth_m,
                                     const RealDepthMap* known_real, scene::Eye eye,
                                     const fs::path& base, const image::ExrAttributes& attributes) {
-  const display::Layout& l = decomposer.layout();
-  const std::vector<double> focus = display::stack_focus_D(l);
-  auto target = mix_mr_stack(renderers.passes(), sc, assets, eye, capture, focus,
-                             l.processing_width_px, l.processing_height_px, &capture_depth_m,
-                             known_real);
-  if (!target) return target.error();
-  auto panels = decomposer.decompose(target.value().stack);
-  if (!panels) return panels.error();
-  const display::PanelImages& p = panels.value();
+  auto frame = pipeline.process_compensated(eye, capture, capture_depth_m, 0, known_real);
+  if (!frame) return frame.error();
+  const display::Layout& l = frame.value().display.layout;
+  const std::vector<double>& focus = frame.value().display.stack_focus_D;
+  const display::PanelImages& p = frame.value().panels;
   Shown out;
   const fs::path exr = base.string() + "_panels.exr", png = base.string() + "_panels.png",
                  seen = base.string() + "_perceived.png";
@@ -188,7 +184,7 @@ core::Result<Shown> show_on_display(Renderers& renderers,
                  {"iterations", p.timings.iterations},
                  {"precompute_gpu_ms", p.timings.precompute_ms},
                  {"iterations_gpu_ms", p.timings.iterations_ms},
-                 {"mix", mix_summary(target.value())},
+                 {"mix", mix_summary(frame.value().mixed)},
                  {"perceived_at_D", {focus.front(), l.center_D, focus.back()}}};
   return out;
 }
@@ -362,7 +358,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
   }
   // The layered display: the MR stack at the focus distances of the scene's DisplayLayout,
   // decomposed onto its panels (processed at the render size).
-  std::unique_ptr<display::Decomposer> decomposer;
+  std::unique_ptr<FramePipeline> display_pipeline;
   image::FocalStack capture_frames;
   if (capture_used && render::has_visible_content(sc)) {
     auto layout = scene_display_layout(sc);
@@ -371,14 +367,18 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     if (layout.value() && !cam.is_null()) {
       auto view = render::camera_view(sc, cam, options.width_px, options.height_px);
       if (!view) return view.error();
-      display::Layout l = *layout.value();
-      l.processing_width_px = view.value().width_px;
-      l.processing_height_px = view.value().height_px;
-      auto d = display::Decomposer::create(ctx, l);
-      if (!d) return make_error(options.scene.string() + ": DisplayLayout: " + d.error().message);
-      decomposer = std::move(d.value());
+      // The pipeline owns its scene: a second copy of the one played.
+      auto own = scene::load_scene(options.scene);
+      if (!own) return own.error();
+      FramePipelineSettings settings;
+      settings.width_px = view.value().width_px;
+      settings.height_px = view.value().height_px;
+      settings.motion = motion::FlowMethod::none;  // the stack is compensated above
+      auto p = FramePipeline::create(ctx, std::move(own.value()), settings);
+      if (!p) return make_error(options.scene.string() + ": DisplayLayout: " + p.error().message);
+      display_pipeline = std::move(p.value());
       capture_frames =
-          fit_stack({stack_frames, stack_focus}, l.processing_width_px, l.processing_height_px);
+          fit_stack({stack_frames, stack_focus}, settings.width_px, settings.height_px);
     }
   }
   scene::AssetCache assets;
@@ -440,11 +440,11 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
                      std::to_string(m.mix_gpu_ms) + " ms GPU");
     }
     nlohmann::ordered_json display_json;
-    if (decomposer) {
+    if (display_pipeline) {
       // The display is processed at the render's size (above): the same real depth map.
-      auto shown = show_on_display(renderers, *decomposer, sc, assets, capture_frames,
-                                   capture_depth_m, eye_real ? &*eye_real : nullptr, eye,
-                                   options.out / base, attributes);
+      auto shown = show_on_display(*display_pipeline, capture_frames, capture_depth_m,
+                                   eye_real ? &*eye_real : nullptr, eye, options.out / base,
+                                   attributes);
       if (!shown) return make_error(options.scene.string() + ": display: " + shown.error().message);
       display_json = shown.value().summary;
       for (const auto& f : shown.value().files) out.files.push_back(f);
