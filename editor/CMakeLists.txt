@@ -1,2 +1,3 @@
 add_subdirectory(document)
+add_subdirectory(preview)
 add_subdirectory(app)

@@ -16,6 +16,7 @@
 #include "engine/scene/scene_file.h"
 #include "runtime/display/decomposer.h"
 #include "runtime/motion/compensator.h"
+#include "runtime/pipeline/capture_sweep.h"
 #include "runtime/pipeline/frame_pipeline.h"
 #include "runtime/pipeline/mixing.h"
 #include "runtime/pipeline/mr_stack.h"
@@ -189,92 +190,6 @@ core::Result<Shown> show_on_display(FramePipeline& pipeline, const image::FocalS
   return out;
 }
 
-// The capture's focal stack at the shown frame: the sweep of F consecutive frames that holds it
-// (F: the capture's number of focus distances), every focus's image motion-compensated into
-// the instant of the sweep's last frame (paper section 4.2), at width x height. The sweep
-// before it is fed first, so that the same-focus flows find their images.
-struct CaptureStack {
-  image::FocalStack stack;  // near focus first
-  image::Image depth_m;     // the depth stored with the sweep's last frame; empty if none
-  size_t first = 0, last = 0;
-  motion::FlowMethod method = motion::FlowMethod::none;
-  motion::MotionTimings timings;  // of the last frame: what each new frame costs
-};
-
-// The depth stored with capture frame i, fitted to width x height; empty if it has none.
-core::Result<image::Image> fitted_capture_depth(const rig::Capture& c, size_t i, int width,
-                                                int height) {
-  auto depth = rig::read_capture_depth(c, i);
-  if (!depth) return depth.error();
-  return depth.value().empty() ? image::Image() : fit_depth(depth.value(), width, height);
-}
-
-// Where focus_D is in foci (equal within 1e-6 D); foci.size() if it is not.
-size_t index_of_focus(const std::vector<double>& foci, double focus_D) {
-  return size_t(std::find_if(foci.begin(), foci.end(),
-                             [&](double d) { return std::abs(d - focus_D) < 1e-6; }) -
-                foci.begin());
-}
-
-core::Result<CaptureStack> capture_stack(gpu::Context& ctx, const rig::Capture& c, size_t frame,
-                                         std::optional<motion::FlowMethod> asked, int width,
-                                         int height) {
-  std::vector<double> foci;
-  for (const auto& f : c.frames)
-    if (index_of_focus(foci, f.focus_D) == foci.size()) foci.push_back(f.focus_D);
-  std::sort(foci.begin(), foci.end(), std::greater<>());
-  const size_t F = foci.size(), n = c.frames.size();
-  if (F < 2) {  // one focus distance: nothing to compensate across
-    auto img = rig::read_capture_frame(c, frame);
-    if (!img) return img.error();
-    CaptureStack out;
-    out.stack = {{image::resize_cover(image::to_rgb(img.value()), width, height)}, foci};
-    out.first = out.last = frame;
-    auto depth = fitted_capture_depth(c, frame, width, height);
-    if (!depth) return depth.error();
-    out.depth_m = std::move(depth.value());
-    return out;
-  }
-  CaptureStack out;
-  out.first = std::min(frame / F * F, n >= F ? n - F : 0);
-  out.last = std::min(out.first + F, n) - 1;
-  // A single sweep (an imported still stack) is shown as captured unless asked: it is usually
-  // static, and long flow chains through its blurred images would only distort it.
-  out.method = asked.value_or(n > F ? motion::FlowMethod::patchmatch : motion::FlowMethod::none);
-  std::unique_ptr<motion::MotionKernels> kernels;
-  if (out.method != motion::FlowMethod::none) {
-    auto k = motion::MotionKernels::create(ctx);
-    if (!k) return k.error();
-    kernels = std::move(k.value());
-  }
-  motion::CompensatorOptions co;
-  co.method = out.method;
-  auto comp = motion::MotionCompensator::create(kernels.get(), F, co);
-  if (!comp) return comp.error();
-  std::optional<motion::CompensatedStack> result;
-  const size_t feed_from = out.first >= F ? out.first - F : 0;
-  for (size_t i = feed_from; i <= out.last; ++i) {
-    auto img = rig::read_capture_frame(c, i);
-    if (!img) return img.error();
-    auto r = comp.value()->push(image::resize_cover(image::to_rgb(img.value()), width, height),
-                                index_of_focus(foci, c.frames[i].focus_D), c.frames[i].focus_D);
-    if (!r) return make_error("capture frame " + std::to_string(i) + ": " + r.error().message);
-    if (out.method != motion::FlowMethod::none)
-      core::log_info("play: motion compensation, capture frame " + std::to_string(i) + " of " +
-                     std::to_string(feed_from) + ".." + std::to_string(out.last));
-    result = std::move(r.value());
-  }
-  if (!result)
-    return make_error("capture frames " + std::to_string(out.first) + ".." +
-                      std::to_string(out.last) + " do not hold all " + std::to_string(F) +
-                      " focus distances");
-  out.stack = std::move(result->stack);
-  out.timings = result->timings;
-  auto depth = fitted_capture_depth(c, out.last, width, height);
-  if (!depth) return depth.error();
-  out.depth_m = std::move(depth.value());
-  return out;
-}
 }  // namespace
 
 core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
@@ -327,7 +242,7 @@ core::Result<PlayResult> play(gpu::Context& ctx, const PlayOptions& options) {
     if (cam.is_null()) return make_error(options.scene.string() + ": no RigCamera in the scene");
     auto view = render::camera_view(sc, cam, options.width_px, options.height_px);
     if (!view) return view.error();
-    auto cs = capture_stack(ctx, *capture_used, background_frame, options.motion,
+    auto cs = capture_sweep(ctx, *capture_used, background_frame, options.motion,
                             view.value().width_px, view.value().height_px);
     if (!cs) return make_error(capture_used->folder.string() + ": " + cs.error().message);
     stack_focus = cs.value().stack.focus_D;

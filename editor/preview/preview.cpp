@@ -1,0 +1,181 @@
+#include "editor/preview/preview.h"
+
+#include "engine/image/png_io.h"
+#include "engine/render/view.h"
+#include "engine/scene/scene_file.h"
+#include "runtime/display/decomposer.h"
+#include "runtime/display/gaze.h"
+#include "runtime/pipeline/capture_sweep.h"
+#include "runtime/pipeline/mixing.h"
+#include "runtime/pipeline/mr_stack.h"
+
+namespace mrfs::editor {
+namespace fs = std::filesystem;
+using core::make_error;
+
+core::Result<std::unique_ptr<Preview>> Preview::create(gpu::Context& ctx,
+                                                       PreviewSettings settings) {
+  if (settings.width_px < 8 || settings.height_px < 8)
+    return make_error("preview size " + std::to_string(settings.width_px) + "x" +
+                      std::to_string(settings.height_px) + " is below 8x8");
+  auto renderers = pipeline::make_renderers(ctx);
+  if (!renderers) return renderers.error();
+  return std::unique_ptr<Preview>(new Preview(ctx, settings, std::move(renderers.value())));
+}
+
+core::Status Preview::open_capture(Document& doc) {
+  scene::Scene& sc = doc.scene();
+  std::string path;
+  sc.registry.view<scene::CaptureBackground>().each(
+      [&](core::Entity, scene::CaptureBackground& bg) {
+        if (path.empty()) path = sc.resolve(bg.capture).lexically_normal().string();
+      });
+  if (path.empty()) {
+    capture_.reset();
+    capture_path_.clear();
+    return core::ok_status();
+  }
+  if (path == capture_path_ && capture_) return core::ok_status();
+  auto c = rig::load_capture(path);
+  if (!c) return make_error("CaptureBackground.capture: " + c.error().message);
+  capture_ = std::move(c.value());
+  capture_path_ = path;
+  sweep_.reset();
+  frame_ = std::min<int>(frame_, int(capture_->frames.size()) - 1);
+  return core::ok_status();
+}
+
+core::Status Preview::seek(Document& doc, int frame) {
+  if (auto s = open_capture(doc); !s) return s;
+  if (!capture_) return make_error("the scene has no CaptureBackground to play");
+  const int n = int(capture_->frames.size());
+  frame_ = ((frame % n) + n) % n;  // playing loops
+  return core::ok_status();
+}
+
+core::Status Preview::play(Document& doc, int frames) { return seek(doc, frame_ + frames); }
+
+// The captured sweep holding the current frame at the preview size, kept while the frame and
+// the size stay (the focus slider moves often; the sweep is read and compensated once).
+core::Result<const pipeline::CaptureSweep*> Preview::sweep(int width, int height) {
+  const std::string key = std::to_string(frame_) + " " + std::to_string(width) + "x" +
+                          std::to_string(height) + (settings_.motion_compensation ? " mc" : "");
+  if (!sweep_ || sweep_key_ != key) {
+    auto s = pipeline::capture_sweep(
+        ctx_, *capture_, size_t(frame_),
+        settings_.motion_compensation ? motion::FlowMethod::patchmatch : motion::FlowMethod::none,
+        width, height, "preview");
+    if (!s) return make_error(capture_path_ + ": " + s.error().message);
+    sweep_ = std::move(s.value());
+    sweep_key_ = key;
+  }
+  return &*sweep_;
+}
+
+core::Result<image::Image> Preview::render_eye(Document& doc, scene::Eye eye) {
+  scene::Scene& sc = doc.scene();
+  const core::Entity cam = render::find_camera(sc, eye);
+  if (cam.is_null())
+    return make_error(std::string("the scene has no ") + scene::eye_name(eye) + " RigCamera");
+  auto view = render::camera_view(sc, cam, settings_.width_px, settings_.height_px);
+  if (!view) return view.error();
+  const int w = view.value().width_px, h = view.value().height_px;
+  if (!focus_D_) {  // the all-in-focus composite over the capture frame
+    image::Image background;
+    if (capture_) {
+      auto frame = rig::read_capture_frame(*capture_, size_t(frame_));
+      if (!frame) return frame.error();
+      background = std::move(frame.value());
+    }
+    auto rendered = renderers_.raster->render(sc, assets_, view.value(),
+                                              background.empty() ? nullptr : &background);
+    if (!rendered) return rendered.error();
+    return rendered.value().composite.empty()
+               ? image::to_rgb(rendered.value().color)
+               : image::to_rgb(rendered.value().composite);
+  }
+  if (!capture_) return make_error("the focus preview mixes with the capture: the scene has none");
+  auto s = sweep(w, h);
+  if (!s) return s.error();
+  const double focus[] = {*focus_D_};
+  auto mixed = pipeline::mix_mr_stack(renderers_.passes(), sc, assets_, eye, s.value()->stack,
+                                      focus, w, h,
+                                      s.value()->depth_m.empty() ? nullptr : &s.value()->depth_m);
+  if (!mixed) return mixed.error();
+  return image::to_rgb(mixed.value().stack.images.at(0));
+}
+
+core::Result<image::Image> Preview::render_headset(Document& doc) {
+  if (!capture_) return make_error("the headset view shows the capture: the scene has none");
+  // The pipeline owns a scene: the document's, as it is now.
+  auto copy = scene::scene_from_json(doc.text(), "the edited scene", doc.scene().folder);
+  if (!copy) return copy.error();
+  auto layout = pipeline::scene_display_layout(copy.value());
+  if (!layout) return layout.error();
+  if (!layout.value()) return make_error("the headset view needs a DisplayLayout in the scene");
+  if (!headset_ || !headset_->set_scene(std::move(copy.value()))) {
+    auto again = scene::scene_from_json(doc.text(), "the edited scene", doc.scene().folder);
+    if (!again) return again.error();
+    pipeline::FramePipelineSettings fs;
+    fs.width_px = settings_.width_px;
+    fs.height_px = settings_.height_px;
+    fs.motion = motion::FlowMethod::none;  // the sweep is compensated (or not) already
+    auto p = pipeline::FramePipeline::create(ctx_, std::move(again.value()), fs);
+    if (!p) return p.error();
+    headset_ = std::move(p.value());
+  }
+  // The user looks at `looked_at`; the tracker reports it off by the error.
+  const double looked_at = focus_D_.value_or(headset_->layout().center_D);
+  headset_->set_tracker(std::make_unique<display::FixedGaze>(
+      std::max(0.0, looked_at + settings_.tracker_error_D)));
+  auto s = sweep(settings_.width_px, settings_.height_px);
+  if (!s) return s.error();
+  auto frame = headset_->process_compensated(scene::Eye::left, s.value()->stack,
+                                             s.value()->depth_m, 0);
+  if (!frame) return frame.error();
+  std::vector<image::Image> tiles;
+  for (const auto& p : frame.value().panels.images) tiles.push_back(image::to_rgb(p));
+  tiles.push_back(image::to_rgb(
+      display::perceive(frame.value().panels, frame.value().display.layout, looked_at)));
+  return image::tile(tiles, int(tiles.size()), 4, 0.0f);
+}
+
+core::Result<image::Image> Preview::render(Document& doc) {
+  if (auto s = open_capture(doc); !s) return s.error();
+  switch (view_) {
+    case ViewMode::left:
+      return render_eye(doc, scene::Eye::left);
+    case ViewMode::right:
+      return render_eye(doc, scene::Eye::right);
+    case ViewMode::headset:
+      return render_headset(doc);
+  }
+  return make_error("unknown view");
+}
+
+// ---- script commands ----
+
+core::Status PreviewCommands::focus(double diopters) {
+  preview_.set_focus(diopters);
+  return core::ok_status();
+}
+
+core::Status PreviewCommands::view(const std::string& which) {
+  if (which == "left") preview_.set_view(ViewMode::left);
+  else if (which == "right") preview_.set_view(ViewMode::right);
+  else if (which == "headset") preview_.set_view(ViewMode::headset);
+  else if (which == "free")
+    return make_error("the free orbit camera (frusta, display volume) is not built yet");
+  else return make_error("'" + which + "' is not left, right, free or headset");
+  return core::ok_status();
+}
+
+core::Status PreviewCommands::screenshot(const fs::path& png) {
+  auto image = preview_.render(doc_);
+  if (!image) return image.error();
+  std::error_code ec;
+  if (png.has_parent_path()) fs::create_directories(png.parent_path(), ec);
+  return image::write_png(png, image.value(), image::PngEncoding::srgb);
+}
+
+}  // namespace mrfs::editor

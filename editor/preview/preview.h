@@ -1,0 +1,90 @@
+// What the editor's viewport shows, rendered offscreen (no window, so scripts and tests see
+// exactly what the UI shows): the scene through the left or right rig camera over the current
+// frame of the recorded capture its CaptureBackground names; with a focus distance, the MR
+// focal stack's image at that focus (rendered as a focal stack and mixed with the captured
+// sweep at that frame); and the headset view: the layered display's panels for the eye and the
+// image perceived when focused at a chosen distance, the volume placed by a tracker that errs
+// by a chosen amount.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "editor/document/document.h"
+#include "editor/document/script.h"
+#include "engine/gpu/context.h"
+#include "engine/image/image.h"
+#include "runtime/pipeline/capture_sweep.h"
+#include "runtime/pipeline/frame_pipeline.h"
+#include "runtime/rig/capture_folder.h"
+
+namespace mrfs::editor {
+
+enum class ViewMode { left, right, headset };
+
+struct PreviewSettings {
+  int width_px = 256;  // the preview size (the paper's 1024x602 is for mrfs eval and run)
+  int height_px = 150;
+  bool motion_compensation = false;  // of the captured sweep (PatchMatch) when it is shown
+  double tracker_error_D = 0.0;       // headset view: the volume is placed at vergence + this
+};
+
+class Preview {
+ public:
+  static core::Result<std::unique_ptr<Preview>> create(gpu::Context& ctx, PreviewSettings settings);
+
+  // The capture frame shown (of the scene's CaptureBackground); seeking past the end wraps.
+  core::Status seek(Document& doc, int frame);
+  // Advances `frames` frames, as playing does between two looks.
+  core::Status play(Document& doc, int frames);
+  int frame() const { return frame_; }
+  // A focus distance for the left/right views (nothing: the all-in-focus composite) and the
+  // eye's focus in the headset view (nothing: where the user looks, the display's centre).
+  void set_focus(std::optional<double> diopters) { focus_D_ = diopters; }
+  void set_view(ViewMode view) { view_ = view; }
+  ViewMode view() const { return view_; }
+  PreviewSettings& settings() { return settings_; }
+
+  // The viewport's image now (linear RGB at the preview size; the headset view is the eye's
+  // panels, near first, then the perceived image, side by side).
+  core::Result<image::Image> render(Document& doc);
+
+ private:
+  Preview(gpu::Context& ctx, PreviewSettings settings, pipeline::Renderers renderers)
+      : ctx_(ctx), settings_(settings), renderers_(std::move(renderers)) {}
+  core::Status open_capture(Document& doc);
+  core::Result<image::Image> render_eye(Document& doc, scene::Eye eye);
+  core::Result<image::Image> render_headset(Document& doc);
+  core::Result<const pipeline::CaptureSweep*> sweep(int width, int height);
+
+  gpu::Context& ctx_;
+  PreviewSettings settings_;
+  pipeline::Renderers renderers_;
+  scene::AssetCache assets_;
+  std::optional<rig::Capture> capture_;
+  std::string capture_path_;  // the CaptureBackground it was opened from
+  int frame_ = 0;
+  std::optional<double> focus_D_;
+  ViewMode view_ = ViewMode::left;
+  std::unique_ptr<pipeline::FramePipeline> headset_;
+  std::optional<pipeline::CaptureSweep> sweep_;  // of frame_, at sweep_key_'s size
+  std::string sweep_key_;
+};
+
+// The script commands that need a viewport, on a Preview: scripts run headless with them.
+class PreviewCommands : public ViewCommands {
+ public:
+  PreviewCommands(Document& doc, Preview& preview) : doc_(doc), preview_(preview) {}
+  core::Status capture_seek(int frame) override { return preview_.seek(doc_, frame); }
+  core::Status capture_play(int frames) override { return preview_.play(doc_, frames); }
+  core::Status focus(double diopters) override;
+  core::Status view(const std::string& which) override;
+  core::Status screenshot(const std::filesystem::path& png) override;
+
+ private:
+  Document& doc_;
+  Preview& preview_;
+};
+
+}  // namespace mrfs::editor

@@ -1,0 +1,126 @@
+// The viewport's preview, offscreen: what the editor shows through a rig camera over the
+// capture, the focus preview, the headset view, and scripts that look at them.
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "editor/preview/preview.h"
+#include "engine/image/metrics.h"
+#include "engine/image/png_io.h"
+#include "engine/render/view.h"
+#include "runtime/pipeline/capture_sweep.h"
+#include "runtime/pipeline/mixing.h"
+#include "runtime/pipeline/mr_stack.h"
+#include "tests/pipeline/demo_fixture.h"
+#include "tests/support/test_support.h"
+
+namespace mrfs::editor {
+namespace {
+namespace fs = std::filesystem;
+
+double mean_abs_difference(const image::Image& a, const image::Image& b) {
+  EXPECT_TRUE(a.same_shape(b));
+  if (!a.same_shape(b)) return 1e9;
+  double sum = 0;
+  for (size_t i = 0; i < a.pixels.size(); ++i) sum += std::abs(a.pixels[i] - b.pixels[i]);
+  return sum / double(a.pixels.size());
+}
+
+TEST(Preview, TheFocusPreviewIsTheMrStackImageAtThatFocus) {
+  const fs::path dir = test::temp_dir();
+  Document doc;
+  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
+  auto preview = Preview::create(test::gpu_context(), {.width_px = 64, .height_px = 38});
+  ASSERT_TRUE(preview) << preview.error().message;
+  Preview& p = *preview.value();
+  ASSERT_TRUE(p.seek(doc, 4));
+  p.set_focus(3.0);
+  auto near = p.render(doc);
+  ASSERT_TRUE(near) << near.error().message;
+  // The same image made stage by stage: the sweep holding frame 4, mixed at 3 D.
+  auto capture = rig::load_capture(dir / "captures/keyboard");
+  ASSERT_TRUE(capture);
+  auto sweep = pipeline::capture_sweep(test::gpu_context(), capture.value(), 4,
+                                       motion::FlowMethod::none, 64, 38);
+  ASSERT_TRUE(sweep) << sweep.error().message;
+  auto renderers = pipeline::make_renderers(test::gpu_context());
+  ASSERT_TRUE(renderers);
+  scene::AssetCache assets;
+  const double focus[] = {3.0};
+  auto mixed = pipeline::mix_mr_stack(renderers.value().passes(), doc.scene(), assets,
+                                      scene::Eye::left, sweep.value().stack, focus, 64, 38,
+                                      sweep.value().depth_m.empty() ? nullptr : &sweep.value().depth_m);
+  ASSERT_TRUE(mixed) << mixed.error().message;
+  EXPECT_LT(mean_abs_difference(near.value(), image::to_rgb(mixed.value().stack.images[0])), 1e-6);
+  // Another focus is another image; the all-in-focus composite another still.
+  p.set_focus(0.5);
+  auto far = p.render(doc);
+  ASSERT_TRUE(far);
+  EXPECT_GT(mean_abs_difference(near.value(), far.value()), 1e-3);
+  p.set_focus(std::nullopt);
+  auto sharp = p.render(doc);
+  ASSERT_TRUE(sharp);
+  EXPECT_EQ(sharp.value().width, 64);
+  test::expect_no_validation_errors();
+}
+
+TEST(Preview, EditsShowAtOnceAndTheHeadsetViewShowsPanelsAndThePerceivedImage) {
+  const fs::path dir = test::temp_dir();
+  Document doc;
+  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
+  auto preview = Preview::create(test::gpu_context(), {.width_px = 64, .height_px = 38});
+  ASSERT_TRUE(preview) << preview.error().message;
+  Preview& p = *preview.value();
+  auto before = p.render(doc);
+  ASSERT_TRUE(before) << before.error().message;
+  ASSERT_TRUE(doc.set_field_json(doc.find("grey box (1.2 m)"), "Transform.translation", "[0.3, 0, -1.2]"));
+  auto after = p.render(doc);
+  ASSERT_TRUE(after);
+  EXPECT_GT(mean_abs_difference(before.value(), after.value()), 1e-3);
+
+  p.set_view(ViewMode::headset);
+  p.set_focus(1.5);
+  auto headset = p.render(doc);
+  ASSERT_TRUE(headset) << headset.error().message;
+  auto layout = pipeline::scene_display_layout(doc.scene());
+  ASSERT_TRUE(layout && layout.value());
+  const int panels = layout.value()->panels;
+  EXPECT_EQ(headset.value().width, (panels + 1) * 64 + panels * 4);  // panels, then the view
+  EXPECT_EQ(headset.value().height, 38);
+  // A tracker error moves the volume: other panels.
+  p.settings().tracker_error_D = 0.4;
+  auto erring = p.render(doc);
+  ASSERT_TRUE(erring);
+  EXPECT_GT(mean_abs_difference(headset.value(), erring.value()), 1e-4);
+  test::expect_no_validation_errors();
+}
+
+TEST(Preview, ScriptsLookThroughTheViewportHeadless) {
+  const fs::path dir = test::temp_dir();
+  const fs::path scene = test::make_demo_over_small_capture(dir);
+  std::ofstream(dir / "look.txt") << "open " << scene.string() << "\n"
+                                     "capture-seek 2\ncapture-play 3\n"
+                                     "screenshot " << (dir / "left.png").string() << "\n"
+                                     "focus 3\nscreenshot " << (dir / "near.png").string() << "\n"
+                                     "view right\nscreenshot " << (dir / "right_near.png").string() << "\n"
+                                     "view headset\nfocus 1.5\nscreenshot " << (dir / "headset.png").string() << "\n";
+  std::string out;
+  ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " + std::string(MRFS_EDITOR_BINARY) +
+                                  " --script " + (dir / "look.txt").string() +
+                                  " --headless --size 64x38", out),
+            0)
+      << out;
+  for (const char* f : {"left.png", "near.png", "right_near.png", "headset.png"}) {
+    auto png = image::read_png(dir / f, image::PngEncoding::srgb);
+    ASSERT_TRUE(png) << f;
+    EXPECT_EQ(png.value().height, 38) << f;
+  }
+  std::ofstream(dir / "free.txt") << "open " << scene.string() << "\nview free\n";
+  EXPECT_NE(test::run_command(std::string(MRFS_EDITOR_BINARY) + " --script " +
+                                  (dir / "free.txt").string() + " --headless", out),
+            0);
+  EXPECT_NE(out.find("free.txt:2: view: the free orbit camera"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace mrfs::editor
