@@ -101,6 +101,7 @@ core::Result<std::unique_ptr<Window>> Window::create(gpu::Context& ctx,
     return make_error("window \"" + options.title +
                       "\": the Vulkan context was made without window extensions");
   std::unique_ptr<Window> w(new Window(ctx));
+  w->render_target_ = options.render_target;
   glfwDefaultWindowHints();
   glfwWindowHint(GLFW_CLIENT_API, GLFW_NO_API);
   int width = options.width, height = options.height;
@@ -186,6 +187,8 @@ core::Status Window::make_surface() {
 }
 
 void Window::destroy_swapchain() {
+  for (VkImageView v : views_) vkDestroyImageView(ctx_.device(), v, nullptr);
+  views_.clear();
   for (VkSemaphore s : image_done_) vkDestroySemaphore(ctx_.device(), s, nullptr);
   image_done_.clear();
   images_.clear();
@@ -240,6 +243,11 @@ core::Status Window::make_swapchain() {
   info.imageExtent = extent;
   info.imageArrayLayers = 1;
   info.imageUsage = VK_IMAGE_USAGE_TRANSFER_DST_BIT;
+  if (render_target_) {
+    if (!(caps.supportedUsageFlags & VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT))
+      return make_error("this window's swapchain images cannot be drawn into");
+    info.imageUsage |= VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT;
+  }
   info.imageSharingMode = VK_SHARING_MODE_EXCLUSIVE;
   info.preTransform = caps.currentTransform;
   info.compositeAlpha = VK_COMPOSITE_ALPHA_OPAQUE_BIT_KHR;
@@ -253,6 +261,21 @@ core::Status Window::make_swapchain() {
   vkGetSwapchainImagesKHR(ctx_.device(), swapchain_, &n, nullptr);
   images_.resize(n);
   vkGetSwapchainImagesKHR(ctx_.device(), swapchain_, &n, images_.data());
+  if (render_target_)
+    for (VkImage image : images_) {
+      VkImageViewCreateInfo view_info{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+      view_info.image = image;
+      view_info.viewType = VK_IMAGE_VIEW_TYPE_2D;
+      view_info.format = format_;
+      view_info.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+      VkImageView view = VK_NULL_HANDLE;
+      if (auto r = gpu::check(vkCreateImageView(ctx_.device(), &view_info, nullptr, &view),
+                              "vkCreateImageView");
+          !r)
+        return r;
+      views_.push_back(view);
+    }
+  ++generation_;
   VkSemaphoreCreateInfo semaphore_info{VK_STRUCTURE_TYPE_SEMAPHORE_CREATE_INFO};
   image_done_.assign(n, VK_NULL_HANDLE);
   for (auto& s : image_done_)
@@ -298,7 +321,7 @@ core::Status Window::ensure_staging(VkDeviceSize bytes) {
   return core::ok_status();
 }
 
-core::Status Window::show(const image::Image& linear) {
+core::Status Window::prepare() {
   if (surface_lost_) {
     vkQueueWaitIdle(ctx_.queue());
     destroy_swapchain();
@@ -309,78 +332,57 @@ core::Status Window::show(const image::Image& linear) {
     rebuild_ = true;
     ++counters_.surface_losses;
   }
-  if (framebuffer_width() == 0 || framebuffer_height() == 0) {
-    ++counters_.skipped_minimised;
-    return core::ok_status();
-  }
-  if (rebuild_ || !swapchain_ || uint32_t(framebuffer_width()) != extent_.width ||
-      uint32_t(framebuffer_height()) != extent_.height) {
+  if (framebuffer_width() > 0 && framebuffer_height() > 0 &&
+      (rebuild_ || !swapchain_ || uint32_t(framebuffer_width()) != extent_.width ||
+       uint32_t(framebuffer_height()) != extent_.height)) {
     if (auto s = make_swapchain(); !s) return s;
     ++counters_.swapchain_rebuilds;
-    if (!swapchain_) {
-      ++counters_.skipped_minimised;
-      return core::ok_status();
-    }
   }
-  std::vector<uint32_t> pixels = fit_to_area(linear, int(extent_.width), int(extent_.height));
-  if (format_ == VK_FORMAT_R8G8B8A8_UNORM || format_ == VK_FORMAT_R8G8B8A8_SRGB)
-    for (uint32_t& p : pixels)  // 0xAARRGGBB in memory is B, G, R, A: swap red and blue
-      p = (p & 0xFF00FF00u) | (p & 0xFFu) << 16 | (p >> 16 & 0xFFu);
-  return present_pixels(pixels, int(extent_.width), int(extent_.height));
+  return core::ok_status();
 }
 
-core::Status Window::present_pixels(const std::vector<uint32_t>& pixels, int width, int height) {
-  VkDevice device = ctx_.device();
+core::Result<std::optional<Window::Target>> Window::acquire() {
+  if (auto s = prepare(); !s) return s.error();
+  if (framebuffer_width() == 0 || framebuffer_height() == 0 || !swapchain_) {
+    ++counters_.skipped_minimised;
+    return std::optional<Target>();
+  }
   uint32_t index = 0;
-  VkResult acquired = vkAcquireNextImageKHR(device, swapchain_, 2'000'000'000ull, acquired_,
-                                            VK_NULL_HANDLE, &index);
+  const VkResult acquired = vkAcquireNextImageKHR(ctx_.device(), swapchain_, 2'000'000'000ull,
+                                                  acquired_, VK_NULL_HANDLE, &index);
   if (acquired == VK_ERROR_OUT_OF_DATE_KHR) {  // resized between the check and now
     rebuild_ = true;
-    return core::ok_status();
+    return std::optional<Target>();
   }
   if (acquired == VK_ERROR_SURFACE_LOST_KHR) {
     surface_lost_ = true;
-    return core::ok_status();
+    return std::optional<Target>();
   }
   if (acquired != VK_SUCCESS && acquired != VK_SUBOPTIMAL_KHR)
-    return gpu::check(acquired, "vkAcquireNextImageKHR");
+    return gpu::check(acquired, "vkAcquireNextImageKHR").error();
   if (acquired == VK_SUBOPTIMAL_KHR) rebuild_ = true;
+  Target t;
+  t.index = index;
+  t.image = images_[index];
+  t.view = render_target_ ? views_[index] : VK_NULL_HANDLE;
+  t.extent = extent_;
+  t.format = format_;
+  t.generation = generation_;
+  return std::optional<Target>(t);
+}
 
-  const VkDeviceSize bytes = VkDeviceSize(pixels.size()) * 4;
-  if (auto s = ensure_staging(bytes); !s) return s;
-  std::memcpy(staging_mapped_, pixels.data(), bytes);
-
+core::Status Window::present(const Target& target,
+                             const std::function<void(VkCommandBuffer)>& draw) {
+  VkDevice device = ctx_.device();
   vkResetCommandBuffer(commands_, 0);
   VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   vkBeginCommandBuffer(commands_, &begin);
-  VkImageMemoryBarrier to_copy{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
-  to_copy.srcAccessMask = 0;
-  to_copy.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-  to_copy.oldLayout = VK_IMAGE_LAYOUT_UNDEFINED;
-  to_copy.newLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
-  to_copy.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-  to_copy.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-  to_copy.image = images_[index];
-  to_copy.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-  vkCmdPipelineBarrier(commands_, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
-                       0, 0, nullptr, 0, nullptr, 1, &to_copy);
-  VkBufferImageCopy region{};
-  region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-  region.imageExtent = {uint32_t(width), uint32_t(height), 1};
-  vkCmdCopyBufferToImage(commands_, staging_, images_[index],
-                         VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
-  VkImageMemoryBarrier to_present = to_copy;
-  to_present.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-  to_present.dstAccessMask = 0;
-  to_present.oldLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
-  to_present.newLayout = VK_IMAGE_LAYOUT_PRESENT_SRC_KHR;
-  vkCmdPipelineBarrier(commands_, VK_PIPELINE_STAGE_TRANSFER_BIT,
-                       VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0, 0, nullptr, 0, nullptr, 1,
-                       &to_present);
+  draw(commands_);
   vkEndCommandBuffer(commands_);
-
-  const VkPipelineStageFlags wait_stage = VK_PIPELINE_STAGE_TRANSFER_BIT;
+  // The acquire semaphore is waited before anything touches the image.
+  const VkPipelineStageFlags wait_stage =
+      VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT;
   VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   submit.waitSemaphoreCount = 1;
   submit.pWaitSemaphores = &acquired_;
@@ -388,16 +390,16 @@ core::Status Window::present_pixels(const std::vector<uint32_t>& pixels, int wid
   submit.commandBufferCount = 1;
   submit.pCommandBuffers = &commands_;
   submit.signalSemaphoreCount = 1;
-  submit.pSignalSemaphores = &image_done_[index];
+  submit.pSignalSemaphores = &image_done_[target.index];
   vkResetFences(device, 1, &copied_);
   if (auto s = gpu::check(vkQueueSubmit(ctx_.queue(), 1, &submit, copied_), "vkQueueSubmit"); !s)
     return s;
   VkPresentInfoKHR present{VK_STRUCTURE_TYPE_PRESENT_INFO_KHR};
   present.waitSemaphoreCount = 1;
-  present.pWaitSemaphores = &image_done_[index];
+  present.pWaitSemaphores = &image_done_[target.index];
   present.swapchainCount = 1;
   present.pSwapchains = &swapchain_;
-  present.pImageIndices = &index;
+  present.pImageIndices = &target.index;
   const VkResult presented = vkQueuePresentKHR(ctx_.queue(), &present);
   // One image in flight: the staging buffer and the acquire semaphore are free again after it.
   vkWaitForFences(device, 1, &copied_, VK_TRUE, UINT64_MAX);
@@ -410,6 +412,46 @@ core::Status Window::present_pixels(const std::vector<uint32_t>& pixels, int wid
     return gpu::check(presented, "vkQueuePresentKHR");
   }
   return core::ok_status();
+}
+
+core::Status Window::show(const image::Image& linear) {
+  auto target = acquire();
+  if (!target) return target.error();
+  if (!target.value()) return core::ok_status();  // minimised, or remade: the next one shows
+  const Target& t = *target.value();
+  std::vector<uint32_t> pixels = fit_to_area(linear, int(t.extent.width), int(t.extent.height));
+  if (t.format == VK_FORMAT_R8G8B8A8_UNORM || t.format == VK_FORMAT_R8G8B8A8_SRGB)
+    for (uint32_t& p : pixels)  // 0xAARRGGBB in memory is B, G, R, A: swap red and blue
+      p = (p & 0xFF00FF00u) | (p & 0xFFu) << 16 | (p >> 16 & 0xFFu);
+  const VkDeviceSize bytes = VkDeviceSize(pixels.size()) * 4;
+  if (auto s = ensure_staging(bytes); !s) return s;
+  std::memcpy(staging_mapped_, pixels.data(), bytes);
+  return present(t, [&](VkCommandBuffer cmd) {
+    VkImageMemoryBarrier to_copy{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+    to_copy.srcAccessMask = 0;
+    to_copy.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    to_copy.oldLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+    to_copy.newLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
+    to_copy.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    to_copy.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    to_copy.image = t.image;
+    to_copy.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0,
+                         0, nullptr, 0, nullptr, 1, &to_copy);
+    VkBufferImageCopy region{};
+    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    region.imageExtent = {t.extent.width, t.extent.height, 1};
+    vkCmdCopyBufferToImage(cmd, staging_, t.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1,
+                           &region);
+    VkImageMemoryBarrier to_present = to_copy;
+    to_present.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    to_present.dstAccessMask = 0;
+    to_present.oldLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
+    to_present.newLayout = VK_IMAGE_LAYOUT_PRESENT_SRC_KHR;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                         VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, 0, 0, nullptr, 0, nullptr, 1,
+                         &to_present);
+  });
 }
 
 bool Window::close_requested() const { return glfwWindowShouldClose(window_); }

@@ -8,7 +8,9 @@
 //   window->show(linear_rgb_image);                         // waits for the display's vsync
 #pragma once
 
+#include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -53,6 +55,9 @@ struct WindowOptions {
   // -1: an ordinary decorated window. Otherwise the window covers that monitor (borderless, at
   // the monitor's position and size): a panel of a layered display is a monitor.
   int monitor = -1;
+  // The swapchain images are also drawn into (colour attachments with image views): for a
+  // renderer such as the editor's UI, through acquire() and present().
+  bool render_target = false;
 };
 
 // What happened to a window's presentation over its life.
@@ -76,6 +81,24 @@ class Window {
   // swapchain takes it (FIFO: paced by the display). A minimised window skips the image.
   core::Status show(const image::Image& linear);
 
+  // For renderers that draw into the window (WindowOptions::render_target).
+  struct Target {
+    uint32_t index = 0;
+    VkImage image = VK_NULL_HANDLE;
+    VkImageView view = VK_NULL_HANDLE;  // with render_target
+    VkExtent2D extent{};
+    VkFormat format = VK_FORMAT_UNDEFINED;
+    uint64_t generation = 0;  // changes whenever the swapchain is remade
+  };
+  // The next swapchain image to draw into; nothing while the window has no area, or when the
+  // swapchain had to be remade (skip the frame).
+  core::Result<std::optional<Target>> acquire();
+  // Records `draw` into the frame's commands (it must leave the image in PRESENT_SRC_KHR
+  // layout), submits them and presents the image (FIFO), waiting until the copy or drawing
+  // is done.
+  core::Status present(const Target& target, const std::function<void(VkCommandBuffer)>& draw);
+  GLFWwindow* handle() const { return window_; }
+
   bool close_requested() const;
   // The drawable area in pixels (0 x 0 while minimised) and the client area's position.
   int framebuffer_width() const;
@@ -93,7 +116,7 @@ class Window {
   core::Status make_swapchain();
   void destroy_swapchain();
   core::Status ensure_staging(VkDeviceSize bytes);
-  core::Status present_pixels(const std::vector<uint32_t>& pixels, int width, int height);
+  core::Status prepare();  // remakes a lost surface or an outdated swapchain
 
   gpu::Context& ctx_;
   GLFWwindow* window_ = nullptr;
@@ -102,6 +125,9 @@ class Window {
   VkFormat format_ = VK_FORMAT_UNDEFINED;
   VkExtent2D extent_{};
   std::vector<VkImage> images_;
+  std::vector<VkImageView> views_;  // render_target only
+  bool render_target_ = false;
+  uint64_t generation_ = 0;
   std::vector<VkSemaphore> image_done_;  // one per swapchain image: the copy into it finished
   VkSemaphore acquired_ = VK_NULL_HANDLE;
   VkFence copied_ = VK_NULL_HANDLE;
