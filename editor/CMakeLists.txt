@@ -1,3 +1,4 @@
 add_subdirectory(document)
 add_subdirectory(preview)
+add_subdirectory(ui)
 add_subdirectory(app)

@@ -1,31 +1,180 @@
-// mrfs-editor: the scene editor. Today it runs editor scripts headless: the document model
-// (editor/document) and the viewport's preview rendered offscreen (editor/preview); the window
-// with its panes is the next part of the editor to be built.
+// mrfs-editor: the scene editor. With a window: the panes over the document and the viewport's
+// preview (editor/ui); a script, if given, runs one command a frame in it. Headless: the
+// script runs on the document and an offscreen viewport only.
 //
-//   mrfs-editor [scene.mrscene] --script FILE --headless [--size WxH]
+//   mrfs-editor [scene.mrscene] [--script FILE] [--headless] [--size WxH]
+#include <chrono>
 #include <cstdio>
+#include <deque>
+#include <mutex>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "editor/document/script.h"
 #include "editor/preview/preview.h"
+#include "editor/ui/editor_ui.h"
+#include "editor/ui/ui_renderer.h"
+#include "engine/core/file_io.h"
+#include "engine/core/log.h"
+#include "engine/platform/window.h"
 
 namespace {
+using namespace mrfs;
+using editor::Document;
+
 const char* usage =
-    "usage: mrfs-editor [scene.mrscene] --script FILE --headless [--size WxH]\n"
-    "  Runs editor commands from FILE, one a line (README, \"Editor\"), on the scene if given,\n"
-    "  with the viewport rendered offscreen at WxH (default 256x150); exits non-zero naming the\n"
-    "  line that failed.\n";
+    "usage: mrfs-editor [scene.mrscene] [--script FILE] [--headless] [--size WxH]\n"
+    "  Opens the editor on the scene (a new one if none). --script runs editor commands from\n"
+    "  FILE, one a line (README, \"Editor\"); --headless runs them without a window, with the\n"
+    "  viewport rendered offscreen at WxH (default 256x150). Exits non-zero naming the line\n"
+    "  that failed.\n";
 
 int fail(const std::string& message) {
   std::fprintf(stderr, "mrfs-editor: %s\n", message.c_str());
   return 1;
 }
+
+struct Options {
+  std::string scene, script;
+  bool headless = false;
+  editor::PreviewSettings preview;
+};
+
+int run_headless(const Options& o, Document& document) {
+  if (o.script.empty()) return fail("--headless needs --script FILE\n" + std::string(usage));
+  auto ctx = gpu::Context::create(gpu::ContextOptions::from_environment());
+  if (!ctx) return fail(ctx.error().message);
+  auto preview = editor::Preview::create(*ctx.value(), o.preview);
+  if (!preview) return fail(preview.error().message);
+  editor::PreviewCommands view(document, *preview.value());
+  editor::ScriptRunner runner(document, &view);
+  runner.set_log([](const std::string& line) { std::printf("%s\n", line.c_str()); });
+  if (auto s = runner.run_file(o.script); !s) return fail(s.error().message);
+  if (document.dirty())
+    std::fprintf(stderr, "mrfs-editor: the script ended with unsaved changes (not saved)\n");
+  if (ctx.value()->validation_error_count() > 0) return fail("Vulkan validation reported errors");
+  return 0;
+}
+
+// Log lines from any thread, shown in the log pane on the UI's thread.
+struct LogQueue {
+  std::mutex mutex;
+  std::deque<std::pair<std::string, bool>> lines;
+};
+
+// Writes where the UI drew its rows and fields (MRFS_EDITOR_UI_MAP): tests drive the window
+// with real input events at those places.
+void write_ui_map(const editor::EditorUi& ui) {
+  const char* file = std::getenv("MRFS_EDITOR_UI_MAP");
+  if (!file || !*file) return;
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [key, r] : ui.item_rects()) j[key] = {r.x, r.y, r.width, r.height};
+  (void)core::write_text_file_atomically(file, j.dump());
+}
+
+int run_window(const Options& o, Document& document) {
+  auto windowing = platform::Windowing::create();
+  if (!windowing) return fail(windowing.error().message);
+  gpu::ContextOptions context_options = gpu::ContextOptions::from_environment();
+  context_options.window_extensions = windowing.value()->vulkan_extensions();
+  auto ctx = gpu::Context::create(context_options);
+  if (!ctx) return fail(ctx.error().message);
+  int exit_code = 0;
+  {
+    auto window = platform::Window::create(
+        *ctx.value(), {.title = "mrfs-editor", .width = 1280, .height = 800, .render_target = true});
+    if (!window) return fail(window.error().message);
+    auto renderer = editor::UiRenderer::create(*ctx.value(), *window.value());
+    if (!renderer) return fail(renderer.error().message);
+    auto preview = editor::Preview::create(*ctx.value(), o.preview);
+    if (!preview) return fail(preview.error().message);
+    editor::EditorUi ui(document, *preview.value(), ctx.value()->device_name());
+    if (!o.scene.empty() && Document::recoverable_autosave(o.scene)) ui.offer_recovery(o.scene);
+    LogQueue queue;
+    core::set_log_listener([&queue](core::LogLevel level, std::string_view line) {
+      std::lock_guard lock(queue.mutex);
+      queue.lines.emplace_back(std::string(line), level >= core::LogLevel::warning);
+    });
+    editor::PreviewCommands view(document, *preview.value());
+    editor::ScriptRunner runner(document, &view);
+    runner.set_log([&ui](const std::string& line) { ui.log(line); });
+    std::vector<std::string> script;
+    if (!o.script.empty()) {
+      auto text = core::read_text_file(o.script);
+      if (!text) return fail(text.error().message);
+      size_t start = 0;
+      while (start < text.value().size()) {
+        const size_t end = std::min(text.value().find('\n', start), text.value().size());
+        script.push_back(text.value().substr(start, end - start));
+        start = end + 1;
+      }
+    }
+    size_t next_line = 0;
+    image::Image picture;
+    std::string shown_key;
+    double frame_ms = 0, preview_ms = 0;
+    auto last = std::chrono::steady_clock::now();
+    while (!ui.quit_confirmed()) {
+      windowing.value()->poll_events();
+      const auto now = std::chrono::steady_clock::now();
+      frame_ms = std::chrono::duration<double, std::milli>(now - last).count();
+      last = now;
+      if (window.value()->close_requested()) {
+        window.value()->cancel_close();
+        ui.request_quit();
+      }
+      ui.dropped(window.value()->take_dropped_paths());
+      {
+        std::lock_guard lock(queue.mutex);
+        for (auto& [line, error] : queue.lines) ui.log(line, error);
+        queue.lines.clear();
+      }
+      // A script runs one command a frame, so the window shows each step.
+      if (next_line < script.size() && !runner.quit_requested()) {
+        const std::string& line = script[next_line++];
+        if (auto s = runner.run_line(line); !s) {
+          std::fprintf(stderr, "mrfs-editor: %s:%zu: %s\n", o.script.c_str(), next_line,
+                       s.error().message.c_str());
+          exit_code = 1;
+          break;
+        }
+        if (runner.quit_requested()) ui.request_quit();
+      }
+      if (auto saved = document.autosave_if_due(now); !saved) ui.log(saved.error().message, true);
+      ui.advance_playback(now);
+      // The viewport is rendered again only when what it shows changed.
+      const auto focus = preview.value()->focus();
+      const std::string key = document.text() + "|" + std::to_string(preview.value()->frame()) +
+                              "|" + (focus ? std::to_string(*focus) : "-") + "|" +
+                              std::to_string(int(preview.value()->view())) + "|" +
+                              std::to_string(preview.value()->settings().tracker_error_D) +
+                              (preview.value()->settings().motion_compensation ? "|mc" : "");
+      if (key != shown_key) {
+        const auto t0 = std::chrono::steady_clock::now();
+        auto rendered = preview.value()->render(document);
+        preview_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        if (rendered) picture = std::move(rendered.value());
+        else ui.log("viewport: " + rendered.error().message, true);
+        shown_key = key;
+      }
+      renderer.value()->new_frame();
+      const editor::PixelRect where = ui.build(frame_ms, preview_ms);
+      if (auto s = renderer.value()->draw(picture, where); !s) {
+        exit_code = fail(s.error().message);
+        break;
+      }
+      write_ui_map(ui);
+    }
+    core::set_log_listener({});
+  }
+  if (ctx.value()->validation_error_count() > 0) return fail("Vulkan validation reported errors");
+  return exit_code;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string scene, script;
-  bool headless = false;
-  mrfs::editor::PreviewSettings preview_settings;
+  Options o;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -33,38 +182,24 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (a == "--headless") {
-      headless = true;
+      o.headless = true;
     } else if (a == "--script") {
       if (i + 1 >= argc) return fail("--script needs a file");
-      script = argv[++i];
+      o.script = argv[++i];
     } else if (a == "--size") {
       if (i + 1 >= argc ||
-          std::sscanf(argv[++i], "%dx%d", &preview_settings.width_px, &preview_settings.height_px) != 2)
+          std::sscanf(argv[++i], "%dx%d", &o.preview.width_px, &o.preview.height_px) != 2)
         return fail("--size: expected WxH");
     } else if (a.rfind("--", 0) == 0) {
       return fail("unknown option " + a + "\n" + usage);
-    } else if (scene.empty()) {
-      scene = a;
+    } else if (o.scene.empty()) {
+      o.scene = a;
     } else {
       return fail("one scene at a time\n" + std::string(usage));
     }
   }
-  if (!headless)
-    return fail("the editor's window is not built yet: run scripts with --script FILE --headless");
-  if (script.empty()) return fail("--headless needs --script FILE\n" + std::string(usage));
-  mrfs::editor::Document document;
-  if (!scene.empty())
-    if (auto s = document.open(scene); !s) return fail(s.error().message);
-  auto ctx = mrfs::gpu::Context::create(mrfs::gpu::ContextOptions::from_environment());
-  if (!ctx) return fail(ctx.error().message);
-  auto preview = mrfs::editor::Preview::create(*ctx.value(), preview_settings);
-  if (!preview) return fail(preview.error().message);
-  mrfs::editor::PreviewCommands view(document, *preview.value());
-  mrfs::editor::ScriptRunner runner(document, &view);
-  runner.set_log([](const std::string& line) { std::printf("%s\n", line.c_str()); });
-  if (auto s = runner.run_file(script); !s) return fail(s.error().message);
-  if (document.dirty())
-    std::fprintf(stderr, "mrfs-editor: the script ended with unsaved changes (not saved)\n");
-  if (ctx.value()->validation_error_count() > 0) return fail("Vulkan validation reported errors");
-  return 0;
+  Document document;
+  if (!o.scene.empty())
+    if (auto s = document.open(o.scene); !s) return fail(s.error().message);
+  return o.headless ? run_headless(o, document) : run_window(o, document);
 }

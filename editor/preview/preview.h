@@ -39,6 +39,10 @@ class Preview {
   // Advances `frames` frames, as playing does between two looks.
   core::Status play(Document& doc, int frames);
   int frame() const { return frame_; }
+  // The recording shown (nothing if the scene has no CaptureBackground), as of the last
+  // seek() or render().
+  const rig::Capture* capture() const { return capture_ ? &*capture_ : nullptr; }
+  std::optional<double> focus() const { return focus_D_; }
   // A focus distance for the left/right views (nothing: the all-in-focus composite) and the
   // eye's focus in the headset view (nothing: where the user looks, the display's centre).
   void set_focus(std::optional<double> diopters) { focus_D_ = diopters; }

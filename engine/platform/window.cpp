@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <utility>
 
 #define GLFW_INCLUDE_VULKAN
 #include <GLFW/glfw3.h>
@@ -125,6 +126,8 @@ core::Result<std::unique_ptr<Window>> Window::create(gpu::Context& ctx,
   w->window_ = glfwCreateWindow(width, height, options.title.c_str(), nullptr, nullptr);
   if (!w->window_)
     return make_error("window \"" + options.title + "\" could not be made: " + glfw_error());
+  glfwSetWindowUserPointer(w->window_, w.get());
+  glfwSetDropCallback(w->window_, &Window::on_drop);
   if (monitor) {
     int x = 0, y = 0;
     glfwGetMonitorPos(monitor, &x, &y);
@@ -455,6 +458,15 @@ core::Status Window::show(const image::Image& linear) {
 }
 
 bool Window::close_requested() const { return glfwWindowShouldClose(window_); }
+
+void Window::cancel_close() { glfwSetWindowShouldClose(window_, GLFW_FALSE); }
+
+void Window::on_drop(GLFWwindow* window, int count, const char** paths) {
+  auto* self = static_cast<Window*>(glfwGetWindowUserPointer(window));
+  for (int i = 0; self && i < count; ++i) self->dropped_.push_back(paths[i]);
+}
+
+std::vector<std::string> Window::take_dropped_paths() { return std::exchange(dropped_, {}); }
 
 int Window::framebuffer_width() const {
   int w = 0, h = 0;

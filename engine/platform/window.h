@@ -98,8 +98,14 @@ class Window {
   // is done.
   core::Status present(const Target& target, const std::function<void(VkCommandBuffer)>& draw);
   GLFWwindow* handle() const { return window_; }
+  VkFormat format() const { return format_; }  // of the swapchain images
+  uint32_t image_count() const { return uint32_t(images_.size()); }
 
   bool close_requested() const;
+  // The application asked the user first (unsaved changes) and goes on: the window stays.
+  void cancel_close();
+  // Paths of files dropped onto the window since the last call.
+  std::vector<std::string> take_dropped_paths();
   // The drawable area in pixels (0 x 0 while minimised) and the client area's position.
   int framebuffer_width() const;
   int framebuffer_height() const;
@@ -112,6 +118,7 @@ class Window {
 
  private:
   explicit Window(gpu::Context& ctx) : ctx_(ctx) {}
+  static void on_drop(GLFWwindow* window, int count, const char** paths);
   core::Status make_surface();
   core::Status make_swapchain();
   void destroy_swapchain();
@@ -139,6 +146,7 @@ class Window {
   void* staging_mapped_ = nullptr;
   bool surface_lost_ = false;
   bool rebuild_ = false;
+  std::vector<std::string> dropped_;
   WindowCounters counters_;
 };
 

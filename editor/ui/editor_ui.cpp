@@ -1,0 +1,576 @@
+#include "editor/ui/editor_ui.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+#include <GLFW/glfw3.h>  // key codes: ImGui 1.86 indexes its keys with the platform's
+#include <glm/gtc/quaternion.hpp>
+#include <imgui.h>
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
+#include "engine/scene/components.h"
+#include "runtime/pipeline/bundle.h"
+
+namespace mrfs::editor {
+namespace fs = std::filesystem;
+using core::Entity;
+
+namespace {
+constexpr ImGuiWindowFlags pane_flags = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize |
+                                        ImGuiWindowFlags_NoCollapse |
+                                        ImGuiWindowFlags_NoSavedSettings |
+                                        ImGuiWindowFlags_NoBringToFrontOnFocus;
+
+void place(PixelRect r) {
+  ImGui::SetNextWindowPos(ImVec2(float(r.x), float(r.y)));
+  ImGui::SetNextWindowSize(ImVec2(float(r.width), float(r.height)));
+}
+
+Entity parent_of(core::Registry& r, Entity e) {
+  const auto* t = r.try_get<scene::Transform>(e);
+  return t && r.alive(t->parent) ? t->parent : core::null_entity;
+}
+
+void copy_text(char* buffer, size_t size, const std::string& text) {
+  std::strncpy(buffer, text.c_str(), size - 1);
+  buffer[size - 1] = '\0';
+}
+}  // namespace
+
+// ---- settings ----
+
+fs::path EditorSettings::file() {
+  const char* xdg = std::getenv("XDG_CONFIG_HOME");
+  const char* home = std::getenv("HOME");
+  const fs::path base = xdg && *xdg ? fs::path(xdg) : fs::path(home ? home : ".") / ".config";
+  return base / "mrfs-editor" / "settings.json";
+}
+
+EditorSettings EditorSettings::load() {
+  EditorSettings s;
+  auto text = core::read_text_file(file());
+  if (!text) return s;
+  const auto j = nlohmann::json::parse(text.value(), nullptr, false);
+  if (j.is_object() && j.contains("deploy_target") && j["deploy_target"].is_string())
+    s.deploy_target = j["deploy_target"].get<std::string>();
+  return s;
+}
+
+core::Status EditorSettings::save() const {
+  std::error_code ec;
+  fs::create_directories(file().parent_path(), ec);
+  return core::write_text_file_atomically(file(),
+                                          nlohmann::json{{"deploy_target", deploy_target}}.dump(2));
+}
+
+// ---- the editor ----
+
+EditorUi::EditorUi(Document& doc, Preview& preview, std::string device_name)
+    : doc_(doc), preview_(preview), device_name_(std::move(device_name)),
+      settings_(EditorSettings::load()) {
+  copy_text(deploy_buffer_, sizeof deploy_buffer_, settings_.deploy_target);
+}
+
+void EditorUi::log(const std::string& line, bool error) {
+  log_.emplace_back(line, error);
+  if (log_.size() > 500) log_.erase(log_.begin());
+}
+
+void EditorUi::report(const core::Status& s) {
+  if (!s) log(s.error().message, true);
+}
+
+std::string EditorUi::unique_name(const std::string& base) {
+  if (doc_.find(base).is_null()) return base;
+  for (int k = 2;; ++k)
+    if (doc_.find(base + " " + std::to_string(k)).is_null()) return base + " " + std::to_string(k);
+}
+
+void EditorUi::remember_rect(const std::string& key) {
+  const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+  item_rects_[key] = {int(a.x), int(a.y), int(b.x - a.x), int(b.y - a.y)};
+}
+
+void EditorUi::request_quit() {
+  if (!doc_.dirty()) {
+    quit_confirmed_ = true;
+    return;
+  }
+  quit_asked_ = true;
+}
+
+void EditorUi::offer_recovery(const fs::path& scene_file) { recoverable_ = scene_file; }
+
+void EditorUi::dropped(const std::vector<std::string>& paths) {
+  for (const std::string& p : paths) {
+    const std::string ext = fs::path(p).extension().string();
+    if (ext != ".gltf" && ext != ".glb") {
+      log(p + ": only glTF (.gltf, .glb) files are imported", true);
+      continue;
+    }
+    auto e = doc_.import_model(p);
+    if (e) log("imported " + p);
+    else log(e.error().message, true);
+  }
+}
+
+PixelRect EditorUi::build(double frame_ms, double preview_ms) {
+  item_rects_.clear();
+  const ImVec2 size = ImGui::GetIO().DisplaySize;
+  const int W = int(size.x), H = int(size.y);
+  menu_bar();
+  shortcuts();
+  const int top = int(ImGui::GetFrameHeight()), status = int(ImGui::GetFrameHeight()) + 4;
+  const int body = std::max(0, H - top - status);
+  const int upper = body * 7 / 10, lower = body - upper;
+  const int left = W / 5, right = W / 4, middle = W - left - right;
+  hierarchy_pane({0, top, left, upper});
+  const PixelRect picture = viewport_pane({left, top, middle, upper});
+  inspector_pane({left + middle, top, right, upper});
+  assets_pane({0, top + upper, W / 4, lower});
+  timeline_pane({W / 4, top + upper, W * 7 / 20, lower});
+  log_pane({W / 4 + W * 7 / 20, top + upper, W - W / 4 - W * 7 / 20, lower});
+  status_bar({0, H - status, W, status}, frame_ms, preview_ms);
+  dialogs();
+  return picture;
+}
+
+void EditorUi::menu_bar() {
+  if (!ImGui::BeginMainMenuBar()) return;
+  if (ImGui::BeginMenu("File")) {
+    if (ImGui::MenuItem("New")) doc_.new_scene(doc_.scene().folder);
+    if (ImGui::MenuItem("Open...")) open_dialog_ = true;
+    if (ImGui::MenuItem("Save", "Ctrl+S")) report(doc_.path().empty() ? core::ok_status() : doc_.save());
+    if (ImGui::MenuItem("Save as...")) save_as_dialog_ = true;
+    if (ImGui::MenuItem("Deploy...")) deploy_dialog_ = true;
+    ImGui::Separator();
+    if (ImGui::MenuItem("Quit", "Ctrl+Q")) request_quit();
+    ImGui::EndMenu();
+  }
+  if (ImGui::BeginMenu("Edit")) {
+    if (ImGui::MenuItem("Undo", "Ctrl+Z", false, doc_.can_undo())) report(doc_.undo());
+    if (ImGui::MenuItem("Redo", "Ctrl+Y", false, doc_.can_redo())) report(doc_.redo());
+    const bool selected = !doc_.selected().is_null();
+    if (ImGui::MenuItem("Duplicate", "Ctrl+D", false, selected)) {
+      if (auto e = doc_.duplicate_selected(); !e) log(e.error().message, true);
+    }
+    if (ImGui::MenuItem("Delete", "Delete", false, selected)) report(doc_.delete_selected());
+    ImGui::EndMenu();
+  }
+  if (ImGui::BeginMenu("Create")) {
+    for (EntityTemplate t : {EntityTemplate::empty, EntityTemplate::mesh, EntityTemplate::phantom_box,
+                             EntityTemplate::phantom_plane, EntityTemplate::rig_cameras,
+                             EntityTemplate::display, EntityTemplate::capture_background})
+      if (ImGui::MenuItem(entity_template_name(t))) {
+        if (auto e = doc_.add_entity(unique_name(entity_template_name(t)), t); !e)
+          log(e.error().message, true);
+      }
+    ImGui::EndMenu();
+  }
+  ImGui::EndMainMenuBar();
+}
+
+void EditorUi::shortcuts() {
+  const ImGuiIO& io = ImGui::GetIO();
+  if (io.WantTextInput) return;  // typing in a field
+  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_S, false) && !doc_.path().empty()) {
+    report(doc_.save());
+    if (!doc_.dirty()) log("saved " + doc_.path().string());
+  }
+  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Z, false) && doc_.can_undo()) report(doc_.undo());
+  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Y, false) && doc_.can_redo()) report(doc_.redo());
+  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_D, false) && !doc_.selected().is_null())
+    if (auto e = doc_.duplicate_selected(); !e) log(e.error().message, true);
+  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) request_quit();
+  if (ImGui::IsKeyPressed(GLFW_KEY_DELETE, false) && !doc_.selected().is_null())
+    report(doc_.delete_selected());
+}
+
+// ---- hierarchy ----
+
+void EditorUi::hierarchy_node(Entity e, const std::vector<Entity>& all) {
+  auto& r = doc_.scene().registry;
+  std::vector<Entity> children;
+  for (Entity c : all)
+    if (parent_of(r, c) == e) children.push_back(c);
+  ImGuiTreeNodeFlags flags = ImGuiTreeNodeFlags_OpenOnArrow | ImGuiTreeNodeFlags_DefaultOpen |
+                             ImGuiTreeNodeFlags_SpanAvailWidth;
+  if (children.empty()) flags |= ImGuiTreeNodeFlags_Leaf;
+  if (doc_.selected() == e) flags |= ImGuiTreeNodeFlags_Selected;
+  const std::string name = doc_.name_of(e);
+  const int index = int(std::find(all.begin(), all.end(), e) - all.begin());
+  const std::string label = (name.empty() ? std::string("(unnamed)") : name) + "##" +
+                            std::to_string(index);
+  const bool open = ImGui::TreeNodeEx(label.c_str(), flags);
+  remember_rect("hierarchy/" + name);
+  if (ImGui::IsItemClicked() && !ImGui::IsItemToggledOpen()) report(doc_.select(e));
+  if (ImGui::BeginDragDropSource()) {  // drag onto another entity: it becomes the parent
+    ImGui::SetDragDropPayload("mrfs-entity", &index, sizeof index);
+    ImGui::TextUnformatted(name.c_str());
+    ImGui::EndDragDropSource();
+  }
+  if (ImGui::BeginDragDropTarget()) {
+    if (const ImGuiPayload* p = ImGui::AcceptDragDropPayload("mrfs-entity")) {
+      const int dragged = *static_cast<const int*>(p->Data);
+      if (dragged >= 0 && size_t(dragged) < all.size()) report(doc_.reparent(all[size_t(dragged)], e));
+    }
+    ImGui::EndDragDropTarget();
+  }
+  if (open) {
+    for (Entity c : children) hierarchy_node(c, all);
+    ImGui::TreePop();
+  }
+}
+
+void EditorUi::hierarchy_pane(PixelRect area) {
+  place(area);
+  ImGui::Begin("Hierarchy", nullptr, pane_flags);
+  auto& r = doc_.scene().registry;
+  const std::vector<Entity> all = r.entities();
+  for (Entity e : all)
+    if (parent_of(r, e).is_null()) hierarchy_node(e, all);
+  // Dropped on the empty space below the tree: back to the root.
+  ImGui::Dummy(ImGui::GetContentRegionAvail());
+  if (ImGui::BeginDragDropTarget()) {
+    if (const ImGuiPayload* p = ImGui::AcceptDragDropPayload("mrfs-entity")) {
+      const int dragged = *static_cast<const int*>(p->Data);
+      if (dragged >= 0 && size_t(dragged) < all.size())
+        report(doc_.reparent(all[size_t(dragged)], core::null_entity));
+    }
+    ImGui::EndDragDropTarget();
+  }
+  ImGui::End();
+}
+
+// ---- viewport ----
+
+PixelRect EditorUi::viewport_pane(PixelRect area) {
+  place(area);
+  ImGui::Begin("Viewport", nullptr, pane_flags | ImGuiWindowFlags_NoBackground);
+  const char* views[] = {"left camera", "right camera", "headset"};
+  int view = int(preview_.view());
+  ImGui::SetNextItemWidth(130);
+  if (ImGui::Combo("view", &view, views, 3)) preview_.set_view(ViewMode(view));
+  ImGui::SameLine();
+  ImGui::Checkbox("focus", &focus_on_);
+  if (focus_on_) {
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(160);
+    ImGui::SliderFloat("D##focus", &focus_D_, 0.25f, 5.0f, "%.2f D");
+    remember_rect("viewport/focus");
+  }
+  preview_.set_focus(focus_on_ ? std::optional<double>(focus_D_) : std::nullopt);
+  if (preview_.view() == ViewMode::headset) {
+    ImGui::SameLine();
+    float error = float(preview_.settings().tracker_error_D);
+    ImGui::SetNextItemWidth(120);
+    if (ImGui::SliderFloat("tracker error", &error, -0.6f, 0.6f, "%.2f D"))
+      preview_.settings().tracker_error_D = error;
+  }
+  const ImVec2 at = ImGui::GetCursorScreenPos(), room = ImGui::GetContentRegionAvail();
+  ImGui::End();
+  const PixelRect picture{int(at.x), int(at.y), int(room.x), int(room.y)};
+  item_rects_["viewport/picture"] = picture;
+  return picture;
+}
+
+// ---- inspector ----
+
+void EditorUi::field_widget(Entity e, const core::ComponentInfo& info, const core::FieldInfo& f) {
+  void* c = info.try_get(doc_.scene().registry, e);
+  const core::FieldValue value = f.get(c);
+  const std::string label = f.name + "##" + info.name;
+  const float lo = f.range ? float(f.range->min) : 0.0f, hi = f.range ? float(f.range->max) : 0.0f;
+  const float speed = f.range ? std::max(0.001f, (hi - lo) / 500.0f) : 0.01f;
+  std::optional<core::FieldValue> changed;
+  bool text_done = false;
+  switch (f.kind) {
+    case core::FieldKind::boolean: {
+      bool v = std::get<bool>(value);
+      if (ImGui::Checkbox(label.c_str(), &v)) changed = v;
+      break;
+    }
+    case core::FieldKind::integer: {
+      int v = int(std::get<int64_t>(value));
+      if (ImGui::DragInt(label.c_str(), &v, 0.2f, int(lo), int(hi))) changed = int64_t(v);
+      break;
+    }
+    case core::FieldKind::real: {
+      float v = float(std::get<double>(value));
+      if (ImGui::DragFloat(label.c_str(), &v, speed, lo, hi, "%.4g")) changed = double(v);
+      break;
+    }
+    case core::FieldKind::text: {
+      char buffer[1024];
+      copy_text(buffer, sizeof buffer, std::get<std::string>(value));
+      ImGui::InputText(label.c_str(), buffer, sizeof buffer);
+      if (ImGui::IsItemDeactivatedAfterEdit()) {
+        changed = std::string(buffer);
+        text_done = true;
+      }
+      break;
+    }
+    case core::FieldKind::vec2: {
+      glm::vec2 v = std::get<glm::vec2>(value);
+      if (ImGui::DragFloat2(label.c_str(), &v.x, speed, lo, hi, "%.4g")) changed = v;
+      break;
+    }
+    case core::FieldKind::vec3: {
+      glm::vec3 v = std::get<glm::vec3>(value);
+      if (ImGui::DragFloat3(label.c_str(), &v.x, speed, lo, hi, "%.4g")) changed = v;
+      break;
+    }
+    case core::FieldKind::vec4: {
+      glm::vec4 v = std::get<glm::vec4>(value);
+      const bool colour = f.name.find("color") != std::string::npos;
+      if (colour ? ImGui::ColorEdit4(label.c_str(), &v.x)
+                 : ImGui::DragFloat4(label.c_str(), &v.x, speed, lo, hi, "%.4g"))
+        changed = v;
+      break;
+    }
+    case core::FieldKind::quat: {  // edited as Euler angles in degrees
+      glm::vec3 degrees = glm::degrees(glm::eulerAngles(std::get<glm::quat>(value)));
+      if (ImGui::DragFloat3(label.c_str(), &degrees.x, 0.5f, -360.0f, 360.0f, "%.1f deg"))
+        changed = glm::quat(glm::radians(degrees));
+      break;
+    }
+    case core::FieldKind::enumeration: {
+      int v = int(std::get<int64_t>(value));
+      std::vector<const char*> names;
+      for (const auto& n : f.enum_names) names.push_back(n.c_str());
+      if (ImGui::Combo(label.c_str(), &v, names.data(), int(names.size()))) changed = int64_t(v);
+      break;
+    }
+    case core::FieldKind::entity: {
+      const Entity current = std::get<Entity>(value);
+      const std::string shown = current.is_null() ? "(none)" : doc_.name_of(current);
+      if (ImGui::BeginCombo(label.c_str(), shown.c_str())) {
+        if (ImGui::Selectable("(none)", current.is_null())) changed = core::null_entity;
+        for (Entity other : doc_.scene().registry.entities())
+          if (other != e && ImGui::Selectable(doc_.name_of(other).c_str(), other == current))
+            changed = other;
+        ImGui::EndCombo();
+      }
+      break;
+    }
+  }
+  remember_rect("inspector/" + info.name + "." + f.name);
+  if (ImGui::IsItemActivated()) ++drag_;  // a new drag or edit: a new undo step
+  if (ImGui::IsItemHovered() && !f.description.empty()) ImGui::SetTooltip("%s", f.description.c_str());
+  if (changed) {
+    const std::string merge = text_done ? "" : info.name + "." + f.name + "#" + std::to_string(drag_);
+    report(doc_.set_field(e, info.name, f.name, *changed, merge));
+  }
+}
+
+void EditorUi::inspector_pane(PixelRect area) {
+  place(area);
+  ImGui::Begin("Inspector", nullptr, pane_flags);
+  const Entity e = doc_.selected();
+  if (e.is_null() || !doc_.scene().registry.alive(e)) {
+    ImGui::TextDisabled("Select an entity in the hierarchy.");
+    ImGui::End();
+    return;
+  }
+  ImGui::PushItemWidth(-90);
+  std::vector<std::string> missing;
+  for (const core::ComponentInfo& info : scene::component_types().components()) {
+    if (!info.try_get(doc_.scene().registry, e)) {
+      missing.push_back(info.name);
+      continue;
+    }
+    const bool open = ImGui::CollapsingHeader(info.name.c_str(), ImGuiTreeNodeFlags_DefaultOpen);
+    ImGui::PushID(info.name.c_str());
+    if (open) {
+      for (const core::FieldInfo& f : info.fields) field_widget(e, info, f);
+      if (ImGui::SmallButton("reset")) report(doc_.reset_component(e, info.name));
+      ImGui::SameLine();
+      if (ImGui::SmallButton("remove")) report(doc_.remove_component(e, info.name));
+    }
+    ImGui::PopID();
+    if (!doc_.scene().registry.alive(e)) break;
+  }
+  ImGui::PopItemWidth();
+  if (!missing.empty() && ImGui::BeginCombo("##add", "add component")) {
+    for (const std::string& name : missing)
+      if (ImGui::Selectable(name.c_str())) report(doc_.add_component(e, name));
+    ImGui::EndCombo();
+  }
+  ImGui::End();
+}
+
+// ---- bottom strip ----
+
+void EditorUi::assets_pane(PixelRect area) {
+  place(area);
+  ImGui::Begin("Assets", nullptr, pane_flags);
+  ImGui::SetNextItemWidth(-60);
+  ImGui::InputText("##import", import_buffer_, sizeof import_buffer_);
+  ImGui::SameLine();
+  if (ImGui::Button("Import")) dropped({import_buffer_});
+  // Models under assets/ and content/ (beside the current folder): click to import.
+  for (const char* root : {"assets", "content"}) {
+    std::error_code ec;
+    if (!fs::is_directory(root, ec)) continue;
+    for (auto it = fs::recursive_directory_iterator(root, ec); it != fs::recursive_directory_iterator();
+         it.increment(ec)) {
+      if (ec) break;
+      const std::string ext = it->path().extension().string();
+      if (ext != ".gltf" && ext != ".glb") continue;
+      if (ImGui::Selectable(it->path().generic_string().c_str()))
+        copy_text(import_buffer_, sizeof import_buffer_, it->path().generic_string());
+    }
+  }
+  ImGui::End();
+}
+
+void EditorUi::advance_playback(std::chrono::steady_clock::time_point now) {
+  const double dt = last_advance_ == std::chrono::steady_clock::time_point{}
+                        ? 0.0
+                        : std::chrono::duration<double>(now - last_advance_).count();
+  last_advance_ = now;
+  const rig::Capture* c = preview_.capture();
+  if (!playing_ || !c || c->frames.size() < 2) return;
+  played_s_ += dt * speed_;
+  // Step through the frames whose timestamps the played time has reached.
+  for (int steps = 0; steps < int(c->frames.size()); ++steps) {
+    const size_t at = size_t(preview_.frame()), next = (at + 1) % c->frames.size();
+    if (next == 0 && !loop_) {
+      playing_ = false;
+      return;
+    }
+    const double gap_s =
+        next == 0 ? 1.0 / 30.0 : (c->frames[next].timestamp_ns - c->frames[at].timestamp_ns) * 1e-9;
+    if (played_s_ < gap_s) return;
+    played_s_ -= gap_s;
+    report(preview_.seek(doc_, int(next)));
+  }
+}
+
+void EditorUi::timeline_pane(PixelRect area) {
+  place(area);
+  ImGui::Begin("Timeline", nullptr, pane_flags);
+  const rig::Capture* c = preview_.capture();
+  if (!c) {
+    ImGui::TextDisabled("No CaptureBackground: add one (Create > capture-background) and name a capture.");
+    ImGui::End();
+    return;
+  }
+  ImGui::Text("%s", c->folder.string().c_str());
+  int frame = preview_.frame();
+  ImGui::SetNextItemWidth(-1);
+  if (ImGui::SliderInt("##frame", &frame, 0, int(c->frames.size()) - 1, "frame %d"))
+    report(preview_.seek(doc_, frame));
+  if (ImGui::Button(playing_ ? "pause" : "play")) {
+    playing_ = !playing_;
+    played_s_ = 0;
+  }
+  ImGui::SameLine();
+  ImGui::Checkbox("loop", &loop_);
+  ImGui::SameLine();
+  ImGui::SetNextItemWidth(100);
+  ImGui::SliderFloat("speed", &speed_, 0.25f, 4.0f, "%.2fx");
+  ImGui::Checkbox("motion compensation", &preview_.settings().motion_compensation);
+  ImGui::Text("%.3f D", c->frames[size_t(preview_.frame())].focus_D);
+  ImGui::End();
+}
+
+void EditorUi::log_pane(PixelRect area) {
+  place(area);
+  ImGui::Begin("Log", nullptr, pane_flags);
+  for (const auto& [line, error] : log_) {
+    if (error) ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.45f, 0.4f, 1.0f));
+    ImGui::TextWrapped("%s", line.c_str());
+    if (error) ImGui::PopStyleColor();
+  }
+  if (ImGui::GetScrollY() >= ImGui::GetScrollMaxY()) ImGui::SetScrollHereY(1.0f);
+  ImGui::End();
+}
+
+void EditorUi::status_bar(PixelRect area, double frame_ms, double preview_ms) {
+  place(area);
+  ImGui::Begin("Status", nullptr, pane_flags | ImGuiWindowFlags_NoTitleBar);
+  ImGui::Text("%s | frame %.1f ms | preview %.0f ms | %s%s", device_name_.c_str(), frame_ms,
+              preview_ms, doc_.path().empty() ? "untitled" : doc_.path().string().c_str(),
+              doc_.dirty() ? " *" : "");
+  ImGui::End();
+}
+
+// ---- dialogs ----
+
+void EditorUi::dialogs() {
+  if (quit_asked_) ImGui::OpenPopup("Unsaved changes");
+  if (ImGui::BeginPopupModal("Unsaved changes", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
+    ImGui::Text("%s has unsaved changes.", doc_.path().empty() ? "The scene" : doc_.path().string().c_str());
+    if (!doc_.path().empty() && ImGui::Button("Save and quit")) {
+      report(doc_.save());
+      quit_confirmed_ = !doc_.dirty();
+      quit_asked_ = false;
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Quit without saving")) {
+      quit_confirmed_ = true;
+      quit_asked_ = false;
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Cancel")) {
+      quit_asked_ = false;
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::EndPopup();
+  }
+  if (!recoverable_.empty()) ImGui::OpenPopup("Recover");
+  if (ImGui::BeginPopupModal("Recover", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
+    ImGui::Text("Unsaved changes to %s were kept before the editor stopped.", recoverable_.string().c_str());
+    if (ImGui::Button("Recover them")) {
+      report(doc_.recover(recoverable_));
+      recoverable_.clear();
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Open the saved file")) {
+      recoverable_.clear();
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::EndPopup();
+  }
+  auto path_dialog = [&](bool& open, const char* title, const char* action, auto run) {
+    if (open) {
+      ImGui::OpenPopup(title);
+      open = false;
+    }
+    if (ImGui::BeginPopupModal(title, nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
+      ImGui::SetNextItemWidth(420);
+      ImGui::InputText("##path", title == std::string("Deploy") ? deploy_buffer_ : path_buffer_,
+                       sizeof path_buffer_);
+      if (ImGui::Button(action)) {
+        run();
+        ImGui::CloseCurrentPopup();
+      }
+      ImGui::SameLine();
+      if (ImGui::Button("Cancel")) ImGui::CloseCurrentPopup();
+      ImGui::EndPopup();
+    }
+  };
+  path_dialog(open_dialog_, "Open", "Open", [&] { report(doc_.open(path_buffer_)); });
+  path_dialog(save_as_dialog_, "Save as", "Save", [&] { report(doc_.save(fs::path(path_buffer_))); });
+  path_dialog(deploy_dialog_, "Deploy", "Deploy", [&] {
+    if (doc_.path().empty() || doc_.dirty()) {
+      log("deploy: save the scene first", true);
+      return;
+    }
+    settings_.deploy_target = deploy_buffer_;
+    report(settings_.save());
+    log("deploying " + doc_.path().string() + " to " + settings_.deploy_target + "...");
+    auto d = pipeline::deploy(doc_.path(), settings_.deploy_target);
+    if (d) log("deployed: " + d.value().release + " is current on " + settings_.deploy_target + ", every file verified there");
+    else log("deploy failed: " + d.error().message, true);
+  });
+}
+
+}  // namespace mrfs::editor
