@@ -50,6 +50,7 @@ mrfs_test(pipeline_tests pipeline/frame_pipeline_test.cpp pipeline/run_loop_test
 # Real windows on an X screen (a private Xvfb per test process, tests/support): one test at a
 # time, as the screenshots are of the whole screen.
 mrfs_test(window_tests platform/window_test.cpp PROPERTIES RESOURCE_LOCK x_screen)
-mrfs_test(editor_tests editor/document_test.cpp editor/preview_test.cpp LIBS mrfs_editor_preview)
+mrfs_test(editor_tests editor/document_test.cpp editor/preview_test.cpp
+  editor/editor_window_test.cpp LIBS mrfs_editor_preview PROPERTIES RESOURCE_LOCK x_screen)
 target_compile_definitions(editor_tests PRIVATE MRFS_EDITOR_BINARY="$<TARGET_FILE:mrfs-editor>")
 add_dependencies(editor_tests mrfs-editor)

@@ -159,6 +159,7 @@ int run_window(const Options& o, Document& document) {
         shown_key = key;
       }
       renderer.value()->new_frame();
+      ui.shortcuts(window.value()->take_key_presses());
       const editor::PixelRect where = ui.build(frame_ms, preview_ms);
       if (auto s = renderer.value()->draw(picture, where); !s) {
         exit_code = fail(s.error().message);

@@ -122,7 +122,6 @@ PixelRect EditorUi::build(double frame_ms, double preview_ms) {
   const ImVec2 size = ImGui::GetIO().DisplaySize;
   const int W = int(size.x), H = int(size.y);
   menu_bar();
-  shortcuts();
   const int top = int(ImGui::GetFrameHeight()), status = int(ImGui::GetFrameHeight()) + 4;
   const int body = std::max(0, H - top - status);
   const int upper = body * 7 / 10, lower = body - upper;
@@ -173,20 +172,25 @@ void EditorUi::menu_bar() {
   ImGui::EndMainMenuBar();
 }
 
-void EditorUi::shortcuts() {
-  const ImGuiIO& io = ImGui::GetIO();
-  if (io.WantTextInput) return;  // typing in a field
-  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_S, false) && !doc_.path().empty()) {
-    report(doc_.save());
-    if (!doc_.dirty()) log("saved " + doc_.path().string());
+void EditorUi::shortcuts(const std::vector<platform::Window::KeyPress>& presses) {
+  if (ImGui::GetIO().WantTextInput) return;  // typing in a field
+  for (const auto& p : presses) {
+    const bool ctrl = p.mods & GLFW_MOD_CONTROL;
+    if (ctrl && p.key == GLFW_KEY_S && !doc_.path().empty()) {
+      report(doc_.save());
+      if (!doc_.dirty()) log("saved " + doc_.path().string());
+    } else if (ctrl && p.key == GLFW_KEY_Z && doc_.can_undo()) {
+      report(doc_.undo());
+    } else if (ctrl && p.key == GLFW_KEY_Y && doc_.can_redo()) {
+      report(doc_.redo());
+    } else if (ctrl && p.key == GLFW_KEY_D && !doc_.selected().is_null()) {
+      if (auto e = doc_.duplicate_selected(); !e) log(e.error().message, true);
+    } else if (ctrl && p.key == GLFW_KEY_Q) {
+      request_quit();
+    } else if (!ctrl && p.key == GLFW_KEY_DELETE && !doc_.selected().is_null()) {
+      report(doc_.delete_selected());
+    }
   }
-  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Z, false) && doc_.can_undo()) report(doc_.undo());
-  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Y, false) && doc_.can_redo()) report(doc_.redo());
-  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_D, false) && !doc_.selected().is_null())
-    if (auto e = doc_.duplicate_selected(); !e) log(e.error().message, true);
-  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) request_quit();
-  if (ImGui::IsKeyPressed(GLFW_KEY_DELETE, false) && !doc_.selected().is_null())
-    report(doc_.delete_selected());
 }
 
 // ---- hierarchy ----
@@ -284,7 +288,8 @@ void EditorUi::field_widget(Entity e, const core::ComponentInfo& info, const cor
   const core::FieldValue value = f.get(c);
   const std::string label = f.name + "##" + info.name;
   const float lo = f.range ? float(f.range->min) : 0.0f, hi = f.range ? float(f.range->max) : 0.0f;
-  const float speed = f.range ? std::max(0.001f, (hi - lo) / 500.0f) : 0.01f;
+  // Per pixel dragged: fine enough for metres and diopters, whatever the field's range.
+  const float speed = f.range ? std::clamp((hi - lo) / 1000.0f, 0.001f, 0.005f) : 0.005f;
   std::optional<core::FieldValue> changed;
   bool text_done = false;
   switch (f.kind) {

@@ -13,6 +13,7 @@
 #include "editor/document/document.h"
 #include "editor/preview/preview.h"
 #include "editor/ui/ui_renderer.h"
+#include "engine/platform/window.h"
 
 namespace mrfs::editor {
 
@@ -31,6 +32,8 @@ class EditorUi {
   // Builds this frame's UI (between UiRenderer::new_frame and draw); returns where the
   // viewport's picture goes, in window pixels.
   PixelRect build(double frame_ms, double preview_ms);
+  // Keyboard shortcuts pressed since the last frame (GLFW key codes and modifier bits).
+  void shortcuts(const std::vector<platform::Window::KeyPress>& presses);
   // The window's close button or Ctrl+Q: asks first when there are unsaved changes.
   void request_quit();
   bool quit_confirmed() const { return quit_confirmed_; }
@@ -47,7 +50,6 @@ class EditorUi {
 
  private:
   void menu_bar();
-  void shortcuts();
   void hierarchy_pane(PixelRect area);
   void hierarchy_node(core::Entity e, const std::vector<core::Entity>& all);
   PixelRect viewport_pane(PixelRect area);

@@ -128,6 +128,8 @@ core::Result<std::unique_ptr<Window>> Window::create(gpu::Context& ctx,
     return make_error("window \"" + options.title + "\" could not be made: " + glfw_error());
   glfwSetWindowUserPointer(w->window_, w.get());
   glfwSetDropCallback(w->window_, &Window::on_drop);
+  // Installed before any UI library's own (ImGui's GLFW backend calls it on).
+  glfwSetKeyCallback(w->window_, &Window::on_key);
   if (monitor) {
     int x = 0, y = 0;
     glfwGetMonitorPos(monitor, &x, &y);
@@ -467,6 +469,15 @@ void Window::on_drop(GLFWwindow* window, int count, const char** paths) {
 }
 
 std::vector<std::string> Window::take_dropped_paths() { return std::exchange(dropped_, {}); }
+
+void Window::on_key(GLFWwindow* window, int key, int, int action, int mods) {
+  auto* self = static_cast<Window*>(glfwGetWindowUserPointer(window));
+  if (self && action == GLFW_PRESS) self->key_presses_.push_back({key, mods});
+}
+
+std::vector<Window::KeyPress> Window::take_key_presses() {
+  return std::exchange(key_presses_, {});
+}
 
 int Window::framebuffer_width() const {
   int w = 0, h = 0;

@@ -106,6 +106,13 @@ class Window {
   void cancel_close();
   // Paths of files dropped onto the window since the last call.
   std::vector<std::string> take_dropped_paths();
+  // Keys pressed since the last call (GLFW key codes and modifier bits), none lost however
+  // short the press or slow the frame.
+  struct KeyPress {
+    int key = 0;
+    int mods = 0;
+  };
+  std::vector<KeyPress> take_key_presses();
   // The drawable area in pixels (0 x 0 while minimised) and the client area's position.
   int framebuffer_width() const;
   int framebuffer_height() const;
@@ -119,6 +126,7 @@ class Window {
  private:
   explicit Window(gpu::Context& ctx) : ctx_(ctx) {}
   static void on_drop(GLFWwindow* window, int count, const char** paths);
+  static void on_key(GLFWwindow* window, int key, int scancode, int action, int mods);
   core::Status make_surface();
   core::Status make_swapchain();
   void destroy_swapchain();
@@ -147,6 +155,7 @@ class Window {
   bool surface_lost_ = false;
   bool rebuild_ = false;
   std::vector<std::string> dropped_;
+  std::vector<KeyPress> key_presses_;
   WindowCounters counters_;
 };
 
