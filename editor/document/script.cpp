@@ -89,7 +89,11 @@ core::Status ScriptRunner::run(const std::vector<std::string>& w) {
 
   if (c == "new") {
     if (auto s = args(0, 1, "new [FOLDER]"); !s) return s;
-    doc_.new_scene(n ? fs::path(w[1]) : fs::current_path());
+    const fs::path folder = n ? fs::path(w[1]) : fs::current_path();
+    std::error_code ec;
+    fs::create_directories(folder, ec);  // where the new scene will be saved
+    if (ec) return make_error(folder.string() + ": " + ec.message());
+    doc_.new_scene(folder);
     return core::ok_status();
   }
   if (c == "open") {

@@ -248,8 +248,9 @@ TEST(EditorScript, TheHeadlessEditorRunsAScriptAndExitsNonZeroNamingTheFailedLin
   EXPECT_NE(test::run_command(editor + " " + scene.string() + " --script " + (dir / "bad.txt").string() +
                                   " --headless", out), 0);
   EXPECT_NE(out.find("bad.txt:3: add-component: no component 'Nothing'"), std::string::npos) << out;
-  EXPECT_NE(test::run_command(editor + " --script " + (dir / "ok.txt").string(), out), 0);
-  EXPECT_NE(out.find("--headless"), std::string::npos) << out;
+  // Without --headless it needs a screen, and says so when there is none.
+  EXPECT_NE(test::run_command("env -u DISPLAY " + editor + " --script " + (dir / "ok.txt").string(), out), 0);
+  EXPECT_NE(out.find("DISPLAY"), std::string::npos) << out;
 }
 
 TEST(EditorScript, SplitsQuotedWordsAndKeepsSetValuesWhole) {

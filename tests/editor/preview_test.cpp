@@ -8,6 +8,7 @@
 #include "engine/image/metrics.h"
 #include "engine/image/png_io.h"
 #include "engine/render/view.h"
+#include "runtime/pipeline/bundle.h"
 #include "runtime/pipeline/capture_sweep.h"
 #include "runtime/pipeline/mixing.h"
 #include "runtime/pipeline/mr_stack.h"
@@ -120,6 +121,36 @@ TEST(Preview, ScriptsLookThroughTheViewportHeadless) {
                                   (dir / "free.txt").string() + " --headless", out),
             0);
   EXPECT_NE(out.find("free.txt:2: view: the free orbit camera"), std::string::npos) << out;
+}
+
+// content/editor/build_demo.txt: the demo scene built from an empty one, previewed, saved,
+// bundled and deployed, as the README shows it (here over the small test capture).
+TEST(EditorScript, TheDemoSceneIsBuiltFromNothingPreviewedSavedAndDeployed) {
+  const fs::path dir = test::temp_dir();
+  (void)test::make_demo_over_small_capture(dir / "content");  // content/demo, content/captures
+  std::string out;
+  ASSERT_EQ(test::run_command("cd " + dir.string() + " && MRFS_VALIDATION=1 " +
+                                  std::string(MRFS_EDITOR_BINARY) + " --script " +
+                                  (test::source_dir() / "content/editor/build_demo.txt").string() +
+                                  " --headless --size 64x38",
+                              out),
+            0)
+      << out;
+  const fs::path made = dir / "out/editor";
+  Document doc;
+  ASSERT_TRUE(doc.open(made / "desk.mrscene"));
+  for (const char* name : {"rig left", "rig right", "real world", "textured cube (0.35 m)",
+                           "grey box (1.2 m)", "golden sphere (4.5 m)", "phantom: hand (0.28 m)",
+                           "display"})
+    EXPECT_FALSE(doc.find(name).is_null()) << name;
+  EXPECT_TRUE(doc.scene().registry.has<scene::PhantomOccluder>(doc.find("phantom: hand (0.28 m)")));
+  auto near = image::read_png(made / "near.png", image::PngEncoding::srgb);
+  auto far = image::read_png(made / "far.png", image::PngEncoding::srgb);
+  ASSERT_TRUE(near && far);
+  EXPECT_GT(mean_abs_difference(near.value(), far.value()), 1e-3);  // focus cues
+  EXPECT_TRUE(fs::exists(made / "headset.png"));
+  EXPECT_TRUE(fs::exists(made / "bundle/manifest.json"));
+  EXPECT_TRUE(pipeline::verify_bundle(made / "headset/current"));
 }
 
 }  // namespace
