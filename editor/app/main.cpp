@@ -3,6 +3,7 @@
 // script runs on the document and an offscreen viewport only.
 //
 //   mrfs-editor [scene.mrscene] [--script FILE] [--headless] [--size WxH]
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <deque>
@@ -25,10 +26,11 @@ using editor::Document;
 
 const char* usage =
     "usage: mrfs-editor [scene.mrscene] [--script FILE] [--headless] [--size WxH]\n"
+    "       mrfs-editor <scene.mrscene> --bench FILE.json [--size WxH]\n"
     "  Opens the editor on the scene (a new one if none). --script runs editor commands from\n"
     "  FILE, one a line (README, \"Editor\"); --headless runs them without a window, with the\n"
     "  viewport rendered offscreen at WxH (default 256x150). Exits non-zero naming the line\n"
-    "  that failed.\n";
+    "  that failed. --bench times the viewport at 1024x602 and a focus change at WxH.\n";
 
 int fail(const std::string& message) {
   std::fprintf(stderr, "mrfs-editor: %s\n", message.c_str());
@@ -36,7 +38,7 @@ int fail(const std::string& message) {
 }
 
 struct Options {
-  std::string scene, script;
+  std::string scene, script, bench;
   bool headless = false;
   editor::PreviewSettings preview;
 };
@@ -53,6 +55,63 @@ int run_headless(const Options& o, Document& document) {
   if (auto s = runner.run_file(o.script); !s) return fail(s.error().message);
   if (document.dirty())
     std::fprintf(stderr, "mrfs-editor: the script ended with unsaved changes (not saved)\n");
+  if (ctx.value()->validation_error_count() > 0) return fail("Vulkan validation reported errors");
+  return 0;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+// How fast the editor answers on this device: the viewport's frame over the capture at the
+// paper's 1024x602, and the time from a new focus on the slider to its image at the preview
+// size (the captured sweep is already read: the slider moves over one frame).
+int run_bench(const Options& o, Document& document) {
+  if (o.scene.empty()) return fail("--bench needs a scene (e.g. content/demo/desk.mrscene)");
+  auto ctx = gpu::Context::create(gpu::ContextOptions::from_environment());
+  if (!ctx) return fail(ctx.error().message);
+  auto time_ms = [](auto&& work) {
+    const auto t0 = std::chrono::steady_clock::now();
+    work();
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  };
+  nlohmann::ordered_json doc = {{"bench", "editor"}, {"device", ctx.value()->device_name()},
+                                {"scene", o.scene}};
+  std::string error;
+  auto measure = [&](int w, int h, auto&& setup, auto&& step, int runs) -> std::vector<double> {
+    auto preview = editor::Preview::create(*ctx.value(), {.width_px = w, .height_px = h});
+    if (!preview) { error = preview.error().message; return {}; }
+    setup(*preview.value());
+    if (auto first = preview.value()->render(document); !first) { error = first.error().message; return {}; }
+    std::vector<double> ms;
+    for (int i = 0; i < runs && error.empty(); ++i)
+      ms.push_back(time_ms([&] {
+        step(*preview.value(), i);
+        if (auto r = preview.value()->render(document); !r) error = r.error().message;
+      }));
+    return ms;
+  };
+  const auto viewport = measure(1024, 602, [](editor::Preview&) {}, [](editor::Preview&, int) {}, 5);
+  if (!error.empty()) return fail(error);
+  const auto focus = measure(
+      o.preview.width_px, o.preview.height_px, [](editor::Preview& p) { p.set_focus(3.0); },
+      [](editor::Preview& p, int i) { p.set_focus(i % 2 ? 3.0 : 1.0); }, 6);
+  if (!error.empty()) return fail(error);
+  const auto headset = measure(
+      o.preview.width_px, o.preview.height_px,
+      [](editor::Preview& p) { p.set_view(editor::ViewMode::headset); p.set_focus(1.5); },
+      [](editor::Preview& p, int i) { p.set_focus(i % 2 ? 1.5 : 1.8); }, 6);
+  if (!error.empty()) return fail(error);
+  const std::string preview_size =
+      std::to_string(o.preview.width_px) + "x" + std::to_string(o.preview.height_px);
+  doc["viewport_ms"] = {{"size", "1024x602"}, {"p50", median(viewport)}, {"runs", viewport}};
+  doc["focus_change_ms"] = {{"size", preview_size}, {"p50", median(focus)}, {"runs", focus}};
+  doc["headset_focus_change_ms"] = {{"size", preview_size}, {"p50", median(headset)}, {"runs", headset}};
+  const std::string text = doc.dump(2) + "\n";
+  if (o.bench == "-") std::fputs(text.c_str(), stdout);
+  else if (auto s = core::write_text_file_atomically(o.bench, text); !s) return fail(s.error().message);
+  else std::printf("wrote %s\n", o.bench.c_str());
   if (ctx.value()->validation_error_count() > 0) return fail("Vulkan validation reported errors");
   return 0;
 }
@@ -112,6 +171,7 @@ int run_window(const Options& o, Document& document) {
     }
     size_t next_line = 0;
     image::Image picture;
+    uint64_t picture_version = 0;
     std::string shown_key;
     double frame_ms = 0, preview_ms = 0;
     auto last = std::chrono::steady_clock::now();
@@ -156,12 +216,13 @@ int run_window(const Options& o, Document& document) {
         preview_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         if (rendered) picture = std::move(rendered.value());
         else ui.log("viewport: " + rendered.error().message, true);
+        ++picture_version;
         shown_key = key;
       }
       renderer.value()->new_frame();
       ui.shortcuts(window.value()->take_key_presses());
       const editor::PixelRect where = ui.build(frame_ms, preview_ms);
-      if (auto s = renderer.value()->draw(picture, where); !s) {
+      if (auto s = renderer.value()->draw(picture, picture_version, where); !s) {
         exit_code = fail(s.error().message);
         break;
       }
@@ -187,6 +248,9 @@ int main(int argc, char** argv) {
     } else if (a == "--script") {
       if (i + 1 >= argc) return fail("--script needs a file");
       o.script = argv[++i];
+    } else if (a == "--bench") {
+      if (i + 1 >= argc) return fail("--bench needs a JSON file (or -)");
+      o.bench = argv[++i];
     } else if (a == "--size") {
       if (i + 1 >= argc ||
           std::sscanf(argv[++i], "%dx%d", &o.preview.width_px, &o.preview.height_px) != 2)
@@ -202,5 +266,6 @@ int main(int argc, char** argv) {
   Document document;
   if (!o.scene.empty())
     if (auto s = document.open(o.scene); !s) return fail(s.error().message);
+  if (!o.bench.empty()) return run_bench(o, document);
   return o.headless ? run_headless(o, document) : run_window(o, document);
 }

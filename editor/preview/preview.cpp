@@ -41,6 +41,7 @@ core::Status Preview::open_capture(Document& doc) {
   capture_ = std::move(c.value());
   capture_path_ = path;
   sweep_.reset();
+  background_frame_ = -1;
   frame_ = std::min<int>(frame_, int(capture_->frames.size()) - 1);
   return core::ok_status();
 }
@@ -81,14 +82,14 @@ core::Result<image::Image> Preview::render_eye(Document& doc, scene::Eye eye) {
   if (!view) return view.error();
   const int w = view.value().width_px, h = view.value().height_px;
   if (!focus_D_) {  // the all-in-focus composite over the capture frame
-    image::Image background;
-    if (capture_) {
+    if (capture_ && background_frame_ != frame_) {  // decoded once per frame shown
       auto frame = rig::read_capture_frame(*capture_, size_t(frame_));
       if (!frame) return frame.error();
-      background = std::move(frame.value());
+      background_ = std::move(frame.value());
+      background_frame_ = frame_;
     }
-    auto rendered = renderers_.raster->render(sc, assets_, view.value(),
-                                              background.empty() ? nullptr : &background);
+    const image::Image* background = capture_ ? &background_ : nullptr;
+    auto rendered = renderers_.raster->render(sc, assets_, view.value(), background);
     if (!rendered) return rendered.error();
     return rendered.value().composite.empty()
                ? image::to_rgb(rendered.value().color)

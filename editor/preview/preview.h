@@ -74,6 +74,8 @@ class Preview {
   std::unique_ptr<pipeline::FramePipeline> headset_;
   std::optional<pipeline::CaptureSweep> sweep_;  // of frame_, at sweep_key_'s size
   std::string sweep_key_;
+  image::Image background_;  // the capture frame background_frame_ of capture_path_, decoded
+  int background_frame_ = -1;
 };
 
 // The script commands that need a viewport, on a Preview: scripts run headless with them.

@@ -173,7 +173,8 @@ void UiRenderer::new_frame() {
   ImGui::NewFrame();
 }
 
-core::Status UiRenderer::draw(const image::Image& picture, PixelRect where) {
+core::Status UiRenderer::draw(const image::Image& picture, uint64_t picture_version,
+                              PixelRect where) {
   ImGui::Render();
   ImDrawData* draw_data = ImGui::GetDrawData();
   auto acquired = window_.acquire();
@@ -187,7 +188,12 @@ core::Status UiRenderer::draw(const image::Image& picture, PixelRect where) {
   where.x = std::max(where.x, 0);
   where.y = std::max(where.y, 0);
   const bool has_picture = where.width > 0 && where.height > 0 && !picture.empty();
-  if (has_picture) {
+  const bool staged = picture_version == staged_version_ && where.x == staged_rect_.x &&
+                      where.y == staged_rect_.y && where.width == staged_rect_.width &&
+                      where.height == staged_rect_.height;
+  if (has_picture && !staged) {
+    staged_version_ = picture_version;
+    staged_rect_ = where;
     std::vector<uint32_t> pixels = platform::fit_to_area(picture, where.width, where.height);
     if (target.format == VK_FORMAT_R8G8B8A8_UNORM || target.format == VK_FORMAT_R8G8B8A8_SRGB)
       for (uint32_t& p : pixels) p = (p & 0xFF00FF00u) | (p & 0xFFu) << 16 | (p >> 16 & 0xFFu);

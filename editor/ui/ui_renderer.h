@@ -32,8 +32,9 @@ class UiRenderer {
   // Starts an ImGui frame (between this and draw(), build the UI).
   void new_frame();
   // Renders the UI built since new_frame() over `picture` (linear RGB), fitted into `where`
-  // (window pixels), and presents it. A minimised window draws nothing.
-  core::Status draw(const image::Image& picture, PixelRect where);
+  // (window pixels), and presents it. A minimised window draws nothing. `picture_version`
+  // changes whenever the picture does: an unchanged one is not fitted again.
+  core::Status draw(const image::Image& picture, uint64_t picture_version, PixelRect where);
 
  private:
   UiRenderer(gpu::Context& ctx, platform::Window& window) : ctx_(ctx), window_(window) {}
@@ -53,6 +54,8 @@ class UiRenderer {
   VkDeviceMemory staging_memory_ = VK_NULL_HANDLE;
   VkDeviceSize staging_bytes_ = 0;
   void* staging_mapped_ = nullptr;
+  uint64_t staged_version_ = UINT64_MAX;  // what the staging buffer holds
+  PixelRect staged_rect_;
   bool imgui_started_ = false, glfw_started_ = false, vulkan_started_ = false;
 };
 
