@@ -258,15 +258,18 @@ PixelRect EditorUi::viewport_pane(PixelRect area) {
   int view = int(preview_.view());
   ImGui::SetNextItemWidth(130);
   if (ImGui::Combo("view", &view, views, 3)) preview_.set_view(ViewMode(view));
+  // The preview holds the focus (a script may set it too); the widgets show and change it.
+  bool focus_on = preview_.focus().has_value();
+  if (focus_on) focus_D_ = float(*preview_.focus());
   ImGui::SameLine();
-  ImGui::Checkbox("focus", &focus_on_);
-  if (focus_on_) {
+  bool changed = ImGui::Checkbox("focus", &focus_on);
+  if (focus_on) {
     ImGui::SameLine();
     ImGui::SetNextItemWidth(160);
-    ImGui::SliderFloat("D##focus", &focus_D_, 0.25f, 5.0f, "%.2f D");
+    changed |= ImGui::SliderFloat("D##focus", &focus_D_, 0.25f, 5.0f, "%.2f D");
     remember_rect("viewport/focus");
   }
-  preview_.set_focus(focus_on_ ? std::optional<double>(focus_D_) : std::nullopt);
+  if (changed) preview_.set_focus(focus_on ? std::optional<double>(focus_D_) : std::nullopt);
   if (preview_.view() == ViewMode::headset) {
     ImGui::SameLine();
     float error = float(preview_.settings().tracker_error_D);

@@ -71,8 +71,7 @@ class EditorUi {
   std::vector<std::pair<std::string, bool>> log_;  // line, is an error
   std::map<std::string, PixelRect> item_rects_;
   int drag_ = 0;  // counts drags: one drag of a field is one undo step
-  bool focus_on_ = false;
-  float focus_D_ = 1.5f;
+  float focus_D_ = 1.5f;  // the slider's value while the focus preview is off
   bool playing_ = false, loop_ = true;
   float speed_ = 1.0f;
   double played_s_ = 0;  // capture time played since the shown frame
