@@ -65,8 +65,6 @@ UiRenderer::~UiRenderer() {
   VkDevice device = ctx_.device();
   if (render_pass_) vkDestroyRenderPass(device, render_pass_, nullptr);
   if (descriptor_pool_) vkDestroyDescriptorPool(device, descriptor_pool_, nullptr);
-  if (staging_) vkDestroyBuffer(device, staging_, nullptr);
-  if (staging_memory_) vkFreeMemory(device, staging_memory_, nullptr);
 }
 
 // The UI is drawn over what the frame's copies left in the image (the viewport's picture).
@@ -133,40 +131,6 @@ core::Status UiRenderer::ensure_framebuffers(const platform::Window::Target& tar
       "vkCreateFramebuffer");
 }
 
-core::Status UiRenderer::ensure_staging(VkDeviceSize bytes) {
-  if (bytes <= staging_bytes_) return core::ok_status();
-  VkDevice device = ctx_.device();
-  vkQueueWaitIdle(ctx_.queue());
-  if (staging_) vkDestroyBuffer(device, staging_, nullptr);
-  if (staging_memory_) vkFreeMemory(device, staging_memory_, nullptr);
-  staging_ = VK_NULL_HANDLE;
-  staging_memory_ = VK_NULL_HANDLE;
-  staging_bytes_ = 0;
-  VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
-  info.size = bytes;
-  info.usage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT;
-  if (auto s = gpu::check(vkCreateBuffer(device, &info, nullptr, &staging_), "vkCreateBuffer"); !s)
-    return s;
-  VkMemoryRequirements req;
-  vkGetBufferMemoryRequirements(device, staging_, &req);
-  VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  alloc.allocationSize = req.size;
-  alloc.memoryTypeIndex = ctx_.find_memory_type(
-      req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
-  if (alloc.memoryTypeIndex == UINT32_MAX) return make_error("no host-visible memory for the viewport");
-  if (auto s = gpu::check(vkAllocateMemory(device, &alloc, nullptr, &staging_memory_),
-                          "vkAllocateMemory");
-      !s)
-    return s;
-  vkBindBufferMemory(device, staging_, staging_memory_, 0);
-  if (auto s = gpu::check(vkMapMemory(device, staging_memory_, 0, bytes, 0, &staging_mapped_),
-                          "vkMapMemory");
-      !s)
-    return s;
-  staging_bytes_ = bytes;
-  return core::ok_status();
-}
-
 void UiRenderer::new_frame() {
   ImGui_ImplVulkan_NewFrame();
   ImGui_ImplGlfw_NewFrame();
@@ -198,8 +162,12 @@ core::Status UiRenderer::draw(const image::Image& picture, uint64_t picture_vers
     if (target.format == VK_FORMAT_R8G8B8A8_UNORM || target.format == VK_FORMAT_R8G8B8A8_SRGB)
       for (uint32_t& p : pixels) p = (p & 0xFF00FF00u) | (p & 0xFFu) << 16 | (p >> 16 & 0xFFu);
     const VkDeviceSize bytes = VkDeviceSize(pixels.size()) * 4;
-    if (auto s = ensure_staging(bytes); !s) return s;
-    std::memcpy(staging_mapped_, pixels.data(), bytes);
+    if (staging_.size() < bytes) {  // the last copy from it has finished (present waits)
+      auto b = gpu::Buffer::create(ctx_, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+      if (!b) return b.error();
+      staging_ = std::move(b.value());
+    }
+    staging_.write(pixels.data(), bytes);
   }
   return window_.present(target, [&](VkCommandBuffer cmd) {
     VkImageMemoryBarrier barrier{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
@@ -227,7 +195,7 @@ core::Status UiRenderer::draw(const image::Image& picture, uint64_t picture_vers
       region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
       region.imageOffset = {where.x, where.y, 0};
       region.imageExtent = {uint32_t(where.width), uint32_t(where.height), 1};
-      vkCmdCopyBufferToImage(cmd, staging_, target.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1,
+      vkCmdCopyBufferToImage(cmd, staging_.handle(), target.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1,
                              &region);
     }
     VkRenderPassBeginInfo begin{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};

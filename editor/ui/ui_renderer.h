@@ -11,6 +11,7 @@
 
 #include "engine/core/result.h"
 #include "engine/gpu/context.h"
+#include "engine/gpu/resources.h"
 #include "engine/image/image.h"
 #include "engine/platform/window.h"
 
@@ -41,7 +42,6 @@ class UiRenderer {
   core::Status make_render_pass(VkFormat format);
   core::Status ensure_framebuffers(const platform::Window::Target& target);
   void destroy_framebuffers();
-  core::Status ensure_staging(VkDeviceSize bytes);
 
   gpu::Context& ctx_;
   platform::Window& window_;
@@ -50,10 +50,7 @@ class UiRenderer {
   VkDescriptorPool descriptor_pool_ = VK_NULL_HANDLE;
   std::vector<VkFramebuffer> framebuffers_;  // per swapchain image
   uint64_t framebuffer_generation_ = 0;
-  VkBuffer staging_ = VK_NULL_HANDLE;
-  VkDeviceMemory staging_memory_ = VK_NULL_HANDLE;
-  VkDeviceSize staging_bytes_ = 0;
-  void* staging_mapped_ = nullptr;
+  gpu::Buffer staging_;  // the viewport's picture, fitted, on its way into the window
   uint64_t staged_version_ = UINT64_MAX;  // what the staging buffer holds
   PixelRect staged_rect_;
   bool imgui_started_ = false, glfw_started_ = false, vulkan_started_ = false;

@@ -170,8 +170,7 @@ Window::~Window() {
   vkQueueWaitIdle(ctx_.queue());
   destroy_swapchain();
   if (surface_) vkDestroySurfaceKHR(ctx_.instance(), surface_, nullptr);
-  if (staging_) vkDestroyBuffer(device, staging_, nullptr);
-  if (staging_memory_) vkFreeMemory(device, staging_memory_, nullptr);
+  staging_ = gpu::Buffer();
   if (copied_) vkDestroyFence(device, copied_, nullptr);
   if (acquired_) vkDestroySemaphore(device, acquired_, nullptr);
   if (pool_) vkDestroyCommandPool(device, pool_, nullptr);
@@ -292,40 +291,6 @@ core::Status Window::make_swapchain() {
   return core::ok_status();
 }
 
-core::Status Window::ensure_staging(VkDeviceSize bytes) {
-  if (bytes <= staging_bytes_) return core::ok_status();
-  VkDevice device = ctx_.device();
-  if (staging_) vkDestroyBuffer(device, staging_, nullptr);
-  if (staging_memory_) vkFreeMemory(device, staging_memory_, nullptr);
-  staging_ = VK_NULL_HANDLE;
-  staging_memory_ = VK_NULL_HANDLE;
-  staging_bytes_ = 0;
-  VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
-  info.size = bytes;
-  info.usage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT;
-  if (auto s = gpu::check(vkCreateBuffer(device, &info, nullptr, &staging_), "vkCreateBuffer"); !s)
-    return s;
-  VkMemoryRequirements req;
-  vkGetBufferMemoryRequirements(device, staging_, &req);
-  VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  alloc.allocationSize = req.size;
-  alloc.memoryTypeIndex = ctx_.find_memory_type(
-      req.memoryTypeBits,
-      VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
-  if (alloc.memoryTypeIndex == UINT32_MAX) return make_error("no host-visible memory for a window");
-  if (auto s = gpu::check(vkAllocateMemory(device, &alloc, nullptr, &staging_memory_),
-                          "vkAllocateMemory");
-      !s)
-    return s;
-  vkBindBufferMemory(device, staging_, staging_memory_, 0);
-  if (auto s = gpu::check(vkMapMemory(device, staging_memory_, 0, bytes, 0, &staging_mapped_),
-                          "vkMapMemory");
-      !s)
-    return s;
-  staging_bytes_ = bytes;
-  return core::ok_status();
-}
-
 core::Status Window::prepare() {
   if (surface_lost_) {
     vkQueueWaitIdle(ctx_.queue());
@@ -429,8 +394,12 @@ core::Status Window::show(const image::Image& linear) {
     for (uint32_t& p : pixels)  // 0xAARRGGBB in memory is B, G, R, A: swap red and blue
       p = (p & 0xFF00FF00u) | (p & 0xFFu) << 16 | (p >> 16 & 0xFFu);
   const VkDeviceSize bytes = VkDeviceSize(pixels.size()) * 4;
-  if (auto s = ensure_staging(bytes); !s) return s;
-  std::memcpy(staging_mapped_, pixels.data(), bytes);
+  if (staging_.size() < bytes) {  // the last copy from it has finished (present waits)
+    auto b = gpu::Buffer::create(ctx_, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+    if (!b) return b.error();
+    staging_ = std::move(b.value());
+  }
+  staging_.write(pixels.data(), bytes);
   return present(t, [&](VkCommandBuffer cmd) {
     VkImageMemoryBarrier to_copy{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
     to_copy.srcAccessMask = 0;
@@ -446,7 +415,7 @@ core::Status Window::show(const image::Image& linear) {
     VkBufferImageCopy region{};
     region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
     region.imageExtent = {t.extent.width, t.extent.height, 1};
-    vkCmdCopyBufferToImage(cmd, staging_, t.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1,
+    vkCmdCopyBufferToImage(cmd, staging_.handle(), t.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1,
                            &region);
     VkImageMemoryBarrier to_present = to_copy;
     to_present.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;

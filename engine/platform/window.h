@@ -18,6 +18,7 @@
 
 #include "engine/core/result.h"
 #include "engine/gpu/context.h"
+#include "engine/gpu/resources.h"
 #include "engine/image/image.h"
 
 struct GLFWwindow;
@@ -130,7 +131,6 @@ class Window {
   core::Status make_surface();
   core::Status make_swapchain();
   void destroy_swapchain();
-  core::Status ensure_staging(VkDeviceSize bytes);
   core::Status prepare();  // remakes a lost surface or an outdated swapchain
 
   gpu::Context& ctx_;
@@ -148,10 +148,7 @@ class Window {
   VkFence copied_ = VK_NULL_HANDLE;
   VkCommandPool pool_ = VK_NULL_HANDLE;
   VkCommandBuffer commands_ = VK_NULL_HANDLE;
-  VkBuffer staging_ = VK_NULL_HANDLE;
-  VkDeviceMemory staging_memory_ = VK_NULL_HANDLE;
-  VkDeviceSize staging_bytes_ = 0;
-  void* staging_mapped_ = nullptr;
+  gpu::Buffer staging_;  // show()'s pixels on their way into the swapchain image
   bool surface_lost_ = false;
   bool rebuild_ = false;
   std::vector<std::string> dropped_;
