@@ -158,16 +158,11 @@ core::Status UiRenderer::draw(const image::Image& picture, uint64_t picture_vers
   if (has_picture && !staged) {
     staged_version_ = picture_version;
     staged_rect_ = where;
-    std::vector<uint32_t> pixels = platform::fit_to_area(picture, where.width, where.height);
-    if (target.format == VK_FORMAT_R8G8B8A8_UNORM || target.format == VK_FORMAT_R8G8B8A8_SRGB)
-      for (uint32_t& p : pixels) p = (p & 0xFF00FF00u) | (p & 0xFFu) << 16 | (p >> 16 & 0xFFu);
-    const VkDeviceSize bytes = VkDeviceSize(pixels.size()) * 4;
-    if (staging_.size() < bytes) {  // the last copy from it has finished (present waits)
-      auto b = gpu::Buffer::create(ctx_, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
-      if (!b) return b.error();
-      staging_ = std::move(b.value());
-    }
-    staging_.write(pixels.data(), bytes);
+    // The staging buffer is free: the last frame's present waited for its copy.
+    if (auto s = platform::stage_fitted(ctx_, staging_, picture, where.width, where.height,
+                                        target.format);
+        !s)
+      return s;
   }
   return window_.present(target, [&](VkCommandBuffer cmd) {
     VkImageMemoryBarrier barrier{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};

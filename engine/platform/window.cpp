@@ -94,6 +94,22 @@ std::vector<uint32_t> fit_to_area(const image::Image& linear, int width, int hei
   return out;
 }
 
+core::Status stage_fitted(gpu::Context& ctx, gpu::Buffer& staging, const image::Image& linear,
+                          int width, int height, VkFormat format) {
+  std::vector<uint32_t> pixels = fit_to_area(linear, width, height);
+  if (format == VK_FORMAT_R8G8B8A8_UNORM || format == VK_FORMAT_R8G8B8A8_SRGB)
+    for (uint32_t& p : pixels)  // 0xAARRGGBB in memory is B, G, R, A: swap red and blue
+      p = (p & 0xFF00FF00u) | (p & 0xFFu) << 16 | (p >> 16 & 0xFFu);
+  const VkDeviceSize bytes = VkDeviceSize(pixels.size()) * 4;
+  if (staging.size() < bytes) {
+    auto b = gpu::Buffer::create(ctx, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+    if (!b) return b.error();
+    staging = std::move(b.value());
+  }
+  staging.write(pixels.data(), bytes);
+  return core::ok_status();
+}
+
 // ---- Window ----
 
 core::Result<std::unique_ptr<Window>> Window::create(gpu::Context& ctx,
@@ -389,17 +405,10 @@ core::Status Window::show(const image::Image& linear) {
   if (!target) return target.error();
   if (!target.value()) return core::ok_status();  // minimised, or remade: the next one shows
   const Target& t = *target.value();
-  std::vector<uint32_t> pixels = fit_to_area(linear, int(t.extent.width), int(t.extent.height));
-  if (t.format == VK_FORMAT_R8G8B8A8_UNORM || t.format == VK_FORMAT_R8G8B8A8_SRGB)
-    for (uint32_t& p : pixels)  // 0xAARRGGBB in memory is B, G, R, A: swap red and blue
-      p = (p & 0xFF00FF00u) | (p & 0xFFu) << 16 | (p >> 16 & 0xFFu);
-  const VkDeviceSize bytes = VkDeviceSize(pixels.size()) * 4;
-  if (staging_.size() < bytes) {  // the last copy from it has finished (present waits)
-    auto b = gpu::Buffer::create(ctx_, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
-    if (!b) return b.error();
-    staging_ = std::move(b.value());
-  }
-  staging_.write(pixels.data(), bytes);
+  if (auto s = stage_fitted(ctx_, staging_, linear, int(t.extent.width), int(t.extent.height),
+                           t.format);
+      !s)
+    return s;
   return present(t, [&](VkCommandBuffer cmd) {
     VkImageMemoryBarrier to_copy{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
     to_copy.srcAccessMask = 0;

@@ -161,4 +161,9 @@ class Window {
 // screenshot with it.
 std::vector<uint32_t> fit_to_area(const image::Image& linear, int width, int height);
 
+// fit_to_area's pixels in the byte order of a swapchain image of `format`, written into
+// `staging` (made larger when it is too small; it must not be in use).
+core::Status stage_fitted(gpu::Context& ctx, gpu::Buffer& staging, const image::Image& linear,
+                          int width, int height, VkFormat format);
+
 }  // namespace mrfs::platform
