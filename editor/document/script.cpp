@@ -205,9 +205,9 @@ core::Status ScriptRunner::run(const std::vector<std::string>& w) {
     return view_->focus(d);
   }
   if (c == "view") {
-    if (auto s = args(1, 1, "view left|right|free|headset"); !s) return s;
-    if (w[1] != "left" && w[1] != "right" && w[1] != "free" && w[1] != "headset")
-      return make_error("'" + w[1] + "' is not left, right, free or headset");
+    if (auto s = args(1, 1, "view left|right|headset|depth|free"); !s) return s;
+    if (w[1] != "left" && w[1] != "right" && w[1] != "free" && w[1] != "headset" && w[1] != "depth")
+      return make_error("'" + w[1] + "' is not left, right, headset, depth or free");
     if (auto s = need_view(c); !s) return s;
     return view_->view(w[1]);
   }

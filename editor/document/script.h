@@ -8,7 +8,7 @@
 //   set COMPONENT.FIELD JSON   rename NAME                 parent NAME|-
 //   delete  duplicate  undo  redo  recover PATH
 //   bundle DIR                 deploy TARGET              quit
-//   capture-seek FRAME  capture-play FRAMES  focus D  view left|right|free|headset
+//   capture-seek FRAME  capture-play FRAMES  focus D  view left|right|headset|depth|free
 //   screenshot PATH            (these need the viewport: a ViewCommands)
 #pragma once
 

@@ -1,5 +1,8 @@
 #include "editor/preview/preview.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "engine/image/png_io.h"
 #include "engine/render/view.h"
 #include "engine/scene/scene_file.h"
@@ -141,6 +144,46 @@ core::Result<image::Image> Preview::render_headset(Document& doc) {
   return image::tile(tiles, int(tiles.size()), 4, 0.0f);
 }
 
+core::Result<image::Image> Preview::render_real_depth(Document& doc) {
+  if (!capture_) return make_error("the real depth overlay is over the capture: the scene has none");
+  scene::Scene& sc = doc.scene();
+  const core::Entity cam = render::find_camera(sc, scene::Eye::left);
+  if (cam.is_null()) return make_error("the scene has no left RigCamera");
+  auto view = render::camera_view(sc, cam, settings_.width_px, settings_.height_px);
+  if (!view) return view.error();
+  const int w = view.value().width_px, h = view.value().height_px;
+  auto s = sweep(w, h);
+  if (!s) return s.error();
+  scene::RealDepth settings;  // the scene's, else the defaults
+  sc.registry.view<scene::RealDepth>().each([&](core::Entity, scene::RealDepth& r) { settings = r; });
+  auto real = pipeline::real_depth_map(renderers_.passes(), sc, assets_, scene::Eye::left, settings,
+                                       s.value()->stack,
+                                       s.value()->depth_m.empty() ? nullptr : &s.value()->depth_m,
+                                       w, h);
+  if (!real) return real.error();
+  // Half the capture frame, half the depth in colour: near red through yellow to far blue;
+  // where nothing real is known the frame shows alone.
+  // The image of the sweep at the shown frame's focus: the user picks the frame that shows the
+  // real object sharp.
+  const image::FocalStack& sweep_stack = s.value()->stack;
+  const double shown_D = capture_->frames[size_t(frame_)].focus_D;
+  size_t k = 0;
+  for (size_t i = 1; i < sweep_stack.size(); ++i)
+    if (std::abs(sweep_stack.focus_D[i] - shown_D) < std::abs(sweep_stack.focus_D[k] - shown_D)) k = i;
+  const image::Image& frame = sweep_stack.images[k];
+  const image::Image& depth = real.value().depth_D;
+  image::Image out(w, h, 3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float D = depth.at(x, y, 0), t = std::clamp(D / 5.0f, 0.0f, 1.0f);
+      const float ramp[3] = {t, std::clamp(1.5f * (1.0f - std::abs(t - 0.5f) * 2.0f), 0.0f, 1.0f),
+                             1.0f - t};
+      for (int c = 0; c < 3; ++c)
+        out.at(x, y, c) = D > 0 ? 0.5f * frame.at(x, y, c) + 0.5f * ramp[c] : frame.at(x, y, c);
+    }
+  return out;
+}
+
 core::Result<image::Image> Preview::render(Document& doc) {
   if (auto s = open_capture(doc); !s) return s.error();
   switch (view_) {
@@ -150,6 +193,8 @@ core::Result<image::Image> Preview::render(Document& doc) {
       return render_eye(doc, scene::Eye::right);
     case ViewMode::headset:
       return render_headset(doc);
+    case ViewMode::real_depth:
+      return render_real_depth(doc);
   }
   return make_error("unknown view");
 }
@@ -165,9 +210,10 @@ core::Status PreviewCommands::view(const std::string& which) {
   if (which == "left") preview_.set_view(ViewMode::left);
   else if (which == "right") preview_.set_view(ViewMode::right);
   else if (which == "headset") preview_.set_view(ViewMode::headset);
+  else if (which == "depth") preview_.set_view(ViewMode::real_depth);
   else if (which == "free")
     return make_error("the free orbit camera (frusta, display volume) is not built yet");
-  else return make_error("'" + which + "' is not left, right, free or headset");
+  else return make_error("'" + which + "' is not left, right, headset, depth or free");
   return core::ok_status();
 }
 

@@ -21,7 +21,11 @@
 
 namespace mrfs::editor {
 
-enum class ViewMode { left, right, headset };
+// left/right: through that rig camera; headset: the display's panels and the perceived image;
+// real_depth: the left camera's view with the real depth map the mixing uses (phantom
+// geometry, the capture's depth or depth from focus, as the scene's RealDepth says) laid over
+// the capture frame, to check that phantoms fit the real objects they stand for.
+enum class ViewMode { left, right, headset, real_depth };
 
 struct PreviewSettings {
   int width_px = 256;  // the preview size (the paper's 1024x602 is for mrfs eval and run)
@@ -60,6 +64,7 @@ class Preview {
   core::Status open_capture(Document& doc);
   core::Result<image::Image> render_eye(Document& doc, scene::Eye eye);
   core::Result<image::Image> render_headset(Document& doc);
+  core::Result<image::Image> render_real_depth(Document& doc);
   core::Result<const pipeline::CaptureSweep*> sweep(int width, int height);
 
   gpu::Context& ctx_;

@@ -254,10 +254,10 @@ void EditorUi::hierarchy_pane(PixelRect area) {
 PixelRect EditorUi::viewport_pane(PixelRect area) {
   place(area);
   ImGui::Begin("Viewport", nullptr, pane_flags | ImGuiWindowFlags_NoBackground);
-  const char* views[] = {"left camera", "right camera", "headset"};
+  const char* views[] = {"left camera", "right camera", "headset", "real depth"};
   int view = int(preview_.view());
   ImGui::SetNextItemWidth(130);
-  if (ImGui::Combo("view", &view, views, 3)) preview_.set_view(ViewMode(view));
+  if (ImGui::Combo("view", &view, views, 4)) preview_.set_view(ViewMode(view));
   // The preview holds the focus (a script may set it too); the widgets show and change it.
   bool focus_on = preview_.focus().has_value();
   if (focus_on) focus_D_ = float(*preview_.focus());

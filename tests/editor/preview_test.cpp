@@ -96,6 +96,29 @@ TEST(Preview, EditsShowAtOnceAndTheHeadsetViewShowsPanelsAndThePerceivedImage) {
   test::expect_no_validation_errors();
 }
 
+TEST(Preview, TheRealDepthOverlayShowsWhereThePhantomIsAndFollowsIt) {
+  const fs::path dir = test::temp_dir();
+  Document doc;
+  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
+  auto preview = Preview::create(test::gpu_context(), {.width_px = 64, .height_px = 38});
+  ASSERT_TRUE(preview) << preview.error().message;
+  Preview& p = *preview.value();
+  p.set_view(ViewMode::real_depth);
+  auto before = p.render(doc);
+  ASSERT_TRUE(before) << before.error().message;
+  const core::Entity hand = doc.find("phantom: hand (0.28 m)");
+  ASSERT_TRUE(doc.set_field_json(hand, "Transform.translation", "[0.05, 0.04, -0.28]"));
+  auto moved = p.render(doc);
+  ASSERT_TRUE(moved);
+  EXPECT_GT(mean_abs_difference(before.value(), moved.value()), 1e-3);
+  // Without any phantom the scene's phantom depth cannot be made: the overlay says so.
+  ASSERT_TRUE(doc.remove_component(hand, "PhantomOccluder"));
+  auto none = p.render(doc);
+  ASSERT_FALSE(none);
+  EXPECT_NE(none.error().message.find("hantom"), std::string::npos) << none.error().message;
+  test::expect_no_validation_errors();
+}
+
 TEST(Preview, ScriptsLookThroughTheViewportHeadless) {
   const fs::path dir = test::temp_dir();
   const fs::path scene = test::make_demo_over_small_capture(dir);
