@@ -119,6 +119,39 @@ TEST(Preview, TheRealDepthOverlayShowsWhereThePhantomIsAndFollowsIt) {
   test::expect_no_validation_errors();
 }
 
+image::Image srgb(const image::Image& linear) {
+  image::Image out = linear;
+  for (float& v : out.pixels) v = image::linear_to_srgb(std::clamp(v, 0.0f, 1.0f));
+  return out;
+}
+
+// What the viewport shows, against reviewed goldens (tests/golden/editor_*.png; tolerance:
+// 99.5 % of the values within 2/255, mean difference under 0.5/255): the view over the capture,
+// the focus preview near and far, the headset view.
+TEST(Preview, TheViewportMatchesItsGoldens) {
+  const fs::path dir = test::temp_dir();
+  Document doc;
+  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
+  auto preview = Preview::create(test::gpu_context(), {.width_px = 128, .height_px = 76});
+  ASSERT_TRUE(preview) << preview.error().message;
+  Preview& p = *preview.value();
+  ASSERT_TRUE(p.seek(doc, 4));
+  auto look = [&](const char* golden) {
+    auto image = p.render(doc);
+    ASSERT_TRUE(image) << image.error().message;
+    test::expect_matches_golden(srgb(image.value()), golden);
+  };
+  look("editor_viewport_128x76");
+  p.set_focus(3.0);
+  look("editor_focus_3D_128x76");
+  p.set_focus(0.5);
+  look("editor_focus_0.5D_128x76");
+  p.set_view(ViewMode::headset);
+  p.set_focus(1.5);
+  look("editor_headset_128x76");
+  test::expect_no_validation_errors();
+}
+
 TEST(Preview, ScriptsLookThroughTheViewportHeadless) {
   const fs::path dir = test::temp_dir();
   const fs::path scene = test::make_demo_over_small_capture(dir);
