@@ -19,6 +19,7 @@ struct DisplayFrame {
   std::vector<double> panel_D;       // where each panel's image appears, near first
   std::vector<image::Image> panels;  // linear RGB, processing resolution
   std::string eye;                   // "left" or "right"; empty where there is one stream
+  bool volume_clamped = false;       // the volume was kept inside what the capture covers
 };
 
 class DisplaySink {

@@ -33,6 +33,7 @@ core::Status FileSink::present(const DisplayFrame& frame) {
                                   {"gaze_state", frame.gaze_state},
                                   {"panel_D", frame.panel_D}};
   if (!frame.eye.empty()) entry["eye"] = frame.eye;
+  if (frame.volume_clamped) entry["volume_clamped"] = true;
   auto keep = [&](const fs::path& p, const char* key) {
     written_.push_back(p);
     entry[key].push_back(p.filename().string());

@@ -347,6 +347,20 @@ const char* gaze_state_name(GazeState state) {
 GazeController::GazeController(Layout layout, GazeControllerSettings settings)
     : layout_(std::move(layout)), settings_(settings) {}
 
+DisplayState keep_within(const DisplayState& state, double far_D, double near_D) {
+  const double half = 0.5 * state.layout.volume_D;
+  const double lo = far_D + half, hi = near_D - half;
+  const double c = state.layout.center_D;
+  const double to = lo > hi ? 0.5 * (far_D + near_D) : std::clamp(c, lo, hi);
+  if (std::abs(to - c) < 1e-9) return state;
+  DisplayState out = state;
+  out.layout.center_D = to;
+  out.panel_D = panel_positions_D(out.layout);
+  out.stack_focus_D = stack_focus_D(out.layout);
+  out.clamped = true;
+  return out;
+}
+
 DisplayState GazeController::update(EyeTracker& tracker, int64_t t_ns) {
   const auto s = tracker.sample_at(t_ns);
   if (s && std::isfinite(s->vergence_D) && s->vergence_D >= 0 &&

@@ -143,7 +143,13 @@ struct DisplayState {
   Layout layout;  // centred
   std::vector<double> panel_D;
   std::vector<double> stack_focus_D;
+  bool clamped = false;  // the volume was moved to stay inside what the captured stack covers
 };
+
+// The state with its volume moved as little as needed to lie within [far_D, near_D], the focus
+// range a captured stack covers (a display being looked through must not stop because of where
+// the user looks); a volume wider than the range is centred on it. Sets `clamped` when moved.
+DisplayState keep_within(const DisplayState& state, double far_D, double near_D);
 
 class GazeController {
  public:

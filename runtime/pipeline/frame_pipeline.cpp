@@ -1,5 +1,6 @@
 #include "runtime/pipeline/frame_pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include "engine/core/log.h"
@@ -161,6 +162,9 @@ core::Result<EyeFrame> FramePipeline::process_compensated(scene::Eye eye,
   out.captured = std::move(captured);
 
   out.display = gaze(now_ns);
+  const auto [far_D, near_D] =
+      std::minmax_element(out.captured.focus_D.begin(), out.captured.focus_D.end());
+  out.display = display::keep_within(out.display, *far_D, *near_D);
   display::Decomposer& decomposer = *stages.value()->decomposer;
   decomposer.set_center(out.display.layout.center_D);
   if (display_lens_ && lens_center_D_ != out.display.layout.center_D) {
@@ -199,7 +203,8 @@ core::Status FramePipeline::present(EyeFrame& frame, int64_t sequence) {
                               display::gaze_state_name(frame.display.state),
                               frame.panels.panel_D,
                               frame.panels.images,
-                              scene::eye_name(frame.eye)};
+                              scene::eye_name(frame.eye),
+                              frame.display.clamped};
   if (auto s = sink_->present(shown); !s) return s;
   frame.stages.push_back({"sink", ms_since(start), 0});
   return core::ok_status();

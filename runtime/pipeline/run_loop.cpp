@@ -328,6 +328,7 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& given) {
   json rss = json::array();
   std::vector<uint64_t> last_index(threads.size(), UINT64_MAX);
   uint64_t motion_restarts = 0;
+  uint64_t clamped_eye_frames = 0;  // the volume kept inside what the capture covers
   int shown = 0;
   const int64_t start_ns = steady_ns();
   const bool tty = o.status_line && isatty(STDERR_FILENO);
@@ -376,6 +377,7 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& given) {
       motion_restarts += restart;
       auto frame = p.process(eye, c.stack, steady_ns() - start_ns, restart);
       if (!frame) { failure = frame.error(); break; }
+      if (frame.value().display.clamped) ++clamped_eye_frames;
       if (auto s = p.present(frame.value(), shown); !s) { failure = s; break; }
       latencies_ms.push_back((steady_ns() - c.completed_ns) * 1e-6);
       for (const StageTime& st : frame.value().stages) {
@@ -434,6 +436,7 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& given) {
               {"motion", motion::flow_method_name(settings.motion)},
               {"motion_reason", motion_reason},
               {"motion_restarts", motion_restarts},
+              {"volume_clamped_eye_frames", clamped_eye_frames},
               {"scene", run_scene.value().file.string()},
               {"eyes", eyes.size()},
               {"sources", sources},

@@ -54,6 +54,7 @@ TEST(RunCli, RunsTheLoopIntoAFilesSinkAndWritesCompleteStats) {
   }
   EXPECT_GT(double(run["latency_ms"]["p50"]), 0.0);
   EXPECT_EQ(run["display_lens"], "simulated lens");
+  EXPECT_EQ(run["volume_clamped_eye_frames"], 0);  // 1.2 D is inside the capture's 0.5-3 D
   EXPECT_EQ(run["display_lens_commands"], 1);  // the gaze stays at 1.2 D: one move
   // Both eyes' panels and perceived views for every frame, indexed.
   const json frames = read_json(dir / "shown/frames.json")["frames"];
@@ -115,6 +116,22 @@ TEST(RunCli, SigtermEndsTheRunAfterTheCurrentFrameWithCompleteFiles) {
   char last[64];
   std::snprintf(last, sizeof last, "right_frame_%06d_panels.exr", frames - 1);
   EXPECT_TRUE(fs::exists(dir / "shown" / last)) << last;
+}
+
+TEST(RunCli, LookingNearerThanTheCaptureCoversKeepsRunning) {
+  const fs::path dir = test::temp_dir();
+  const fs::path scene = test::make_demo_over_small_capture(dir);  // 0.5-3 D
+  std::string out;
+  ASSERT_EQ(test::run_command(mrfs("run " + scene.string() + " --frames 3 --size 48x28 "
+                                   "--gaze fixed:4.5 --unpaced --sink files:" +
+                                   (dir / "shown").string()),
+                              out),
+            0)
+      << out;
+  const json run = read_json(dir / "shown/run.json");
+  EXPECT_EQ(run["frames"], 3);
+  EXPECT_EQ(run["volume_clamped_eye_frames"], 6);  // both eyes, every frame
+  EXPECT_TRUE(read_json(dir / "shown/frames.json")["frames"][0]["volume_clamped"].get<bool>());
 }
 
 TEST(RunCli, BundleDeployAndRunFromTheDeployedRelease) {

@@ -221,6 +221,38 @@ TEST(FramePipeline, RunsEveryStageAtTheGazeVolumeAndMatchesTheStagesCalledOneByO
   test::expect_no_validation_errors();
 }
 
+// Looking nearer (or farther) than the capture covers keeps the display running: the volume
+// stays inside the captured stack's 0.5-3 D, and the frame says it was moved.
+TEST(FramePipeline, AGazeBeyondTheCapturedRangeKeepsTheVolumeInsideIt) {
+  auto sc = scene::load_scene(test::source_dir() / "content/demo/desk.mrscene");
+  ASSERT_TRUE(sc) << sc.error().message;
+  pipeline::FramePipelineSettings settings;
+  settings.width_px = 32;
+  settings.height_px = 19;
+  settings.motion = motion::FlowMethod::none;
+  auto made = pipeline::FramePipeline::create(test::gpu_context(), std::move(sc.value()), settings);
+  ASSERT_TRUE(made) << made.error().message;
+  pipeline::FramePipeline& p = *made.value();
+  std::vector<display::DisplayFrame> shown;
+  p.set_sink(std::make_unique<KeepingSink>(shown));
+  const double half = 0.5 * p.layout().volume_D;
+  for (double looked : {3.9, 0.2, 1.5}) {
+    p.set_tracker(std::make_unique<display::FixedGaze>(looked));
+    auto frame = p.process(scene::Eye::left, gradient_stack(40, 24), 0);
+    ASSERT_TRUE(frame) << looked << ": " << frame.error().message;
+    const auto& d = frame.value().display;
+    EXPECT_LE(d.stack_focus_D.front(), 3.0 + 1e-9) << looked;
+    EXPECT_GE(d.stack_focus_D.back(), 0.5 - 1e-9) << looked;
+    EXPECT_EQ(d.clamped, looked != 1.5) << looked;
+    if (looked == 3.9) {
+      EXPECT_NEAR(d.layout.center_D, 3.0 - half, 1e-9);
+    }
+    ASSERT_TRUE(p.present(frame.value(), 0));
+    EXPECT_EQ(shown.back().volume_clamped, looked != 1.5);
+  }
+  test::expect_no_validation_errors();
+}
+
 TEST(FramePipeline, RefusesASceneSwapThatChangesThePanelCount) {
   gpu::Context& ctx = test::gpu_context();
   auto sc = scene::load_scene(test::source_dir() / "content/demo/desk.mrscene");
