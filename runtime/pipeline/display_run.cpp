@@ -1,5 +1,7 @@
 #include "runtime/pipeline/display_run.h"
 
+#include <algorithm>
+
 #include <cmath>
 
 #include <nlohmann/json.hpp>
@@ -83,9 +85,15 @@ core::Result<DisplayRunResult> run_display(gpu::Context& ctx, const DisplayRunOp
   sink_options.perceive_at_vergence = true;
   display::FileSink sink(o.out, layout, sink_options);
   nlohmann::ordered_json frames_json = nlohmann::ordered_json::array();
+  // Where the user looks never stops the display: the volume stays inside the stack's range.
+  const auto [far_D, near_D] =
+      std::minmax_element(stack.value().focus_D.begin(), stack.value().focus_D.end());
+  int clamped = 0;
   for (int f = 0; f < frames; ++f) {
     const int64_t t_ns = int64_t(std::llround(f * 1e9 / o.fps));
-    const display::DisplayState state = controller.update(*tracker, t_ns);
+    const display::DisplayState state =
+        display::keep_within(controller.update(*tracker, t_ns), *far_D, *near_D);
+    clamped += state.clamped;
     decomposer.value()->set_center(state.layout.center_D);
     auto target = display::resample_stack(stack.value(), state.stack_focus_D);
     if (!target)
@@ -98,7 +106,9 @@ core::Result<DisplayRunResult> run_display(gpu::Context& ctx, const DisplayRunOp
                                 state.measured_vergence_D,
                                 display::gaze_state_name(state.state),
                                 panels.value().panel_D,
-                                panels.value().images};
+                                panels.value().images,
+                                "",
+                                state.clamped};
     if (auto s = sink.present(frame); !s) return s.error();
     const auto& t = panels.value().timings;
     frames_json.push_back({{"sequence", f},
@@ -106,6 +116,7 @@ core::Result<DisplayRunResult> run_display(gpu::Context& ctx, const DisplayRunOp
                            {"vergence_D", state.measured_vergence_D},
                            {"gaze_state", display::gaze_state_name(state.state)},
                            {"center_D", state.layout.center_D},
+                           {"volume_clamped", state.clamped},
                            {"precompute_ms", t.precompute_ms},
                            {"iteration_ms", t.iteration_ms()},
                            {"fourier_ms", t.fourier_ms}});
@@ -122,6 +133,7 @@ core::Result<DisplayRunResult> run_display(gpu::Context& ctx, const DisplayRunOp
       {"gaze", tracker->describe()},
       {"layout", nlohmann::ordered_json::parse(display::layout_to_json(layout))},
       {"device", ctx.device_name()},
+      {"volume_clamped_frames", clamped},
       {"frames", frames_json}};
   r.summary_json = doc.dump(2) + "\n";
   const fs::path summary = o.out / "display.json";

@@ -398,12 +398,27 @@ TEST(Cli, DisplayFollowsAGazeTraceAndWritesPanelsPerFrame) {
       << out;
   EXPECT_TRUE(fs::exists(dir / "again/frame_000000_panels.exr"));
 
-  // A volume the capture (4-0.5 D) does not cover is an error that says so.
-  EXPECT_NE(test::run_command(mrfs("display " + (dir / "captures/keyboard").string() +
-                                   " --vergence 0.6 --out " + (dir / "x").string()),
+  // Looking past either end of what the capture covers (4-0.5 D) never stops the display: the
+  // volume stays inside, and the frames say so.
+  std::ofstream(dir / "past.csv") << "t_s,vergence_D\n0,6.0\n0.2,6.0\n0.4,0.1\n0.6,0.1\n0.8,2.0\n";
+  ASSERT_EQ(test::run_command(mrfs("display " + (dir / "captures/keyboard").string() + " --gaze " +
+                                   (dir / "past.csv").string() + " --layout " +
+                                   (dir / "layout.json").string() + " --fps 5 --out " +
+                                   (dir / "x").string()),
                               out),
-            0);
-  EXPECT_NE(out.find("covers"), std::string::npos) << out;
+            0)
+      << out;
+  auto past = core::read_text_file(dir / "x/display.json");
+  ASSERT_TRUE(past);
+  const auto past_doc = nlohmann::json::parse(past.value());
+  const auto& past_frames = past_doc["frames"];
+  ASSERT_EQ(past_frames.size(), 5u);
+  EXPECT_TRUE(past_frames[0]["volume_clamped"].get<bool>());  // 6 D: nearer than 4 D
+  EXPECT_NEAR(double(past_frames[0]["center_D"]), 4.0 - 0.6, 1e-6);  // volume 1.2 D
+  EXPECT_TRUE(past_frames[2]["volume_clamped"].get<bool>());  // 0.1 D: farther than 0.5 D
+  EXPECT_NEAR(double(past_frames[2]["center_D"]), 0.5 + 0.6, 1e-6);
+  EXPECT_FALSE(past_frames[4]["volume_clamped"].get<bool>());  // 2 D: inside
+  EXPECT_EQ(past_doc["volume_clamped_frames"], 4);
   std::ofstream(dir / "bad.csv") << "t_s,vergence_D\n0,2\n0.5,2\n0.2,2\n";
   EXPECT_NE(test::run_command(mrfs("display " + (dir / "captures/keyboard").string() + " --gaze " +
                                    (dir / "bad.csv").string() + " --out " + (dir / "y").string()),
