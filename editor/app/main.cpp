@@ -208,7 +208,13 @@ int run_window(const Options& o, Document& document) {
       const std::string key = document.text() + "|" + std::to_string(preview.value()->frame()) +
                               "|" + (focus ? std::to_string(*focus) : "-") + "|" +
                               std::to_string(int(preview.value()->view())) + "|" +
-                              std::to_string(preview.value()->settings().tracker_error_D) +
+                              std::to_string(preview.value()->settings().tracker_error_D) + "|" +
+                              std::to_string(preview.value()->orbit().yaw_deg) + "," +
+                              std::to_string(preview.value()->orbit().pitch_deg) + "," +
+                              std::to_string(preview.value()->orbit().distance_m) + "," +
+                              std::to_string(preview.value()->orbit().target.x) + "," +
+                              std::to_string(preview.value()->orbit().target.y) + "," +
+                              std::to_string(preview.value()->orbit().target.z) +
                               (preview.value()->settings().motion_compensation ? "|mc" : "");
       if (key != shown_key) {
         const auto t0 = std::chrono::steady_clock::now();

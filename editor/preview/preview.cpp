@@ -1,7 +1,10 @@
 #include "editor/preview/preview.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+
+#include <glm/gtc/matrix_transform.hpp>
 
 #include "engine/image/png_io.h"
 #include "engine/render/view.h"
@@ -184,6 +187,101 @@ core::Result<image::Image> Preview::render_real_depth(Document& doc) {
   return out;
 }
 
+namespace {
+// Draws the segment a-b (world space) into the image through the camera; segments reaching
+// behind the camera are not drawn.
+void draw_line(image::Image& img, const render::ViewCamera& cam, glm::vec3 a, glm::vec3 b,
+               glm::vec3 colour) {
+  const glm::mat4 m = cam.projection * cam.view;
+  const glm::vec4 pa = m * glm::vec4(a, 1.0f), pb = m * glm::vec4(b, 1.0f);
+  if (pa.w < cam.near_m || pb.w < cam.near_m) return;
+  auto pixel = [&](const glm::vec4& p) {
+    return glm::vec2((p.x / p.w * 0.5f + 0.5f) * img.width, (p.y / p.w * 0.5f + 0.5f) * img.height);
+  };
+  const glm::vec2 qa = pixel(pa), qb = pixel(pb);
+  const int steps = int(std::ceil(std::max(std::abs(qb.x - qa.x), std::abs(qb.y - qa.y)))) + 1;
+  if (steps > 100000) return;
+  for (int i = 0; i <= steps; ++i) {
+    const glm::vec2 q = qa + (qb - qa) * (float(i) / float(steps));
+    const int x = int(q.x), y = int(q.y);
+    if (x < 0 || y < 0 || x >= img.width || y >= img.height) continue;
+    for (int c = 0; c < 3; ++c) img.at(x, y, c) = colour[c];
+  }
+}
+
+// The four corners of a camera's view at `depth_m`, in world space.
+std::array<glm::vec3, 4> view_corners(scene::Scene& sc, core::Entity cam, float depth_m) {
+  const auto& rig = sc.registry.get<scene::RigCamera>(cam);
+  const glm::mat4 world = scene::world_matrix(sc.registry, cam);
+  const float ty = std::tan(glm::radians(rig.fov_y_deg) * 0.5f);
+  const float tx = ty * float(rig.width_px) / float(std::max(1, rig.height_px));
+  std::array<glm::vec3, 4> out;
+  const float sx[4] = {-1, 1, 1, -1}, sy[4] = {-1, -1, 1, 1};
+  for (int i = 0; i < 4; ++i)
+    out[size_t(i)] = glm::vec3(world * glm::vec4(sx[i] * tx * depth_m, sy[i] * ty * depth_m, -depth_m, 1.0f));
+  return out;
+}
+}  // namespace
+
+void Preview::frame_entity(Document& doc, core::Entity e) {
+  if (e.is_null() || !doc.scene().registry.alive(e)) return;
+  orbit_.target = glm::vec3(scene::world_matrix(doc.scene().registry, e)[3]);
+}
+
+core::Result<image::Image> Preview::render_free(Document& doc) {
+  scene::Scene& sc = doc.scene();
+  const int w = settings_.width_px, h = settings_.height_px;
+  render::ViewCamera cam;
+  cam.width_px = w;
+  cam.height_px = h;
+  cam.near_m = 0.02f;
+  cam.far_m = 200.0f;
+  const float yaw = glm::radians(orbit_.yaw_deg), pitch = glm::radians(orbit_.pitch_deg);
+  const glm::vec3 eye = orbit_.target + orbit_.distance_m * glm::vec3(std::cos(pitch) * std::sin(yaw),
+                                                                      std::sin(pitch),
+                                                                      std::cos(pitch) * std::cos(yaw));
+  cam.view = glm::lookAt(eye, orbit_.target, glm::vec3(0, 1, 0));
+  cam.projection = glm::perspectiveRH_ZO(glm::radians(orbit_.fov_y_deg), float(w) / float(h),
+                                         cam.near_m, cam.far_m);
+  cam.projection[1][1] *= -1.0f;
+  auto rendered = renderers_.raster->render(sc, assets_, cam, nullptr);
+  if (!rendered) return rendered.error();
+  const image::Image& color = rendered.value().color;  // premultiplied RGBA
+  image::Image out(w, h, 3);
+  const float background[3] = {0.05f, 0.05f, 0.06f};
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < 3; ++c)
+        out.at(x, y, c) = color.at(x, y, c) + (1.0f - color.at(x, y, 3)) * background[c];
+  // The rig cameras' frusta (to 0.3 m) and the display volume in the left camera's view.
+  for (scene::Eye e : {scene::Eye::left, scene::Eye::right}) {
+    const core::Entity rig = render::find_camera(sc, e);
+    if (rig.is_null()) continue;
+    const glm::vec3 colour = e == scene::Eye::left ? glm::vec3(0, 1, 1) : glm::vec3(1, 0, 1);
+    const glm::vec3 origin(scene::world_matrix(sc.registry, rig)[3]);
+    const auto far = view_corners(sc, rig, 0.3f);
+    for (int i = 0; i < 4; ++i) {
+      draw_line(out, cam, origin, far[size_t(i)], colour);
+      draw_line(out, cam, far[size_t(i)], far[size_t((i + 1) % 4)], colour);
+    }
+  }
+  auto layout = pipeline::scene_display_layout(sc);
+  const core::Entity left = render::find_camera(sc, scene::Eye::left);
+  if (layout && layout.value() && !left.is_null()) {
+    const display::Layout& l = *layout.value();
+    const double near_D = l.center_D + 0.5 * l.volume_D, far_D = l.center_D - 0.5 * l.volume_D;
+    const auto a = view_corners(sc, left, float(1.0 / near_D));
+    const auto b = view_corners(sc, left, float(far_D > 0.02 ? 1.0 / far_D : 50.0));
+    const glm::vec3 yellow(1.0f, 0.85f, 0.1f);
+    for (int i = 0; i < 4; ++i) {
+      draw_line(out, cam, a[size_t(i)], a[size_t((i + 1) % 4)], yellow);
+      draw_line(out, cam, b[size_t(i)], b[size_t((i + 1) % 4)], yellow);
+      draw_line(out, cam, a[size_t(i)], b[size_t(i)], yellow);
+    }
+  }
+  return out;
+}
+
 core::Result<image::Image> Preview::render(Document& doc) {
   if (auto s = open_capture(doc); !s) return s.error();
   switch (view_) {
@@ -195,6 +293,8 @@ core::Result<image::Image> Preview::render(Document& doc) {
       return render_headset(doc);
     case ViewMode::real_depth:
       return render_real_depth(doc);
+    case ViewMode::free:
+      return render_free(doc);
   }
   return make_error("unknown view");
 }
@@ -211,8 +311,7 @@ core::Status PreviewCommands::view(const std::string& which) {
   else if (which == "right") preview_.set_view(ViewMode::right);
   else if (which == "headset") preview_.set_view(ViewMode::headset);
   else if (which == "depth") preview_.set_view(ViewMode::real_depth);
-  else if (which == "free")
-    return make_error("the free orbit camera (frusta, display volume) is not built yet");
+  else if (which == "free") preview_.set_view(ViewMode::free);
   else return make_error("'" + which + "' is not left, right, headset, depth or free");
   return core::ok_status();
 }

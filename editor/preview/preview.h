@@ -13,6 +13,9 @@
 
 #include "editor/document/document.h"
 #include "editor/document/script.h"
+
+#include <glm/vec3.hpp>
+
 #include "engine/gpu/context.h"
 #include "engine/image/image.h"
 #include "runtime/pipeline/capture_sweep.h"
@@ -25,7 +28,17 @@ namespace mrfs::editor {
 // real_depth: the left camera's view with the real depth map the mixing uses (phantom
 // geometry, the capture's depth or depth from focus, as the scene's RealDepth says) laid over
 // the capture frame, to check that phantoms fit the real objects they stand for.
-enum class ViewMode { left, right, headset, real_depth };
+// free: an orbit camera around a target, over a plain background, with the rig cameras'
+// frusta (left cyan, right magenta) and the display volume (yellow, in the left camera's view).
+enum class ViewMode { left, right, headset, real_depth, free };
+
+struct OrbitCamera {
+  glm::vec3 target{0.0f, 0.0f, -1.0f};
+  float yaw_deg = 35.0f;    // about +Y, from looking down -Z
+  float pitch_deg = 20.0f;  // above the target's horizon
+  float distance_m = 2.5f;
+  float fov_y_deg = 45.0f;
+};
 
 struct PreviewSettings {
   int width_px = 256;  // the preview size (the paper's 1024x602 is for mrfs eval and run)
@@ -53,6 +66,9 @@ class Preview {
   void set_view(ViewMode view) { view_ = view; }
   ViewMode view() const { return view_; }
   PreviewSettings& settings() { return settings_; }
+  OrbitCamera& orbit() { return orbit_; }
+  // The free view looks at the entity's world position ("F": frame the selection).
+  void frame_entity(Document& doc, core::Entity e);
 
   // The viewport's image now (linear RGB at the preview size; the headset view is the eye's
   // panels, near first, then the perceived image, side by side).
@@ -65,6 +81,7 @@ class Preview {
   core::Result<image::Image> render_eye(Document& doc, scene::Eye eye);
   core::Result<image::Image> render_headset(Document& doc);
   core::Result<image::Image> render_real_depth(Document& doc);
+  core::Result<image::Image> render_free(Document& doc);
   core::Result<const pipeline::CaptureSweep*> sweep(int width, int height);
 
   gpu::Context& ctx_;
@@ -76,6 +93,7 @@ class Preview {
   int frame_ = 0;
   std::optional<double> focus_D_;
   ViewMode view_ = ViewMode::left;
+  OrbitCamera orbit_;
   std::unique_ptr<pipeline::FramePipeline> headset_;
   std::optional<pipeline::CaptureSweep> sweep_;  // of frame_, at sweep_key_'s size
   std::string sweep_key_;

@@ -189,6 +189,9 @@ void EditorUi::shortcuts(const std::vector<platform::Window::KeyPress>& presses)
       request_quit();
     } else if (!ctrl && p.key == GLFW_KEY_DELETE && !doc_.selected().is_null()) {
       report(doc_.delete_selected());
+    } else if (!ctrl && p.key == GLFW_KEY_F && !doc_.selected().is_null()) {
+      preview_.set_view(ViewMode::free);  // frame the selection in the free camera
+      preview_.frame_entity(doc_, doc_.selected());
     }
   }
 }
@@ -254,10 +257,10 @@ void EditorUi::hierarchy_pane(PixelRect area) {
 PixelRect EditorUi::viewport_pane(PixelRect area) {
   place(area);
   ImGui::Begin("Viewport", nullptr, pane_flags | ImGuiWindowFlags_NoBackground);
-  const char* views[] = {"left camera", "right camera", "headset", "real depth"};
+  const char* views[] = {"left camera", "right camera", "headset", "real depth", "free camera"};
   int view = int(preview_.view());
   ImGui::SetNextItemWidth(130);
-  if (ImGui::Combo("view", &view, views, 4)) preview_.set_view(ViewMode(view));
+  if (ImGui::Combo("view", &view, views, 5)) preview_.set_view(ViewMode(view));
   // The preview holds the focus (a script may set it too); the widgets show and change it.
   bool focus_on = preview_.focus().has_value();
   if (focus_on) focus_D_ = float(*preview_.focus());
@@ -278,6 +281,19 @@ PixelRect EditorUi::viewport_pane(PixelRect area) {
       preview_.settings().tracker_error_D = error;
   }
   const ImVec2 at = ImGui::GetCursorScreenPos(), room = ImGui::GetContentRegionAvail();
+  if (preview_.view() == ViewMode::free && room.x > 0 && room.y > 0) {
+    // Drag to orbit, wheel to move in: over the picture only.
+    ImGui::InvisibleButton("##picture", room);
+    OrbitCamera& orbit = preview_.orbit();
+    if (ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
+      const ImVec2 d = ImGui::GetIO().MouseDelta;
+      orbit.yaw_deg -= 0.3f * d.x;
+      orbit.pitch_deg = std::clamp(orbit.pitch_deg + 0.3f * d.y, -89.0f, 89.0f);
+    }
+    if (ImGui::IsItemHovered() && ImGui::GetIO().MouseWheel != 0.0f)
+      orbit.distance_m = std::clamp(orbit.distance_m * std::pow(0.9f, ImGui::GetIO().MouseWheel),
+                                    0.05f, 100.0f);
+  }
   ImGui::End();
   const PixelRect picture{int(at.x), int(at.y), int(room.x), int(room.y)};
   item_rects_["viewport/picture"] = picture;

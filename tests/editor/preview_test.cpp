@@ -152,6 +152,37 @@ TEST(Preview, TheViewportMatchesItsGoldens) {
   test::expect_no_validation_errors();
 }
 
+// The free camera orbits its target and draws the rig's frusta (left cyan, right magenta) and
+// the display volume (yellow); framing an entity looks at it.
+TEST(Preview, TheFreeCameraShowsTheRigAndTheDisplayVolumeAndFramesTheSelection) {
+  const fs::path dir = test::temp_dir();
+  Document doc;
+  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
+  auto preview = Preview::create(test::gpu_context(), {.width_px = 128, .height_px = 76});
+  ASSERT_TRUE(preview) << preview.error().message;
+  Preview& p = *preview.value();
+  p.set_view(ViewMode::free);
+  auto a = p.render(doc);
+  ASSERT_TRUE(a) << a.error().message;
+  auto count = [](const image::Image& img, glm::vec3 c) {
+    int n = 0;
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x)
+        n += img.at(x, y, 0) == c.x && img.at(x, y, 1) == c.y && img.at(x, y, 2) == c.z;
+    return n;
+  };
+  EXPECT_GT(count(a.value(), {0, 1, 1}), 20);           // the left camera's frustum
+  EXPECT_GT(count(a.value(), {1, 0, 1}), 20);           // the right camera's
+  EXPECT_GT(count(a.value(), {1, 0.85f, 0.1f}), 20);    // the display volume
+  p.orbit().yaw_deg += 60.0f;
+  auto b = p.render(doc);
+  ASSERT_TRUE(b);
+  EXPECT_GT(mean_abs_difference(a.value(), b.value()), 1e-3);
+  p.frame_entity(doc, doc.find("golden sphere (4.5 m)"));
+  EXPECT_NEAR(p.orbit().target.z, -4.5f, 1e-4);
+  test::expect_no_validation_errors();
+}
+
 TEST(Preview, ScriptsLookThroughTheViewportHeadless) {
   const fs::path dir = test::temp_dir();
   const fs::path scene = test::make_demo_over_small_capture(dir);
@@ -172,11 +203,11 @@ TEST(Preview, ScriptsLookThroughTheViewportHeadless) {
     ASSERT_TRUE(png) << f;
     EXPECT_EQ(png.value().height, 38) << f;
   }
-  std::ofstream(dir / "free.txt") << "open " << scene.string() << "\nview free\n";
+  std::ofstream(dir / "free.txt") << "open " << scene.string() << "\nview sideways\n";
   EXPECT_NE(test::run_command(std::string(MRFS_EDITOR_BINARY) + " --script " +
                                   (dir / "free.txt").string() + " --headless", out),
             0);
-  EXPECT_NE(out.find("free.txt:2: view: the free orbit camera"), std::string::npos) << out;
+  EXPECT_NE(out.find("free.txt:2: view: 'sideways' is not"), std::string::npos) << out;
 }
 
 // content/editor/build_demo.txt: the demo scene built from an empty one, previewed, saved,
