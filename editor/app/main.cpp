@@ -205,7 +205,8 @@ int run_window(const Options& o, Document& document) {
       ui.advance_playback(now);
       // The viewport is rendered again only when what it shows changed.
       const auto focus = preview.value()->focus();
-      const std::string key = document.text() + "|" + std::to_string(preview.value()->frame()) +
+      const std::string key = document.text() + "|" + std::to_string(document.selected().index) +
+                              "|" + std::to_string(preview.value()->frame()) +
                               "|" + (focus ? std::to_string(*focus) : "-") + "|" +
                               std::to_string(int(preview.value()->view())) + "|" +
                               std::to_string(preview.value()->settings().tracker_error_D) + "|" +

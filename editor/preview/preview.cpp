@@ -188,6 +188,8 @@ core::Result<image::Image> Preview::render_real_depth(Document& doc) {
 }
 
 namespace {
+void draw_line_px(image::Image& img, glm::vec2 qa, glm::vec2 qb, glm::vec3 colour);
+
 // Draws the segment a-b (world space) into the image through the camera; segments reaching
 // behind the camera are not drawn.
 void draw_line(image::Image& img, const render::ViewCamera& cam, glm::vec3 a, glm::vec3 b,
@@ -198,7 +200,10 @@ void draw_line(image::Image& img, const render::ViewCamera& cam, glm::vec3 a, gl
   auto pixel = [&](const glm::vec4& p) {
     return glm::vec2((p.x / p.w * 0.5f + 0.5f) * img.width, (p.y / p.w * 0.5f + 0.5f) * img.height);
   };
-  const glm::vec2 qa = pixel(pa), qb = pixel(pb);
+  draw_line_px(img, pixel(pa), pixel(pb), colour);
+}
+
+void draw_line_px(image::Image& img, glm::vec2 qa, glm::vec2 qb, glm::vec3 colour) {
   const int steps = int(std::ceil(std::max(std::abs(qb.x - qa.x), std::abs(qb.y - qa.y)))) + 1;
   if (steps > 100000) return;
   for (int i = 0; i <= steps; ++i) {
@@ -228,12 +233,10 @@ void Preview::frame_entity(Document& doc, core::Entity e) {
   orbit_.target = glm::vec3(scene::world_matrix(doc.scene().registry, e)[3]);
 }
 
-core::Result<image::Image> Preview::render_free(Document& doc) {
-  scene::Scene& sc = doc.scene();
-  const int w = settings_.width_px, h = settings_.height_px;
+render::ViewCamera Preview::free_camera() const {
   render::ViewCamera cam;
-  cam.width_px = w;
-  cam.height_px = h;
+  cam.width_px = settings_.width_px;
+  cam.height_px = settings_.height_px;
   cam.near_m = 0.02f;
   cam.far_m = 200.0f;
   const float yaw = glm::radians(orbit_.yaw_deg), pitch = glm::radians(orbit_.pitch_deg);
@@ -241,9 +244,96 @@ core::Result<image::Image> Preview::render_free(Document& doc) {
                                                                       std::sin(pitch),
                                                                       std::cos(pitch) * std::cos(yaw));
   cam.view = glm::lookAt(eye, orbit_.target, glm::vec3(0, 1, 0));
-  cam.projection = glm::perspectiveRH_ZO(glm::radians(orbit_.fov_y_deg), float(w) / float(h),
-                                         cam.near_m, cam.far_m);
+  cam.projection = glm::perspectiveRH_ZO(glm::radians(orbit_.fov_y_deg),
+                                         float(cam.width_px) / float(cam.height_px), cam.near_m,
+                                         cam.far_m);
   cam.projection[1][1] *= -1.0f;
+  return cam;
+}
+
+namespace {
+std::optional<glm::vec2> project_px(const render::ViewCamera& cam, glm::vec3 p) {
+  const glm::vec4 c = cam.projection * cam.view * glm::vec4(p, 1.0f);
+  if (c.w < cam.near_m) return std::nullopt;
+  return glm::vec2((c.x / c.w * 0.5f + 0.5f) * cam.width_px, (c.y / c.w * 0.5f + 0.5f) * cam.height_px);
+}
+}  // namespace
+
+namespace {
+glm::mat4 parent_frame(scene::Scene& sc, core::Entity e) {
+  const core::Entity parent = sc.registry.get<scene::Transform>(e).parent;
+  return sc.registry.alive(parent) ? scene::world_matrix(sc.registry, parent) : glm::mat4(1.0f);
+}
+}  // namespace
+
+std::optional<Preview::Gizmo> Preview::gizmo(Document& doc) {
+  scene::Scene& sc = doc.scene();
+  const core::Entity e = doc.selected();
+  if (view_ != ViewMode::free || e.is_null() || !sc.registry.alive(e) ||
+      !sc.registry.has<scene::Transform>(e))
+    return std::nullopt;
+  return gizmo_at(parent_frame(sc, e), sc.registry.get<scene::Transform>(e).translation);
+}
+
+// The gizmo of an entity at local translation `local` in a parent `frame`.
+std::optional<Preview::Gizmo> Preview::gizmo_at(const glm::mat4& frame, glm::vec3 local) const {
+  const render::ViewCamera cam = free_camera();
+  const glm::vec3 at(frame * glm::vec4(local, 1.0f));
+  const float length_m = 0.15f * orbit_.distance_m;  // the same size on screen at any distance
+  auto origin = project_px(cam, at);
+  if (!origin) return std::nullopt;
+  Gizmo g;
+  g.origin_px = *origin;
+  for (int i = 0; i < 3; ++i) {
+    const glm::vec3 axis(frame[i]);
+    const float scale = std::max(glm::length(axis), 1e-6f);
+    auto tip = project_px(cam, at + axis / scale * length_m);
+    if (!tip) return std::nullopt;
+    g.tip_px[size_t(i)] = *tip;
+    g.axis_local[size_t(i)] = glm::vec3(0.0f);
+    g.axis_local[size_t(i)][i] = length_m / scale;  // the handle's length in local units
+  }
+  return g;
+}
+
+int Preview::gizmo_handle_at(Document& doc, glm::vec2 p, float reach_px) {
+  const auto g = gizmo(doc);
+  if (!g) return -1;
+  int best = -1;
+  float best_d = reach_px;
+  for (int i = 0; i < 3; ++i) {  // distance to the segment origin -> tip
+    const glm::vec2 a = g->origin_px, b = g->tip_px[size_t(i)];
+    const float len2 = glm::dot(b - a, b - a);
+    const float t = len2 > 0 ? std::clamp(glm::dot(p - a, b - a) / len2, 0.0f, 1.0f) : 0.0f;
+    const float d = glm::length(p - (a + t * (b - a)));
+    if (d <= best_d && t > 0.15f) {  // not at the shared origin, where all three meet
+      best_d = d;
+      best = i;
+    }
+  }
+  return best;
+}
+
+core::Status Preview::drag_gizmo(Document& doc, int axis, glm::vec2 pixels, glm::vec3 from,
+                                 float snap_m, const std::string& merge_key) {
+  if (axis < 0 || axis > 2) return make_error("gizmo axis " + std::to_string(axis) + " is not x, y or z");
+  if (!gizmo(doc)) return make_error("no gizmo: select an entity with a Transform in the free view");
+  // The handle as it was where the drag began: the drag is measured against it.
+  const auto g = gizmo_at(parent_frame(doc.scene(), doc.selected()), from);
+  if (!g) return make_error("the drag began behind the camera");
+  const glm::vec2 handle = g->tip_px[size_t(axis)] - g->origin_px;
+  const float handle_px = glm::length(handle);
+  if (handle_px < 1.0f) return make_error("that axis points at the camera: orbit to drag it");
+  const float share = glm::dot(pixels, handle / handle_px) / handle_px;
+  glm::vec3 moved = from + share * g->axis_local[size_t(axis)];
+  if (snap_m > 0) moved[axis] = std::round(moved[axis] / snap_m) * snap_m;
+  return doc.set_field(doc.selected(), "Transform", "translation", moved, merge_key);
+}
+
+core::Result<image::Image> Preview::render_free(Document& doc) {
+  scene::Scene& sc = doc.scene();
+  const int w = settings_.width_px, h = settings_.height_px;
+  const render::ViewCamera cam = free_camera();
   auto rendered = renderers_.raster->render(sc, assets_, cam, nullptr);
   if (!rendered) return rendered.error();
   const image::Image& color = rendered.value().color;  // premultiplied RGBA
@@ -278,6 +368,14 @@ core::Result<image::Image> Preview::render_free(Document& doc) {
       draw_line(out, cam, b[size_t(i)], b[size_t((i + 1) % 4)], yellow);
       draw_line(out, cam, a[size_t(i)], b[size_t(i)], yellow);
     }
+  }
+  if (const auto g = gizmo(doc)) {  // x red, y green, z blue, thick enough to grab
+    const glm::vec3 colours[3] = {{1, 0.2f, 0.2f}, {0.2f, 1, 0.2f}, {0.3f, 0.5f, 1}};
+    for (int i = 0; i < 3; ++i)
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          draw_line_px(out, g->origin_px + glm::vec2(dx, dy), g->tip_px[size_t(i)] + glm::vec2(dx, dy),
+                       colours[i]);
   }
   return out;
 }

@@ -7,6 +7,7 @@
 // by a chosen amount.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <optional>
 #include <string>
@@ -14,10 +15,12 @@
 #include "editor/document/document.h"
 #include "editor/document/script.h"
 
+#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
 #include "engine/gpu/context.h"
 #include "engine/image/image.h"
+#include "engine/render/view.h"
 #include "runtime/pipeline/capture_sweep.h"
 #include "runtime/pipeline/frame_pipeline.h"
 #include "runtime/rig/capture_folder.h"
@@ -70,6 +73,24 @@ class Preview {
   // The free view looks at the entity's world position ("F": frame the selection).
   void frame_entity(Document& doc, core::Entity e);
 
+  // The translate gizmo of the free view: three handles from the selected entity along its
+  // parent's axes (x red, y green, z blue), in preview pixels. Nothing without a selection
+  // with a Transform, outside the free view, or when the entity is behind the camera.
+  struct Gizmo {
+    glm::vec2 origin_px{0.0f};
+    std::array<glm::vec2, 3> tip_px{};
+    std::array<glm::vec3, 3> axis_local{};  // one step of the handle in the local translation
+  };
+  std::optional<Gizmo> gizmo(Document& doc);
+  // Handle `axis` (0 x, 1 y, 2 z) dragged `pixels` (preview pixels, x right, y down) since the
+  // drag began at translation `from`: the selection moves from there along that axis by the
+  // dragged length's share of the handle, rounded to multiples of snap_m when snap_m > 0.
+  // One undo step per `merge_key`.
+  core::Status drag_gizmo(Document& doc, int axis, glm::vec2 pixels, glm::vec3 from, float snap_m,
+                          const std::string& merge_key);
+  // The handle under a point (preview pixels) within `reach_px`, or -1.
+  int gizmo_handle_at(Document& doc, glm::vec2 point_px, float reach_px);
+
   // The viewport's image now (linear RGB at the preview size; the headset view is the eye's
   // panels, near first, then the perceived image, side by side).
   core::Result<image::Image> render(Document& doc);
@@ -82,6 +103,8 @@ class Preview {
   core::Result<image::Image> render_headset(Document& doc);
   core::Result<image::Image> render_real_depth(Document& doc);
   core::Result<image::Image> render_free(Document& doc);
+  render::ViewCamera free_camera() const;
+  std::optional<Gizmo> gizmo_at(const glm::mat4& parent_frame, glm::vec3 local) const;
   core::Result<const pipeline::CaptureSweep*> sweep(int width, int height);
 
   gpu::Context& ctx_;

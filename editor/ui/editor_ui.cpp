@@ -284,11 +284,35 @@ PixelRect EditorUi::viewport_pane(PixelRect area) {
   if (preview_.view() == ViewMode::free && room.x > 0 && room.y > 0) {
     // Drag to orbit, wheel to move in: over the picture only.
     ImGui::InvisibleButton("##picture", room);
+    remember_rect("viewport/free");
     OrbitCamera& orbit = preview_.orbit();
+    // Window points to preview pixels: the picture is fitted into the pane, centred.
+    const float pw = float(preview_.settings().width_px), ph = float(preview_.settings().height_px);
+    const float scale = std::min(room.x / pw, room.y / ph);
+    const ImVec2 mouse = ImGui::GetIO().MousePos;
+    const glm::vec2 at_px((mouse.x - at.x - 0.5f * (room.x - pw * scale)) / scale,
+                          (mouse.y - at.y - 0.5f * (room.y - ph * scale)) / scale);
+    if (ImGui::IsItemActivated()) {  // on a gizmo handle: move the selection; else orbit
+      gizmo_axis_ = preview_.gizmo_handle_at(doc_, at_px, 6.0f / scale);
+      gizmo_pixels_ = glm::vec2(0.0f);
+      if (gizmo_axis_ >= 0) {
+        gizmo_from_ = doc_.scene().registry.get<scene::Transform>(doc_.selected()).translation;
+        ++drag_;
+      }
+    }
+    if (!ImGui::IsItemActive()) gizmo_axis_ = -1;
     if (ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
       const ImVec2 d = ImGui::GetIO().MouseDelta;
-      orbit.yaw_deg -= 0.3f * d.x;
-      orbit.pitch_deg = std::clamp(orbit.pitch_deg + 0.3f * d.y, -89.0f, 89.0f);
+      if (gizmo_axis_ >= 0) {
+        gizmo_pixels_ += glm::vec2(d.x, d.y) / scale;
+        // Ctrl snaps to centimetres.
+        report(preview_.drag_gizmo(doc_, gizmo_axis_, gizmo_pixels_, gizmo_from_,
+                                   ImGui::GetIO().KeyCtrl ? 0.01f : 0.0f,
+                                   "gizmo#" + std::to_string(drag_)));
+      } else {
+        orbit.yaw_deg -= 0.3f * d.x;
+        orbit.pitch_deg = std::clamp(orbit.pitch_deg + 0.3f * d.y, -89.0f, 89.0f);
+      }
     }
     if (ImGui::IsItemHovered() && ImGui::GetIO().MouseWheel != 0.0f)
       orbit.distance_m = std::clamp(orbit.distance_m * std::pow(0.9f, ImGui::GetIO().MouseWheel),

@@ -15,6 +15,9 @@
 #include "editor/ui/ui_renderer.h"
 #include "engine/platform/window.h"
 
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
 namespace mrfs::editor {
 
 struct EditorSettings {
@@ -71,7 +74,10 @@ class EditorUi {
   std::vector<std::pair<std::string, bool>> log_;  // line, is an error
   std::map<std::string, PixelRect> item_rects_;
   int drag_ = 0;  // counts drags: one drag of a field is one undo step
-  float focus_D_ = 1.5f;  // the slider's value while the focus preview is off
+  float focus_D_ = 1.5f;
+  int gizmo_axis_ = -1;  // the handle being dragged, or -1
+  glm::vec3 gizmo_from_{0.0f};
+  glm::vec2 gizmo_pixels_{0.0f};  // the slider's value while the focus preview is off
   bool playing_ = false, loop_ = true;
   float speed_ = 1.0f;
   double played_s_ = 0;  // capture time played since the shown frame

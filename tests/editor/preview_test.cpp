@@ -183,6 +183,45 @@ TEST(Preview, TheFreeCameraShowsTheRigAndTheDisplayVolumeAndFramesTheSelection) 
   test::expect_no_validation_errors();
 }
 
+// The translate gizmo: a handle dragged its own length moves the selection by the handle's
+// length along that axis, snapping rounds, and one drag is one undo step.
+TEST(Preview, TheGizmoMovesTheSelectionAlongTheDraggedAxis) {
+  const fs::path dir = test::temp_dir();
+  Document doc;
+  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
+  auto preview = Preview::create(test::gpu_context(), {.width_px = 128, .height_px = 76});
+  ASSERT_TRUE(preview) << preview.error().message;
+  Preview& p = *preview.value();
+  p.set_view(ViewMode::free);
+  EXPECT_FALSE(p.gizmo(doc));  // nothing selected
+  const core::Entity box = doc.find("grey box (1.2 m)");
+  ASSERT_TRUE(doc.select(box));
+  p.frame_entity(doc, box);
+  const auto g = p.gizmo(doc);
+  ASSERT_TRUE(g);
+  const glm::vec3 from = doc.scene().registry.get<scene::Transform>(box).translation;
+  EXPECT_EQ(p.gizmo_handle_at(doc, g->tip_px[0], 3.0f), 0);
+  EXPECT_EQ(p.gizmo_handle_at(doc, g->tip_px[1], 3.0f), 1);
+  const size_t steps = doc.history().size();
+  const glm::vec2 along_x = g->tip_px[0] - g->origin_px;
+  ASSERT_TRUE(p.drag_gizmo(doc, 0, 0.5f * along_x, from, 0.0f, "drag 1"));
+  ASSERT_TRUE(p.drag_gizmo(doc, 0, along_x, from, 0.0f, "drag 1"));
+  glm::vec3 now = doc.scene().registry.get<scene::Transform>(doc.find("grey box (1.2 m)")).translation;
+  EXPECT_NEAR(now.x - from.x, g->axis_local[0].x, 1e-4);  // the handle's length
+  EXPECT_FLOAT_EQ(now.y, from.y);
+  EXPECT_FLOAT_EQ(now.z, from.z);
+  EXPECT_EQ(doc.history().size(), steps + 1);
+  ASSERT_TRUE(p.drag_gizmo(doc, 2, 0.3f * (g->tip_px[2] - g->origin_px), now, 0.1f, "drag 2"));
+  now = doc.scene().registry.get<scene::Transform>(doc.find("grey box (1.2 m)")).translation;
+  EXPECT_NEAR(std::fmod(std::abs(now.z) + 1e-5, 0.1), 0.0, 1e-4);  // snapped to 0.1 m
+  auto image = p.render(doc);
+  ASSERT_TRUE(image) << image.error().message;
+  ASSERT_TRUE(doc.undo());
+  ASSERT_TRUE(doc.undo());
+  EXPECT_EQ(doc.scene().registry.get<scene::Transform>(doc.find("grey box (1.2 m)")).translation, from);
+  test::expect_no_validation_errors();
+}
+
 TEST(Preview, ScriptsLookThroughTheViewportHeadless) {
   const fs::path dir = test::temp_dir();
   const fs::path scene = test::make_demo_over_small_capture(dir);
