@@ -292,6 +292,14 @@ PixelRect EditorUi::viewport_pane(PixelRect area) {
     const ImVec2 mouse = ImGui::GetIO().MousePos;
     const glm::vec2 at_px((mouse.x - at.x - 0.5f * (room.x - pw * scale)) / scale,
                           (mouse.y - at.y - 0.5f * (room.y - ph * scale)) / scale);
+    if (const auto g = preview_.gizmo(doc_)) {  // where the handles are, for tests
+      const char* names[] = {"gizmo/x", "gizmo/y", "gizmo/z"};
+      for (int i = 0; i < 3; ++i) {
+        const glm::vec2 tip = g->tip_px[size_t(i)];
+        item_rects_[names[i]] = {int(at.x + 0.5f * (room.x - pw * scale) + tip.x * scale) - 2,
+                                 int(at.y + 0.5f * (room.y - ph * scale) + tip.y * scale) - 2, 4, 4};
+      }
+    }
     if (ImGui::IsItemActivated()) {  // on a gizmo handle: move the selection; else orbit
       gizmo_axis_ = preview_.gizmo_handle_at(doc_, at_px, 6.0f / scale);
       gizmo_pixels_ = glm::vec2(0.0f);

@@ -185,7 +185,34 @@ TEST(EditorWindow, TheViewportShowsThePreviewOverTheCaptureAndRealInputEditsUndo
   xdotool("key ctrl+s");
   EXPECT_EQ(wait_for_change(scene, dragged), original);
 
-  // 4. Ctrl+Q with nothing unsaved closes the editor cleanly (no validation errors).
+  // 4. F frames the selection in the free camera; dragging the gizmo's x handle outwards
+  // moves it to +x; Ctrl+Z takes the whole drag back.
+  xdotool("key f");
+  rects = wait_for_map(map, "gizmo/x");
+  const json tip = rects["gizmo/x"], origin_rect = rects["gizmo/y"];
+  const int tx = tip[0].get<int>() + 2, ty = tip[1].get<int>() + 2;
+  xdotool("mousemove " + std::to_string(tx) + " " + std::to_string(ty) + " mousedown 1");
+  // Outwards: away from where the handles meet (the y handle's tip is near that origin's x).
+  const int step = tx >= origin_rect[0].get<int>() ? 8 : -8;
+  for (int i = 0; i < 5; ++i) {
+    sleep_ms(60);
+    xdotool("mousemove_relative -- " + std::to_string(step) + " 0");
+  }
+  sleep_ms(100);
+  xdotool("mouseup 1");
+  sleep_ms(200);
+  xdotool("key ctrl+s");
+  const std::string moved = wait_for_change(scene, original);
+  Document after_gizmo;
+  ASSERT_TRUE(after_gizmo.open(scene));
+  EXPECT_GT(after_gizmo.scene().registry.get<scene::Transform>(after_gizmo.find("grey box (1.2 m)")).translation.x,
+            x_before + 0.01f);
+  xdotool("key ctrl+z");
+  sleep_ms(200);
+  xdotool("key ctrl+s");
+  EXPECT_EQ(wait_for_change(scene, moved), original);
+
+  // 5. Ctrl+Q with nothing unsaved closes the editor cleanly (no validation errors).
   xdotool("key ctrl+q");
   EXPECT_EQ(editor.wait(20), 0) << read(dir / "editor.log");
 }
