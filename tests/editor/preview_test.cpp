@@ -27,13 +27,24 @@ double mean_abs_difference(const image::Image& a, const image::Image& b) {
   return sum / double(a.pixels.size());
 }
 
+// The demo scene over the small test capture, open, with a preview of it at w x h.
+struct OverSmallCapture {
+  Document doc;
+  std::unique_ptr<Preview> preview;
+  OverSmallCapture(const fs::path& dir, int w, int h) {
+    EXPECT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
+    auto made = Preview::create(test::gpu_context(), {.width_px = w, .height_px = h});
+    EXPECT_TRUE(made) << (made ? "" : made.error().message);
+    if (made) preview = std::move(made.value());
+  }
+};
+
 TEST(Preview, TheFocusPreviewIsTheMrStackImageAtThatFocus) {
   const fs::path dir = test::temp_dir();
-  Document doc;
-  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
-  auto preview = Preview::create(test::gpu_context(), {.width_px = 64, .height_px = 38});
-  ASSERT_TRUE(preview) << preview.error().message;
-  Preview& p = *preview.value();
+  OverSmallCapture demo(dir, 64, 38);
+  ASSERT_TRUE(demo.preview) << "no preview";
+  Document& doc = demo.doc;
+  Preview& p = *demo.preview;
   ASSERT_TRUE(p.seek(doc, 4));
   p.set_focus(3.0);
   auto near = p.render(doc);
@@ -67,11 +78,10 @@ TEST(Preview, TheFocusPreviewIsTheMrStackImageAtThatFocus) {
 
 TEST(Preview, EditsShowAtOnceAndTheHeadsetViewShowsPanelsAndThePerceivedImage) {
   const fs::path dir = test::temp_dir();
-  Document doc;
-  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
-  auto preview = Preview::create(test::gpu_context(), {.width_px = 64, .height_px = 38});
-  ASSERT_TRUE(preview) << preview.error().message;
-  Preview& p = *preview.value();
+  OverSmallCapture demo(dir, 64, 38);
+  ASSERT_TRUE(demo.preview) << "no preview";
+  Document& doc = demo.doc;
+  Preview& p = *demo.preview;
   auto before = p.render(doc);
   ASSERT_TRUE(before) << before.error().message;
   ASSERT_TRUE(doc.set_field_json(doc.find("grey box (1.2 m)"), "Transform.translation", "[0.3, 0, -1.2]"));
@@ -98,11 +108,10 @@ TEST(Preview, EditsShowAtOnceAndTheHeadsetViewShowsPanelsAndThePerceivedImage) {
 
 TEST(Preview, TheRealDepthOverlayShowsWhereThePhantomIsAndFollowsIt) {
   const fs::path dir = test::temp_dir();
-  Document doc;
-  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
-  auto preview = Preview::create(test::gpu_context(), {.width_px = 64, .height_px = 38});
-  ASSERT_TRUE(preview) << preview.error().message;
-  Preview& p = *preview.value();
+  OverSmallCapture demo(dir, 64, 38);
+  ASSERT_TRUE(demo.preview) << "no preview";
+  Document& doc = demo.doc;
+  Preview& p = *demo.preview;
   p.set_view(ViewMode::real_depth);
   auto before = p.render(doc);
   ASSERT_TRUE(before) << before.error().message;
@@ -130,11 +139,10 @@ image::Image srgb(const image::Image& linear) {
 // the focus preview near and far, the headset view.
 TEST(Preview, TheViewportMatchesItsGoldens) {
   const fs::path dir = test::temp_dir();
-  Document doc;
-  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
-  auto preview = Preview::create(test::gpu_context(), {.width_px = 128, .height_px = 76});
-  ASSERT_TRUE(preview) << preview.error().message;
-  Preview& p = *preview.value();
+  OverSmallCapture demo(dir, 128, 76);
+  ASSERT_TRUE(demo.preview) << "no preview";
+  Document& doc = demo.doc;
+  Preview& p = *demo.preview;
   ASSERT_TRUE(p.seek(doc, 4));
   auto look = [&](const char* golden) {
     auto image = p.render(doc);
@@ -156,11 +164,10 @@ TEST(Preview, TheViewportMatchesItsGoldens) {
 // the display volume (yellow); framing an entity looks at it.
 TEST(Preview, TheFreeCameraShowsTheRigAndTheDisplayVolumeAndFramesTheSelection) {
   const fs::path dir = test::temp_dir();
-  Document doc;
-  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
-  auto preview = Preview::create(test::gpu_context(), {.width_px = 128, .height_px = 76});
-  ASSERT_TRUE(preview) << preview.error().message;
-  Preview& p = *preview.value();
+  OverSmallCapture demo(dir, 128, 76);
+  ASSERT_TRUE(demo.preview) << "no preview";
+  Document& doc = demo.doc;
+  Preview& p = *demo.preview;
   p.set_view(ViewMode::free);
   auto a = p.render(doc);
   ASSERT_TRUE(a) << a.error().message;
@@ -187,11 +194,10 @@ TEST(Preview, TheFreeCameraShowsTheRigAndTheDisplayVolumeAndFramesTheSelection) 
 // length along that axis, snapping rounds, and one drag is one undo step.
 TEST(Preview, TheGizmoMovesTheSelectionAlongTheDraggedAxis) {
   const fs::path dir = test::temp_dir();
-  Document doc;
-  ASSERT_TRUE(doc.open(test::make_demo_over_small_capture(dir)));
-  auto preview = Preview::create(test::gpu_context(), {.width_px = 128, .height_px = 76});
-  ASSERT_TRUE(preview) << preview.error().message;
-  Preview& p = *preview.value();
+  OverSmallCapture demo(dir, 128, 76);
+  ASSERT_TRUE(demo.preview) << "no preview";
+  Document& doc = demo.doc;
+  Preview& p = *demo.preview;
   p.set_view(ViewMode::free);
   EXPECT_FALSE(p.gizmo(doc));  // nothing selected
   const core::Entity box = doc.find("grey box (1.2 m)");
