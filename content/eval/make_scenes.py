@@ -96,7 +96,7 @@ def scene_b():  # a perforated plate in front of the textured cube and a photogr
     s.rig()
     s.shape("photo wall", "plane", (0.05, 0.0, -1.0), (0.5, 0.32, 1), (1, 1, 1, 1),
             texture="textures/keyboard.png")
-    s.model("cube", "../demo/models/Cube/Cube.gltf", (0.02, 0, -0.5), (0.07, 0.07, 0.07),
+    s.model("cube", "../../assets/models/Cube/Cube.gltf", (0.02, 0, -0.5), (0.07, 0.07, 0.07),
             rotation=quat_axis_angle((1, 1, 0), 30))
     s.shape("blue sphere", "sphere", (-0.16, 0.06, -0.7), (0.1, 0.1, 0.1), (0.2, 0.3, 0.9, 1))
     s.shape("perforated plate", "plane", (-0.03, 0, -0.3), (0.12, 0.1, 1), (1, 1, 1, 1),
@@ -112,7 +112,7 @@ def scene_c():  # crossing rods and beads over a field of spheres at several dep
         for j in range(3):
             s.shape("ball %d%d" % (i, j), "sphere", (-0.3 + 0.2 * i, -0.15 + 0.15 * j, -1.0 + 0.1 * j),
                     (0.07, 0.07, 0.07), colors[(i + j) % 4])
-    s.model("box", "../demo/models/BoxInterleaved.glb", (0.1, -0.04, -0.6), (0.08, 0.08, 0.08), node=1,
+    s.model("box", "../../assets/models/BoxInterleaved.glb", (0.1, -0.04, -0.6), (0.08, 0.08, 0.08), node=1,
             rotation=quat_axis_angle((0, 1, 0.2), 40))
     for k, deg in enumerate((25, -30, 80)):
         s.shape("rod %d" % k, "box", (-0.02 + 0.03 * k, 0.0, -0.26 - 0.03 * k), (0.004, 0.24, 0.004),

@@ -42,7 +42,7 @@ class Scene:
 
     def cube(self, t, scale, animation):
         return self.add({"Name": {"value": "cube"}, "Transform": transform(t, (scale,) * 3),
-                         "Mesh": {"asset": "../demo/models/Cube/Cube.gltf", "node": 0},
+                         "Mesh": {"asset": "../../assets/models/Cube/Cube.gltf", "node": 0},
                          "VirtualContent": {"visible": True}, "Animation": animation})
 
     def write(self, path):

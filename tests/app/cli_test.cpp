@@ -9,6 +9,7 @@
 #include "engine/image/exr_io.h"
 #include "engine/image/png_io.h"
 #include "engine/scene/scene_file.h"
+#include "tests/pipeline/demo_fixture.h"
 #include "tests/support/test_support.h"
 
 namespace mrfs {
@@ -19,22 +20,18 @@ std::string mrfs(const std::string& args) {
   return test::binary_path().string() + " " + args;
 }
 
-// Copies content/demo and content/eval into <dir>, beside the capture imported there.
-void copy_content_scenes(const fs::path& dir) {
-  for (const char* folder : {"demo", "eval"}) {
-    fs::create_directories(dir / folder);
-    fs::copy(test::source_dir() / "content" / folder, dir / folder, fs::copy_options::recursive);
-  }
-}
+// Copies content/demo and content/eval (and the assets they use) into <dir>, beside the
+// capture imported there.
+void copy_content_scenes(const fs::path& dir) { test::copy_content(dir, {"demo", "eval"}); }
 
-// Imports the shared keyboard sweep into <dir>/captures/keyboard, where the content scenes
-// (copied into <dir>) look for it.
+// Imports the shared keyboard sweep into <dir>/content/captures/keyboard, where the content
+// scenes (copied into <dir>/content) look for it.
 void import_keyboard_capture(const fs::path& dir) {
   std::string out;
   ASSERT_EQ(
       test::run_command(
           mrfs("capture import " + (test::shared_data_dir() / "focalstack-keyboard").string() +
-               " --focus-range 4:0.5 --out " + (dir / "captures/keyboard").string()),
+               " --focus-range 4:0.5 --out " + (dir / "content/captures/keyboard").string()),
           out),
       0)
       << out;
@@ -46,10 +43,9 @@ TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
   // The demo scene, pointed at a capture imported here (its own lives in content/captures).
   import_keyboard_capture(dir);
   if (HasFatalFailure()) return;
-  fs::create_directories(dir / "demo");
-  fs::copy(test::source_dir() / "content/demo", dir / "demo", fs::copy_options::recursive);
+  test::copy_content(dir, {"demo"});
   ASSERT_EQ(test::run_command(
-                "MRFS_VALIDATION=1 " + mrfs("play " + (dir / "demo/desk.mrscene").string() +
+                "MRFS_VALIDATION=1 " + mrfs("play " + (dir / "content/demo/desk.mrscene").string() +
                                             " --out " + (dir / "out").string() + " --size 128x76"),
                 out),
             0)
@@ -183,7 +179,7 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
   const fs::path json = dir / "eval.json", report = dir / "report";
   ASSERT_EQ(test::run_command(
                 "MRFS_VALIDATION=1 " +
-                    mrfs("eval render " + (dir / "eval/scene_b_perforated.mrscene").string() +
+                    mrfs("eval render " + (dir / "content/eval/scene_b_perforated.mrscene").string() +
                          " --size 128x76 --focal-images 3 --accum-grid 5 --json " + json.string() +
                          " --report " + report.string()),
                 out),
@@ -216,9 +212,9 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
   EXPECT_GT(crops.value().width, 3 * 51);  // three crops of 2/5 of 128 px side by side
 
   // Without its capture the scene cannot be judged: a clear error, not a silent result.
-  fs::remove_all(dir / "captures");
+  fs::remove_all(dir / "content/captures");
   EXPECT_NE(
-      test::run_command(mrfs("eval render " + (dir / "eval/scene_b_perforated.mrscene").string() +
+      test::run_command(mrfs("eval render " + (dir / "content/eval/scene_b_perforated.mrscene").string() +
                              " --size 64x40 --accum-grid 3"),
                         out),
       0);
@@ -227,7 +223,7 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
 
 // Edits the RealDepth of the demo scene copied into <dir>/demo.
 void set_demo_real_depth(const fs::path& dir, const std::string& source, bool drop_phantoms) {
-  auto text = core::read_text_file(dir / "demo/desk.mrscene");
+  auto text = core::read_text_file(dir / "content/demo/desk.mrscene");
   ASSERT_TRUE(text);
   auto doc = nlohmann::json::parse(text.value());
   for (auto& e : doc["entities"]) {
@@ -236,7 +232,7 @@ void set_demo_real_depth(const fs::path& dir, const std::string& source, bool dr
       c["RealDepth"] = {{"source", source}, {"mix", "paper"}, {"min_confidence", 0.2}};
     if (drop_phantoms && c.contains("PhantomOccluder")) c.erase("PhantomOccluder");
   }
-  ASSERT_TRUE(core::write_text_file_atomically(dir / "demo/desk.mrscene", doc.dump(2)));
+  ASSERT_TRUE(core::write_text_file_atomically(dir / "content/demo/desk.mrscene", doc.dump(2)));
 }
 
 TEST(Cli, PlayMixesWithDepthFromFocusAndNamesASourceTheSceneLacks) {
@@ -247,7 +243,7 @@ TEST(Cli, PlayMixesWithDepthFromFocusAndNamesASourceTheSceneLacks) {
   copy_content_scenes(dir);
   set_demo_real_depth(dir, "focus", true);
   const std::string play =
-      mrfs("play " + (dir / "demo/desk.mrscene").string() + " --out " + (dir / "out").string() +
+      mrfs("play " + (dir / "content/demo/desk.mrscene").string() + " --out " + (dir / "out").string() +
            " --size 128x76");
   ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " + play, out), 0) << out;
   auto doc = nlohmann::json::parse(core::read_text_file(dir / "out/play.json").value());
@@ -284,7 +280,7 @@ TEST(Cli, EvalMixJudgesEveryMethodAndBenchMixTimesThePasses) {
   const fs::path json = dir / "mix.json", report = dir / "report";
   ASSERT_EQ(test::run_command(
                 "MRFS_VALIDATION=1 " +
-                    mrfs("eval mix " + (dir / "eval/mix_a_post.mrscene").string() +
+                    mrfs("eval mix " + (dir / "content/eval/mix_a_post.mrscene").string() +
                          " --size 128x76 --focal-images 3 --accum-grid 5 --json " + json.string() +
                          " --report " + report.string()),
                 out),
@@ -310,7 +306,7 @@ TEST(Cli, EvalMixJudgesEveryMethodAndBenchMixTimesThePasses) {
 
   const fs::path bench = dir / "bench.json";
   ASSERT_EQ(test::run_command("MRFS_VALIDATION=1 " +
-                                  mrfs("bench mix " + (dir / "eval/mix_a_post.mrscene").string() +
+                                  mrfs("bench mix " + (dir / "content/eval/mix_a_post.mrscene").string() +
                                        " --size 128x76 --runs 1 --json " + bench.string()),
                               out),
             0)
@@ -357,7 +353,7 @@ TEST(Cli, DisplayFollowsAGazeTraceAndWritesPanelsPerFrame) {
             "iterations": 2})";
   const fs::path shown = dir / "shown";
   ASSERT_EQ(test::run_command(
-                "MRFS_VALIDATION=1 " + mrfs("display " + (dir / "captures/keyboard").string() +
+                "MRFS_VALIDATION=1 " + mrfs("display " + (dir / "content/captures/keyboard").string() +
                                             " --gaze " + (dir / "gaze.csv").string() +
                                             " --layout " + (dir / "layout.json").string() +
                                             " --fps 5 --out " + shown.string() + " --perceive 1.5"),
@@ -401,7 +397,7 @@ TEST(Cli, DisplayFollowsAGazeTraceAndWritesPanelsPerFrame) {
   // Looking past either end of what the capture covers (4-0.5 D) never stops the display: the
   // volume stays inside, and the frames say so.
   std::ofstream(dir / "past.csv") << "t_s,vergence_D\n0,6.0\n0.2,6.0\n0.4,0.1\n0.6,0.1\n0.8,2.0\n";
-  ASSERT_EQ(test::run_command(mrfs("display " + (dir / "captures/keyboard").string() + " --gaze " +
+  ASSERT_EQ(test::run_command(mrfs("display " + (dir / "content/captures/keyboard").string() + " --gaze " +
                                    (dir / "past.csv").string() + " --layout " +
                                    (dir / "layout.json").string() + " --fps 5 --out " +
                                    (dir / "x").string()),
@@ -420,7 +416,7 @@ TEST(Cli, DisplayFollowsAGazeTraceAndWritesPanelsPerFrame) {
   EXPECT_FALSE(past_frames[4]["volume_clamped"].get<bool>());  // 2 D: inside
   EXPECT_EQ(past_doc["volume_clamped_frames"], 4);
   std::ofstream(dir / "bad.csv") << "t_s,vergence_D\n0,2\n0.5,2\n0.2,2\n";
-  EXPECT_NE(test::run_command(mrfs("display " + (dir / "captures/keyboard").string() + " --gaze " +
+  EXPECT_NE(test::run_command(mrfs("display " + (dir / "content/captures/keyboard").string() + " --gaze " +
                                    (dir / "bad.csv").string() + " --out " + (dir / "y").string()),
                               out),
             0);
@@ -433,7 +429,7 @@ TEST(Cli, EvalDecomposeAndEvalDisplayWriteTheirJsonAndPlots) {
   import_keyboard_capture(dir);
   if (HasFatalFailure()) return;
   copy_content_scenes(dir);
-  const fs::path scene = dir / "eval/scene_a_slats.mrscene";
+  const fs::path scene = dir / "content/eval/scene_a_slats.mrscene";
   ASSERT_EQ(
       test::run_command("MRFS_VALIDATION=1 " +
                             mrfs("eval decompose " + scene.string() +

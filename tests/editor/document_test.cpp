@@ -24,8 +24,8 @@ std::string read(const fs::path& p) {
 
 // The demo scene (with its models) copied into a fresh folder.
 fs::path demo_copy(const fs::path& dir) {
-  fs::copy(test::source_dir() / "content/demo", dir / "demo", fs::copy_options::recursive);
-  return dir / "demo/desk.mrscene";
+  test::copy_content(dir, {"demo"});
+  return dir / "content/demo/desk.mrscene";
 }
 
 TEST(Document, EveryEditUndoesToTheSameTextAndRedoesToItsResult) {
@@ -126,7 +126,7 @@ TEST(Document, BadEditsAndAMalformedSceneLeaveTheDocumentAsItWas) {
   EXPECT_FALSE(doc.save(dir / "no/such/folder/x.mrscene"));
   EXPECT_EQ(doc.text(), text);
   EXPECT_EQ(doc.history().size(), steps);
-  EXPECT_EQ(doc.path(), dir / "demo/desk.mrscene");
+  EXPECT_EQ(doc.path(), dir / "content/demo/desk.mrscene");
 }
 
 TEST(Document, SavingElsewhereKeepsAssetsReachable) {

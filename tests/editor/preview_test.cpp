@@ -50,7 +50,7 @@ TEST(Preview, TheFocusPreviewIsTheMrStackImageAtThatFocus) {
   auto near = p.render(doc);
   ASSERT_TRUE(near) << near.error().message;
   // The same image made stage by stage: the sweep holding frame 4, mixed at 3 D.
-  auto capture = rig::load_capture(dir / "captures/keyboard");
+  auto capture = rig::load_capture(dir / "content/captures/keyboard");
   ASSERT_TRUE(capture);
   auto sweep = pipeline::capture_sweep(test::gpu_context(), capture.value(), 4,
                                        motion::FlowMethod::none, 64, 38);
@@ -259,7 +259,7 @@ TEST(Preview, ScriptsLookThroughTheViewportHeadless) {
 // bundled and deployed, as the README shows it (here over the small test capture).
 TEST(EditorScript, TheDemoSceneIsBuiltFromNothingPreviewedSavedAndDeployed) {
   const fs::path dir = test::temp_dir();
-  (void)test::make_demo_over_small_capture(dir / "content");  // content/demo, content/captures
+  (void)test::make_demo_over_small_capture(dir);  // content/demo, content/captures, assets
   std::string out;
   ASSERT_EQ(test::run_command("cd " + dir.string() + " && MRFS_VALIDATION=1 " +
                                   std::string(MRFS_EDITOR_BINARY) + " --script " +
