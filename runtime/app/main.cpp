@@ -66,6 +66,7 @@ usage:
   mrfs scene import <model.gltf|.glb> --into <scene.mrscene> [--name NAME]
       Adds the model's node hierarchy to the scene (creating the scene if it does not exist).
   mrfs capture import <folder of stills> --focus-range <first_D>:<last_D> --out <capture dir>
+                      [--order natural|name|list:FILE]
                       [--fps F] [--exposure-ms T]
       Turns a focal sweep of still images into a capture folder (capture.json + EXR frames).
   mrfs bench raster <scene.mrscene> [--json <file>] [--frames N] [--size WxH]
@@ -233,6 +234,17 @@ int cmd_capture_import(const Args& a) {
   if (colon == std::string::npos || !parse_number(range.substr(0, colon), o.near_D) ||
       !parse_number(range.substr(colon + 1), o.far_D))
     return fail("--focus-range: expected <first_D>:<last_D>, e.g. 4:0.5");
+  if (a.options.count("--order")) {
+    const std::string order = a.options.at("--order");
+    if (order == "natural") o.order = rig::ImportOrder::natural;
+    else if (order == "name") o.order = rig::ImportOrder::name;
+    else if (order.rfind("list:", 0) == 0 && order.size() > 5) {
+      o.order = rig::ImportOrder::list;
+      o.list_file = order.substr(5);
+    } else {
+      return fail("--order: '" + order + "' is not natural, name or list:FILE");
+    }
+  }
   if (a.options.count("--fps") && !parse_number(a.options.at("--fps"), o.fps))
     return fail("--fps: expected a number");
   if (a.options.count("--exposure-ms") &&

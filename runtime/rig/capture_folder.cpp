@@ -2,7 +2,10 @@
 
 #include <unistd.h>
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <set>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -22,11 +25,15 @@ constexpr const char* metadata_name = "capture.json";
 std::string metadata_text(const Capture& c) {
   json frames = json::array();
   for (const CaptureFrame& f : c.frames)
-    frames.push_back({{"file", f.file},
-                      {"sequence", f.sequence},
-                      {"focus_D", f.focus_D},
-                      {"timestamp_ns", f.timestamp_ns},
-                      {"exposure_ms", f.exposure_ms}});
+  {
+    json frame = {{"file", f.file},
+                  {"sequence", f.sequence},
+                  {"focus_D", f.focus_D},
+                  {"timestamp_ns", f.timestamp_ns},
+                  {"exposure_ms", f.exposure_ms}};
+    if (!f.source_file.empty()) frame["source_file"] = f.source_file;
+    frames.push_back(frame);
+  }
   json doc = {{"format", "mrfs.capture"},
               {"version", capture_format_version},
               {"width", c.width},
@@ -116,6 +123,10 @@ core::Result<Capture> load_capture(const fs::path& folder) {
     if (!f.contains("file") || !f["file"].is_string() || !plain_relative_name(f["file"]))
       return make_error(where + ".file: missing, or not a path inside the capture folder");
     frame.file = f["file"].get<std::string>();
+    if (f.contains("source_file")) {
+      if (!f["source_file"].is_string()) return make_error(where + ".source_file: not a string");
+      frame.source_file = f["source_file"].get<std::string>();
+    }
     if (!fs::is_regular_file(folder / frame.file))
       return make_error(where + ".file: " + (folder / frame.file).string() + " does not exist");
     double timestamp = 0, sequence = 0;
@@ -188,6 +199,69 @@ core::Result<image::Image> read_capture_depth(const Capture& capture, size_t ind
   return depth;
 }
 
+bool natural_less(const std::string& a, const std::string& b) {
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    const bool da = std::isdigit(static_cast<unsigned char>(a[i])),
+               db = std::isdigit(static_cast<unsigned char>(b[j]));
+    if (da && db) {  // two numbers: by value (without leading zeros, the longer is larger)
+      size_t ei = i, ej = j;
+      while (ei < a.size() && std::isdigit(static_cast<unsigned char>(a[ei]))) ++ei;
+      while (ej < b.size() && std::isdigit(static_cast<unsigned char>(b[ej]))) ++ej;
+      std::string_view na(a.data() + i, ei - i), nb(b.data() + j, ej - j);
+      while (na.size() > 1 && na.front() == '0') na.remove_prefix(1);
+      while (nb.size() > 1 && nb.front() == '0') nb.remove_prefix(1);
+      if (na.size() != nb.size()) return na.size() < nb.size();
+      if (na != nb) return na < nb;
+      i = ei;
+      j = ej;
+    } else {
+      if (a[i] != b[j]) return a[i] < b[j];
+      ++i;
+      ++j;
+    }
+  }
+  if (a.size() - i != b.size() - j) return a.size() - i < b.size() - j;
+  return a < b;  // equal by value ("img01" and "img1"): by name, so the order is total
+}
+
+namespace {
+// The stills in the order the options ask for.
+core::Result<std::vector<fs::path>> import_order(const fs::path& stills, std::vector<fs::path> files,
+                                                 const ImportOptions& options) {
+  if (options.order == ImportOrder::name) {
+    std::sort(files.begin(), files.end());
+    return files;
+  }
+  if (options.order == ImportOrder::natural) {
+    std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
+      return natural_less(a.filename().string(), b.filename().string());
+    });
+    return files;
+  }
+  auto text = core::read_text_file(options.list_file);
+  if (!text) return text.error();
+  std::vector<fs::path> listed;
+  std::set<std::string> seen;
+  size_t start = 0;
+  for (int line = 1; start < text.value().size(); ++line) {
+    const size_t end = std::min(text.value().find('\n', start), text.value().size());
+    std::string name = text.value().substr(start, end - start);
+    start = end + 1;
+    while (!name.empty() && (name.back() == '\r' || name.back() == ' ')) name.pop_back();
+    if (name.empty() || name[0] == '#') continue;
+    const std::string where = options.list_file.string() + ":" + std::to_string(line) + ": ";
+    const auto it = std::find_if(files.begin(), files.end(),
+                                 [&](const fs::path& f) { return f.filename() == name; });
+    if (it == files.end())
+      return make_error(where + "no image " + name + " in " + stills.string());
+    if (!seen.insert(name).second) return make_error(where + name + " is listed twice");
+    listed.push_back(*it);
+  }
+  return listed;
+}
+}  // namespace
+
 core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
                                     const ImportOptions& options) {
   std::error_code ec;
@@ -204,9 +278,24 @@ core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
     if (entry.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg"))
       files.push_back(entry.path());
   }
-  std::sort(files.begin(), files.end());
+  auto ordered = import_order(stills, std::move(files), options);
+  if (!ordered) return ordered.error();
+  files = std::move(ordered.value());
   if (files.size() < 2)
     return make_error(stills.string() + ": needs at least two images of a sweep");
+  std::string order_text;  // said in the log: a wrong order is easy to see here
+  for (size_t i = 0; i < files.size(); ++i) {
+    if (i == 4 && files.size() > 8) {
+      order_text += ", ...";
+      i = files.size() - 3;
+    }
+    order_text += (order_text.empty() ? "" : ", ") + files[i].filename().string();
+  }
+  core::log_info("capture import: " + std::to_string(files.size()) + " stills in " +
+                 (options.order == ImportOrder::natural ? "natural"
+                  : options.order == ImportOrder::name  ? "name"
+                                                        : "listed") +
+                 " order: " + order_text);
 
   fs::path staging = out;
   staging += ".import-" + std::to_string(::getpid());
@@ -237,6 +326,7 @@ core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
         options.near_D + (options.far_D - options.near_D) * double(i) / double(files.size() - 1);
     f.timestamp_ns = int64_t(std::llround(double(i) * 1e9 / options.fps));
     f.exposure_ms = options.exposure_ms;
+    f.source_file = files[i].filename().string();
     const image::ExrAttributes attributes = {{"mrfs.source", files[i].filename().string()},
                                              {"mrfs.focus_D", std::to_string(f.focus_D)}};
     if (auto s = image::write_exr(staging / f.file, img.value(), {}, attributes); !s)

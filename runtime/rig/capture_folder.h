@@ -24,6 +24,7 @@ struct CaptureFrame {
   double focus_D = 0;
   int64_t timestamp_ns = 0;
   double exposure_ms = 0;
+  std::string source_file;  // the still it was imported from (empty when recorded)
 };
 
 // The ground truth of a synthetic capture: stack k's focal images all rendered at one instant
@@ -63,14 +64,26 @@ core::Result<image::Image> read_capture_frame(const Capture& capture, size_t ind
 // an empty image if the frame has none. NaN or negative depths are errors naming the pixel.
 core::Result<image::Image> read_capture_depth(const Capture& capture, size_t index);
 
+// The order the stills of a sweep are taken in.
+enum class ImportOrder {
+  natural,  // by name, with runs of digits compared as numbers: image2 before image10
+  name,     // by name, character by character
+  list,     // as ImportOptions::list_file names them, one file a line
+};
+
+// Whether a comes before b in natural order (digit runs compared as numbers, then by name).
+bool natural_less(const std::string& a, const std::string& b);
+
 struct ImportOptions {
-  double near_D = 0;  // focus of the first image (by file name order)
+  double near_D = 0;  // focus of the first image (in the import order)
   double far_D = 0;   // focus of the last image; the others evenly spaced in diopters
   double fps = 30.0;  // frame rate the timestamps are derived from
   double exposure_ms = 10.0;
+  ImportOrder order = ImportOrder::natural;
+  std::filesystem::path list_file;  // ImportOrder::list: names relative to the stills folder
 };
 
-// Imports a folder of still images of a focal sweep (PNG or JPEG, sorted by name) into a
+// Imports a folder of still images of a focal sweep (PNG or JPEG, in options.order) into a
 // capture folder at `out`. The folder is built beside `out` and renamed into place, so a
 // failed import leaves any earlier capture there untouched. Reports progress per frame.
 core::Result<Capture> import_stills(const std::filesystem::path& stills,

@@ -511,6 +511,11 @@ TEST(Cli, BadInputGivesAClearErrorAndNonZeroStatus) {
       test::run_command(mrfs("capture import " + dir.string() + " --focus-range 4 --out x"), out),
       0);
   EXPECT_NE(out.find("--focus-range"), std::string::npos) << out;
+  EXPECT_NE(test::run_command(mrfs("capture import " + dir.string() +
+                                   " --focus-range 4:0.5 --out x --order shuffled"),
+                              out),
+            0);
+  EXPECT_NE(out.find("--order: 'shuffled'"), std::string::npos) << out;
   EXPECT_NE(test::run_command(mrfs("frobnicate"), out), 0);
 }
 

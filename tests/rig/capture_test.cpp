@@ -1,3 +1,4 @@
+#include <cmath>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -42,6 +43,56 @@ TEST(Capture, ImportsStillsWithEvenlySpacedFocusAndReadsThemBack) {
   // sRGB 0.3 (77/255) decoded to linear light.
   EXPECT_NEAR(frame.value().at(5, 5, 0), image::srgb_to_linear(77.0f / 255.0f), 1e-4);
   EXPECT_FLOAT_EQ(frame.value().at(5, 5, 3), 1.0f);
+}
+
+TEST(Capture, NaturalOrderComparesNumbersAsNumbers) {
+  EXPECT_TRUE(natural_less("image2.png", "image10.png"));
+  EXPECT_FALSE(natural_less("image10.png", "image2.png"));
+  EXPECT_TRUE(natural_less("image9.png", "image10.png"));
+  EXPECT_TRUE(natural_less("a1b2", "a1b10"));
+  EXPECT_TRUE(natural_less("img1.png", "img01.png") != natural_less("img01.png", "img1.png"));
+  EXPECT_TRUE(natural_less("frame", "frame1"));
+  EXPECT_FALSE(natural_less("x", "x"));
+}
+
+// A camera's unpadded numbering (image1 ... image12) comes in as numbered, not as image1,
+// image10, image11, image12, image2; each frame names its still; name and list orders too.
+TEST(Capture, ImportsAnUnpaddedSweepInNaturalOrderNameOrderOrAsListed) {
+  const auto dir = test::temp_dir();
+  fs::create_directories(dir / "stills");
+  for (int i = 1; i <= 12; ++i)
+    ASSERT_TRUE(image::write_png(dir / "stills" / ("image" + std::to_string(i) + ".png"),
+                                 image::Image(4, 2, 3, float(i) / 20.0f), image::PngEncoding::raw));
+  auto natural = import_stills(dir / "stills", dir / "natural", {4.0, 0.5, 30.0, 10.0});
+  ASSERT_TRUE(natural) << natural.error().message;
+  auto loaded = load_capture(dir / "natural");
+  ASSERT_TRUE(loaded) << loaded.error().message;
+  for (int i = 0; i < 12; ++i) {
+    EXPECT_EQ(loaded.value().frames[size_t(i)].source_file, "image" + std::to_string(i + 1) + ".png");
+    auto frame = read_capture_frame(loaded.value(), size_t(i));
+    ASSERT_TRUE(frame);
+    EXPECT_NEAR(frame.value().at(0, 0, 0), image::srgb_to_linear(std::round(255.0f * float(i + 1) / 20.0f) / 255.0f), 1e-4);
+  }
+  ImportOptions by_name{4.0, 0.5, 30.0, 10.0, ImportOrder::name, {}};
+  auto named = import_stills(dir / "stills", dir / "named", by_name);
+  ASSERT_TRUE(named);
+  EXPECT_EQ(named.value().frames[1].source_file, "image10.png");
+  std::ofstream(dir / "order.txt") << "# far to near\nimage12.png\n\nimage3.png\r\nimage1.png\n";
+  ImportOptions listed{4.0, 0.5, 30.0, 10.0, ImportOrder::list, dir / "order.txt"};
+  auto as_listed = import_stills(dir / "stills", dir / "listed", listed);
+  ASSERT_TRUE(as_listed) << as_listed.error().message;
+  ASSERT_EQ(as_listed.value().frames.size(), 3u);
+  EXPECT_EQ(as_listed.value().frames[0].source_file, "image12.png");
+  EXPECT_EQ(as_listed.value().frames[2].source_file, "image1.png");
+  std::ofstream(dir / "bad.txt") << "image1.png\nimage99.png\n";
+  ImportOptions bad{4.0, 0.5, 30.0, 10.0, ImportOrder::list, dir / "bad.txt"};
+  auto refused = import_stills(dir / "stills", dir / "bad", bad);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("bad.txt:2: no image image99.png"), std::string::npos)
+      << refused.error().message;
+  std::ofstream(dir / "twice.txt") << "image1.png\nimage1.png\n";
+  ImportOptions twice{4.0, 0.5, 30.0, 10.0, ImportOrder::list, dir / "twice.txt"};
+  EXPECT_FALSE(import_stills(dir / "stills", dir / "twice", twice));
 }
 
 TEST(Capture, KeyboardSweepImports) {
