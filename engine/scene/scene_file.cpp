@@ -183,7 +183,8 @@ core::Result<Scene> scene_from_json(const std::string& text, const std::string& 
                                     const fs::path& folder) {
   json doc = json::parse(text, nullptr, false);
   if (doc.is_discarded()) return make_error(source + ": not valid JSON");
-  if (!doc.is_object() || doc.value("format", "") != "mrscene")
+  // (json::value() would throw on a "format" of another type: compared as JSON instead)
+  if (!doc.is_object() || !doc.contains("format") || doc["format"] != "mrscene")
     return make_error(source + ": not an .mrscene file (\"format\" must be \"mrscene\")");
   if (!doc.contains("version") || !doc["version"].is_number_integer())
     return make_error(source + ": \"version\" missing or not an integer");

@@ -77,7 +77,8 @@ core::Result<Capture> load_capture(const fs::path& folder) {
   const std::string src = meta.string();
   json doc = json::parse(text.value(), nullptr, false);
   if (doc.is_discarded()) return make_error(src + ": not valid JSON");
-  if (!doc.is_object() || doc.value("format", "") != "mrfs.capture")
+  // (json::value() would throw on a "format" of another type: compared as JSON instead)
+  if (!doc.is_object() || !doc.contains("format") || doc["format"] != "mrfs.capture")
     return make_error(src + ": \"format\" must be \"mrfs.capture\"");
   if (!doc.contains("version") || !doc["version"].is_number_integer() ||
       doc["version"].get<int>() < 1 || doc["version"].get<int>() > capture_format_version)

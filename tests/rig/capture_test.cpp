@@ -95,6 +95,16 @@ TEST(Capture, ImportsAnUnpaddedSweepInNaturalOrderNameOrderOrAsListed) {
   EXPECT_FALSE(import_stills(dir / "stills", dir / "twice", twice));
 }
 
+TEST(Capture, AFormatOfTheWrongTypeIsAnErrorNamingTheFile) {
+  const auto dir = test::temp_dir();
+  fs::create_directories(dir / "cap");
+  std::ofstream(dir / "cap/capture.json") << R"({"format": 5, "version": 1})";
+  auto c = load_capture(dir / "cap");
+  ASSERT_FALSE(c);
+  EXPECT_NE(c.error().message.find("capture.json: \"format\" must be"), std::string::npos)
+      << c.error().message;
+}
+
 TEST(Capture, KeyboardSweepImports) {
   const auto dir = test::temp_dir();
   auto c = import_stills(test::shared_data_dir() / "focalstack-keyboard", dir / "kb",

@@ -119,6 +119,8 @@ INSTANTIATE_TEST_SUITE_P(
             "entity id 9"},
         BadScene{R"({"format": "mrscene", "version": 1, "entities": [{"id": 0}, {"id": 0}]})",
                  "duplicate id"},
+        BadScene{R"({"format": 5, "version": 1, "entities": []})",  // a wrong type, no throw
+                 "\"format\" must be \"mrscene\""},
         BadScene{R"({"format": "mrscene", "version": 1, "entities": [
                    {"id": 0, "components": {"Transform": {"parent": 1}}},
                    {"id": 1, "components": {"Transform": {"parent": 0}}}]})",
