@@ -555,6 +555,16 @@ int main(int argc, char** argv) {
   }
   const std::string verb = argv[1];
   const std::string sub = argc > 2 ? argv[2] : "";
+  if (verb == "--version") {
+    std::printf("mrfs %s\n", MRFS_VERSION);
+    return 0;
+  }
+  // `mrfs <verb> ... --help`: the usage (every verb's options are listed there).
+  for (int i = 2; i < argc; ++i)
+    if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
+      std::fputs(usage, stdout);
+      return 0;
+    }
   try {
     if (verb == "play" || verb == "display" || verb == "record" || verb == "signal" ||
         verb == "run" || verb == "bundle" || verb == "deploy") {

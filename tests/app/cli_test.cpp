@@ -517,6 +517,11 @@ TEST(Cli, BadInputGivesAClearErrorAndNonZeroStatus) {
             0);
   EXPECT_NE(out.find("--order: 'shuffled'"), std::string::npos) << out;
   EXPECT_NE(test::run_command(mrfs("frobnicate"), out), 0);
+  // --help after a verb is the usage, not "--help needs a value"; --version names the version.
+  EXPECT_EQ(test::run_command(mrfs("play --help"), out), 0) << out;
+  EXPECT_NE(out.find("usage:"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(mrfs("--version"), out), 0) << out;
+  EXPECT_EQ(out.rfind("mrfs 0.", 0), 0u) << out;
 }
 
 }  // namespace
