@@ -162,12 +162,7 @@ int run_window(const Options& o, Document& document) {
     if (!o.script.empty()) {
       auto text = core::read_text_file(o.script);
       if (!text) return fail(text.error().message);
-      size_t start = 0;
-      while (start < text.value().size()) {
-        const size_t end = std::min(text.value().find('\n', start), text.value().size());
-        script.push_back(text.value().substr(start, end - start));
-        start = end + 1;
-      }
+      script = editor::script_lines(text.value());
     }
     size_t next_line = 0;
     image::Image picture;

@@ -51,15 +51,13 @@ void copy_components(core::Registry& r, Entity from, Entity to) {
   }
 }
 
-const core::ComponentInfo* component_info(const std::string& name, std::string& error) {
+core::Result<const core::ComponentInfo*> component_info(const std::string& name) {
   const core::ComponentInfo* info = scene::component_types().find(name);
-  if (!info) {
-    std::string names;
-    for (const auto& c : scene::component_types().components())
-      names += (names.empty() ? "" : ", ") + c.name;
-    error = "no component '" + name + "' (there are " + names + ")";
-  }
-  return info;
+  if (info) return info;
+  std::string names;
+  for (const auto& c : scene::component_types().components())
+    names += (names.empty() ? "" : ", ") + c.name;
+  return make_error("no component '" + name + "' (there are " + names + ")");
 }
 }  // namespace
 
@@ -363,9 +361,9 @@ core::Status Document::reparent(Entity child, Entity parent) {
 
 core::Status Document::add_component(Entity e, const std::string& component) {
   if (auto s = check_alive(e); !s) return s;
-  std::string error;
-  const core::ComponentInfo* info = component_info(component, error);
-  if (!info) return make_error(error);
+  auto known = component_info(component);
+  if (!known) return known.error();
+  const core::ComponentInfo* info = known.value();
   if (info->try_get(scene_.registry, e))
     return make_error(name_of(e) + " already has a " + component);
   return edit("add " + component + " to " + name_of(e), "", [&] {
@@ -376,9 +374,9 @@ core::Status Document::add_component(Entity e, const std::string& component) {
 
 core::Status Document::remove_component(Entity e, const std::string& component) {
   if (auto s = check_alive(e); !s) return s;
-  std::string error;
-  const core::ComponentInfo* info = component_info(component, error);
-  if (!info) return make_error(error);
+  auto known = component_info(component);
+  if (!known) return known.error();
+  const core::ComponentInfo* info = known.value();
   if (!info->try_get(scene_.registry, e)) return make_error(name_of(e) + " has no " + component);
   return edit("remove " + component + " from " + name_of(e), "", [&] {
     info->remove(scene_.registry, e);
@@ -389,9 +387,9 @@ core::Status Document::remove_component(Entity e, const std::string& component) 
 core::Status Document::set_field(Entity e, const std::string& component, const std::string& field,
                                  const core::FieldValue& value, const std::string& merge_key) {
   if (auto s = check_alive(e); !s) return s;
-  std::string error;
-  const core::ComponentInfo* info = component_info(component, error);
-  if (!info) return make_error(error);
+  auto known = component_info(component);
+  if (!known) return known.error();
+  const core::ComponentInfo* info = known.value();
   const core::FieldInfo* f = info->field(field);
   if (!f) return make_error(component + " has no field '" + field + "'");
   void* c = info->try_get(scene_.registry, e);
@@ -417,9 +415,9 @@ core::Status Document::set_field_json(Entity e, const std::string& component_dot
     return make_error("'" + component_dot_field + "' is not Component.field");
   const std::string component = component_dot_field.substr(0, dot),
                     field = component_dot_field.substr(dot + 1);
-  std::string error;
-  const core::ComponentInfo* info = component_info(component, error);
-  if (!info) return make_error(error);
+  auto known = component_info(component);
+  if (!known) return known.error();
+  const core::ComponentInfo* info = known.value();
   const core::FieldInfo* f = info->field(field);
   if (!f) return make_error(component + " has no field '" + field + "'");
   if (f->kind == core::FieldKind::entity) {  // by name, or null
@@ -437,9 +435,9 @@ core::Status Document::set_field_json(Entity e, const std::string& component_dot
 
 core::Status Document::reset_component(Entity e, const std::string& component) {
   if (auto s = check_alive(e); !s) return s;
-  std::string error;
-  const core::ComponentInfo* info = component_info(component, error);
-  if (!info) return make_error(error);
+  auto known = component_info(component);
+  if (!known) return known.error();
+  const core::ComponentInfo* info = known.value();
   if (!info->try_get(scene_.registry, e)) return make_error(name_of(e) + " has no " + component);
   return edit("reset " + component + " of " + name_of(e), "", [&] {
     void* c = info->try_get(scene_.registry, e);

@@ -1,5 +1,6 @@
 #include "editor/document/script.h"
 
+#include <algorithm>
 #include <cstdlib>
 
 #include "engine/core/file_io.h"
@@ -51,19 +52,23 @@ core::Status ScriptRunner::run_line(const std::string& line) {
   return core::ok_status();
 }
 
+std::vector<std::string> script_lines(const std::string& text) {
+  std::vector<std::string> lines;
+  for (size_t start = 0; start < text.size();) {
+    const size_t end = std::min(text.find('\n', start), text.size());
+    lines.push_back(text.substr(start, end - start));
+    start = end + 1;
+  }
+  return lines;
+}
+
 core::Status ScriptRunner::run_file(const fs::path& script) {
   auto text = core::read_text_file(script);
   if (!text) return text.error();
-  size_t start = 0;
-  int number = 0;
-  while (start < text.value().size() && !quit_) {
-    const size_t end = std::min(text.value().find('\n', start), text.value().size());
-    const std::string line = text.value().substr(start, end - start);
-    ++number;
-    start = end + 1;
-    if (auto s = run_line(line); !s)
-      return make_error(script.string() + ":" + std::to_string(number) + ": " + s.error().message);
-  }
+  const std::vector<std::string> lines = script_lines(text.value());
+  for (size_t i = 0; i < lines.size() && !quit_; ++i)
+    if (auto s = run_line(lines[i]); !s)
+      return make_error(script.string() + ":" + std::to_string(i + 1) + ": " + s.error().message);
   return core::ok_status();
 }
 

@@ -37,6 +37,9 @@ class ViewCommands {
 // paths with spaces) and after `set`'s field, whose JSON value is the rest of the line.
 std::vector<std::string> split_command(const std::string& line);
 
+// A script's text as its lines (line k of the file at index k - 1).
+std::vector<std::string> script_lines(const std::string& text);
+
 class ScriptRunner {
  public:
   // `view` may be null (no viewport): its commands then fail, saying so.
