@@ -1,6 +1,7 @@
 #version 450
 // Writes premultiplied colour + alpha (attachment 0) and linear depth in metres along the
-// view axis (attachment 1). Phantom occluders use a pipeline that masks attachment 0.
+// view axis (attachment 1) and the drawing entity's id, for picking (attachment 2). Phantom
+// occluders use a pipeline that masks attachment 0.
 
 layout(location = 0) in vec3 in_view_position;
 layout(location = 1) in vec3 in_view_normal;
@@ -21,6 +22,7 @@ layout(push_constant) uniform Draw {
 
 layout(location = 0) out vec4 out_color;
 layout(location = 1) out float out_linear_depth;
+layout(location = 2) out float out_entity_id;
 
 void main() {
   vec4 color = draw.base_color * in_color * texture(base_color_texture, in_uv);
@@ -40,4 +42,5 @@ void main() {
   }
   out_color = vec4(color.rgb * color.a, color.a);
   out_linear_depth = -in_view_position.z;
+  out_entity_id = draw.params.w;
 }

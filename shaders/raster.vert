@@ -14,7 +14,8 @@ layout(set = 0, binding = 0) uniform Frame {
 layout(push_constant) uniform Draw {
   mat4 model_view;
   vec4 base_color;
-  vec4 params;  // x: alpha cutoff, y: 1 = unlit (points, lines), z: alpha mode 0/1/2 = opaque/mask/blend
+  vec4 params;  // x: alpha cutoff, y: 1 = unlit (points, lines), z: alpha mode 0/1/2 = opaque/mask/blend,
+                 // w: entity id (1-based draw index)
 } draw;
 
 layout(location = 0) out vec3 out_view_position;

@@ -199,19 +199,9 @@ int run_window(const Options& o, Document& document) {
       if (auto saved = document.autosave_if_due(now); !saved) ui.log(saved.error().message, true);
       ui.advance_playback(now);
       // The viewport is rendered again only when what it shows changed.
-      const auto focus = preview.value()->focus();
-      const std::string key = document.text() + "|" + std::to_string(document.selected().index) +
-                              "|" + std::to_string(preview.value()->frame()) +
-                              "|" + (focus ? std::to_string(*focus) : "-") + "|" +
-                              std::to_string(int(preview.value()->view())) + "|" +
-                              std::to_string(preview.value()->settings().tracker_error_D) + "|" +
-                              std::to_string(preview.value()->orbit().yaw_deg) + "," +
-                              std::to_string(preview.value()->orbit().pitch_deg) + "," +
-                              std::to_string(preview.value()->orbit().distance_m) + "," +
-                              std::to_string(preview.value()->orbit().target.x) + "," +
-                              std::to_string(preview.value()->orbit().target.y) + "," +
-                              std::to_string(preview.value()->orbit().target.z) +
-                              (preview.value()->settings().motion_compensation ? "|mc" : "");
+      const std::string key = std::to_string(document.revision()) + "|" +
+                              std::to_string(document.selected().index) + "|" +
+                              preview.value()->state_key();
       if (key != shown_key) {
         const auto t0 = std::chrono::steady_clock::now();
         auto rendered = preview.value()->render(document);

@@ -83,6 +83,7 @@ Document::Document(fs::path folder) { new_scene(std::move(folder)); }
 void Document::new_scene(fs::path folder) {
   scene_ = scene::Scene{};
   scene_.folder = std::move(folder);
+  ++revision_;
   path_.clear();
   saved_text_ = text();
   selected_ = core::null_entity;
@@ -94,6 +95,7 @@ core::Status Document::open(const fs::path& path) {
   auto loaded = scene::load_scene(path);
   if (!loaded) return loaded.error();
   scene_ = std::move(loaded.value());
+  ++revision_;
   path_ = path;
   saved_text_ = text();
   selected_ = core::null_entity;
@@ -113,6 +115,7 @@ core::Status Document::save(std::optional<fs::path> path) {
   const fs::path old_folder = scene_.folder;
   const std::string before = text();
   scene::move_scene_folder(scene_, folder);
+  ++revision_;
   if (auto s = scene::save_scene(target, scene_); !s) {
     scene_.folder = old_folder;  // the old paths back; the old file is untouched
     (void)load_text(before);
@@ -125,7 +128,13 @@ core::Status Document::save(std::optional<fs::path> path) {
   return core::ok_status();
 }
 
-std::string Document::text() { return scene::scene_to_json(scene_); }
+const std::string& Document::text() {
+  if (text_revision_ != revision_) {
+    text_ = scene::scene_to_json(scene_);
+    text_revision_ = revision_;
+  }
+  return text_;
+}
 
 core::Status Document::load_text(const std::string& text) {
   const int selected = file_index(selected_);
@@ -133,6 +142,7 @@ core::Status Document::load_text(const std::string& text) {
                                        scene_.folder);
   if (!loaded) return loaded.error();
   scene_ = std::move(loaded.value());
+  ++revision_;
   selected_ = entity_at(selected);
   return core::ok_status();
 }
@@ -237,9 +247,11 @@ template <typename Change>
 core::Status Document::edit(const std::string& label, const std::string& merge_key,
                             Change change) {
   const std::string before = text();
-  if (auto s = change(); !s) {
+  auto status = change();
+  ++revision_;
+  if (!status) {
     (void)load_text(before);  // a half-made change is not kept
-    return s;
+    return status;
   }
   const std::string after = text();
   if (after == before) return core::ok_status();

@@ -47,8 +47,13 @@ class Document {
   core::Status save(std::optional<std::filesystem::path> path = std::nullopt);
   const std::filesystem::path& path() const { return path_; }  // empty: untitled
   bool dirty() { return text() != saved_text_; }
-  std::string text();  // the scene as .mrscene text, now
+  // The scene as .mrscene text, now (written again only after a change).
+  const std::string& text();
+  // For reading: every change goes through the functions below, which count revisions.
   scene::Scene& scene() { return scene_; }
+  // Changes whenever the scene may have changed (an edit, undo, redo, open, new, save), so a
+  // view of it knows when to look again without comparing the scene.
+  uint64_t revision() const { return revision_; }
 
   // ---- autosave ----
   // Beside the scene: <file>.autosave; untitled documents use <folder>/untitled.mrscene.autosave.
@@ -118,6 +123,9 @@ class Document {
   scene::Scene scene_;
   std::filesystem::path path_;
   std::string saved_text_;
+  uint64_t revision_ = 0;
+  std::string text_;  // text() of text_revision_
+  uint64_t text_revision_ = UINT64_MAX;
   core::Entity selected_ = core::null_entity;
   std::vector<Step> undo_, redo_;
   std::chrono::steady_clock::time_point last_autosave_{};

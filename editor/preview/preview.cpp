@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
+#include <glm/gtc/constants.hpp>
 #include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
 
 #include "engine/image/png_io.h"
 #include "engine/render/view.h"
@@ -226,6 +229,31 @@ std::array<glm::vec3, 4> view_corners(scene::Scene& sc, core::Entity cam, float 
     out[size_t(i)] = glm::vec3(world * glm::vec4(sx[i] * tx * depth_m, sy[i] * ty * depth_m, -depth_m, 1.0f));
   return out;
 }
+
+// x red, y green, z blue, three pixels thick to be easy to grab: segments (translate), segments
+// ending in a square (scale) or rings (rotate).
+void draw_gizmo(image::Image& out, const Preview::Gizmo& g) {
+  const glm::vec3 colours[3] = {{1, 0.2f, 0.2f}, {0.2f, 1, 0.2f}, {0.3f, 0.5f, 1}};
+  for (int i = 0; i < 3; ++i) {
+    const glm::vec2 tip = g.tip_px[size_t(i)];
+    std::vector<std::pair<glm::vec2, glm::vec2>> segments;
+    if (g.mode == GizmoMode::rotate) {
+      const auto& ring = g.ring_px[size_t(i)];
+      for (size_t k = 0; k + 1 < ring.size(); ++k) segments.push_back({ring[k], ring[k + 1]});
+    } else {
+      segments.push_back({g.origin_px, tip});
+    }
+    if (g.mode == GizmoMode::scale) {
+      const glm::vec2 c[4] = {tip + glm::vec2(-3, -3), tip + glm::vec2(3, -3), tip + glm::vec2(3, 3),
+                              tip + glm::vec2(-3, 3)};
+      for (int k = 0; k < 4; ++k) segments.push_back({c[k], c[(k + 1) % 4]});
+    }
+    for (const auto& [a, b] : segments)
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          draw_line_px(out, a + glm::vec2(dx, dy), b + glm::vec2(dx, dy), colours[i]);
+  }
+}
 }  // namespace
 
 void Preview::frame_entity(Document& doc, core::Entity e) {
@@ -283,30 +311,76 @@ std::optional<Preview::Gizmo> Preview::gizmo_at(const glm::mat4& frame, glm::vec
   auto origin = project_px(cam, at);
   if (!origin) return std::nullopt;
   Gizmo g;
+  g.mode = gizmo_mode_;
   g.origin_px = *origin;
+  std::array<glm::vec3, 3> unit;
   for (int i = 0; i < 3; ++i) {
     const glm::vec3 axis(frame[i]);
     const float scale = std::max(glm::length(axis), 1e-6f);
-    auto tip = project_px(cam, at + axis / scale * length_m);
+    unit[size_t(i)] = axis / scale;
+    auto tip = project_px(cam, at + unit[size_t(i)] * length_m);
     if (!tip) return std::nullopt;
     g.tip_px[size_t(i)] = *tip;
     g.axis_local[size_t(i)] = glm::vec3(0.0f);
     g.axis_local[size_t(i)][i] = length_m / scale;  // the handle's length in local units
   }
+  // The ring about axis i runs from axis i+1 towards axis i+2: the way a positive
+  // (right-handed) rotation about axis i turns.
+  constexpr int ring_points = 48;
+  for (int i = 0; i < 3; ++i) {
+    const glm::vec3 u = unit[size_t((i + 1) % 3)], v = unit[size_t((i + 2) % 3)];
+    std::vector<glm::vec2> ring;
+    for (int k = 0; k <= ring_points; ++k) {
+      const float t = 2.0f * glm::pi<float>() * float(k) / ring_points;
+      auto p = project_px(cam, at + length_m * (std::cos(t) * u + std::sin(t) * v));
+      if (!p) {
+        ring.clear();
+        break;
+      }
+      ring.push_back(*p);
+    }
+    g.ring_px[size_t(i)] = std::move(ring);
+  }
   return g;
 }
+
+namespace {
+// The distance from p to the segment a-b, and where along it (0 at a, 1 at b).
+std::pair<float, float> segment_distance(glm::vec2 p, glm::vec2 a, glm::vec2 b) {
+  const float len2 = glm::dot(b - a, b - a);
+  const float t = len2 > 0 ? std::clamp(glm::dot(p - a, b - a) / len2, 0.0f, 1.0f) : 0.0f;
+  return {glm::length(p - (a + t * (b - a))), t};
+}
+
+// The segment of a ring nearest to p: its index and distance.
+std::pair<int, float> nearest_ring_segment(const std::vector<glm::vec2>& ring, glm::vec2 p) {
+  int best = -1;
+  float best_d = std::numeric_limits<float>::infinity();
+  for (size_t k = 0; k + 1 < ring.size(); ++k) {
+    const float d = segment_distance(p, ring[k], ring[k + 1]).first;
+    if (d < best_d) {
+      best_d = d;
+      best = int(k);
+    }
+  }
+  return {best, best_d};
+}
+}  // namespace
 
 int Preview::gizmo_handle_at(Document& doc, glm::vec2 p, float reach_px) {
   const auto g = gizmo(doc);
   if (!g) return -1;
   int best = -1;
   float best_d = reach_px;
-  for (int i = 0; i < 3; ++i) {  // distance to the segment origin -> tip
-    const glm::vec2 a = g->origin_px, b = g->tip_px[size_t(i)];
-    const float len2 = glm::dot(b - a, b - a);
-    const float t = len2 > 0 ? std::clamp(glm::dot(p - a, b - a) / len2, 0.0f, 1.0f) : 0.0f;
-    const float d = glm::length(p - (a + t * (b - a)));
-    if (d <= best_d && t > 0.15f) {  // not at the shared origin, where all three meet
+  for (int i = 0; i < 3; ++i) {
+    float d = std::numeric_limits<float>::infinity();
+    if (g->mode == GizmoMode::rotate) {
+      d = nearest_ring_segment(g->ring_px[size_t(i)], p).second;
+    } else {
+      const auto [distance, t] = segment_distance(p, g->origin_px, g->tip_px[size_t(i)]);
+      if (t > 0.15f) d = distance;  // not at the shared origin, where all three meet
+    }
+    if (d <= best_d) {
       best_d = d;
       best = i;
     }
@@ -314,20 +388,72 @@ int Preview::gizmo_handle_at(Document& doc, glm::vec2 p, float reach_px) {
   return best;
 }
 
-core::Status Preview::drag_gizmo(Document& doc, int axis, glm::vec2 pixels, glm::vec3 from,
-                                 float snap_m, const std::string& merge_key) {
+std::optional<Preview::GizmoDrag> Preview::begin_gizmo_drag(Document& doc, glm::vec2 point_px,
+                                                           float reach_px) {
+  const int axis = gizmo_handle_at(doc, point_px, reach_px);
+  if (axis < 0) return std::nullopt;
+  return GizmoDrag{axis, point_px, doc.scene().registry.get<scene::Transform>(doc.selected())};
+}
+
+core::Status Preview::drag_gizmo(Document& doc, const GizmoDrag& drag, glm::vec2 pixels,
+                                 float snap, const std::string& merge_key) {
+  const int axis = drag.axis;
   if (axis < 0 || axis > 2) return make_error("gizmo axis " + std::to_string(axis) + " is not x, y or z");
   if (!gizmo(doc)) return make_error("no gizmo: select an entity with a Transform in the free view");
-  // The handle as it was where the drag began: the drag is measured against it.
-  const auto g = gizmo_at(parent_frame(doc.scene(), doc.selected()), from);
+  // The handles as they were where the drag began: the drag is measured against them.
+  const auto g = gizmo_at(parent_frame(doc.scene(), doc.selected()), drag.from.translation);
   if (!g) return make_error("the drag began behind the camera");
+  const core::Entity e = doc.selected();
+  if (gizmo_mode_ == GizmoMode::rotate) {
+    const auto& ring = g->ring_px[size_t(axis)];
+    const int k = nearest_ring_segment(ring, drag.grab_px).first;
+    if (k < 0) return make_error("that ring reaches behind the camera: orbit to drag it");
+    const glm::vec2 step = ring[size_t(k) + 1] - ring[size_t(k)];
+    const float step_px = glm::length(step);
+    const float per_radian_px = step_px * float(ring.size() - 1) / (2.0f * glm::pi<float>());
+    if (per_radian_px < 2.0f) return make_error("that ring is edge-on: orbit to drag it");
+    float degrees = glm::degrees(glm::dot(pixels, step / step_px) / per_radian_px);
+    if (snap > 0) degrees = std::round(degrees / snap) * snap;
+    glm::vec3 about(0.0f);
+    about[axis] = 1.0f;
+    const glm::quat turned = glm::normalize(glm::angleAxis(glm::radians(degrees), about) * drag.from.rotation);
+    return doc.set_field(e, "Transform", "rotation", turned, merge_key);
+  }
   const glm::vec2 handle = g->tip_px[size_t(axis)] - g->origin_px;
   const float handle_px = glm::length(handle);
   if (handle_px < 1.0f) return make_error("that axis points at the camera: orbit to drag it");
   const float share = glm::dot(pixels, handle / handle_px) / handle_px;
-  glm::vec3 moved = from + share * g->axis_local[size_t(axis)];
-  if (snap_m > 0) moved[axis] = std::round(moved[axis] / snap_m) * snap_m;
-  return doc.set_field(doc.selected(), "Transform", "translation", moved, merge_key);
+  if (gizmo_mode_ == GizmoMode::scale) {
+    glm::vec3 scale = drag.from.scale;
+    float s = std::max(scale[axis] * (1.0f + share), 1e-3f);
+    if (snap > 0) s = std::max(std::round(s / snap) * snap, snap);
+    scale[axis] = s;
+    return doc.set_field(e, "Transform", "scale", scale, merge_key);
+  }
+  glm::vec3 moved = drag.from.translation + share * g->axis_local[size_t(axis)];
+  if (snap > 0) moved[axis] = std::round(moved[axis] / snap) * snap;
+  return doc.set_field(e, "Transform", "translation", moved, merge_key);
+}
+
+core::Result<render::ViewCamera> Preview::pick_camera(Document& doc) {
+  if (view_ == ViewMode::free) return free_camera();
+  if (view_ == ViewMode::headset) return make_error("the headset view has nothing to pick");
+  const scene::Eye eye = view_ == ViewMode::right ? scene::Eye::right : scene::Eye::left;
+  const core::Entity cam = render::find_camera(doc.scene(), eye);
+  if (cam.is_null())
+    return make_error(std::string("the scene has no ") + scene::eye_name(eye) + " RigCamera");
+  return render::camera_view(doc.scene(), cam, settings_.width_px, settings_.height_px);
+}
+
+core::Result<core::Entity> Preview::pick(Document& doc, glm::vec2 point_px) {
+  auto cam = pick_camera(doc);
+  if (!cam) return cam.error();
+  // One raster pass with ids: only on a click, so the views themselves do not pay for it.
+  auto raster = renderers_.raster->rasterize(doc.scene(), assets_, cam.value());
+  if (!raster) return raster.error();
+  auto ids = renderers_.raster->entity_ids(cam.value().width_px, cam.value().height_px);
+  if (!ids) return ids.error();
+  return ids.value().at(int(std::floor(point_px.x)), int(std::floor(point_px.y)));
 }
 
 core::Result<image::Image> Preview::render_free(Document& doc) {
@@ -369,15 +495,19 @@ core::Result<image::Image> Preview::render_free(Document& doc) {
       draw_line(out, cam, a[size_t(i)], b[size_t(i)], yellow);
     }
   }
-  if (const auto g = gizmo(doc)) {  // x red, y green, z blue, thick enough to grab
-    const glm::vec3 colours[3] = {{1, 0.2f, 0.2f}, {0.2f, 1, 0.2f}, {0.3f, 0.5f, 1}};
-    for (int i = 0; i < 3; ++i)
-      for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy)
-          draw_line_px(out, g->origin_px + glm::vec2(dx, dy), g->tip_px[size_t(i)] + glm::vec2(dx, dy),
-                       colours[i]);
-  }
+  if (const auto g = gizmo(doc)) draw_gizmo(out, *g);
   return out;
+}
+
+std::string Preview::state_key() const {
+  std::string key = std::to_string(frame_) + "|" + (focus_D_ ? std::to_string(*focus_D_) : "-") +
+                    "|" + std::to_string(int(view_)) + "|" + std::to_string(int(gizmo_mode_)) + "|" +
+                    std::to_string(settings_.tracker_error_D) +
+                    (settings_.motion_compensation ? "|mc|" : "|-|");
+  for (float v : {orbit_.yaw_deg, orbit_.pitch_deg, orbit_.distance_m, orbit_.fov_y_deg,
+                  orbit_.target.x, orbit_.target.y, orbit_.target.z})
+    key += std::to_string(v) + ",";
+  return key;
 }
 
 core::Result<image::Image> Preview::render(Document& doc) {

@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "editor/document/document.h"
 #include "editor/document/script.h"
@@ -34,6 +35,8 @@ namespace mrfs::editor {
 // free: an orbit camera around a target, over a plain background, with the rig cameras'
 // frusta (left cyan, right magenta) and the display volume (yellow, in the left camera's view).
 enum class ViewMode { left, right, headset, real_depth, free };
+
+enum class GizmoMode { translate, rotate, scale };
 
 struct OrbitCamera {
   glm::vec3 target{0.0f, 0.0f, -1.0f};
@@ -73,23 +76,47 @@ class Preview {
   // The free view looks at the entity's world position ("F": frame the selection).
   void frame_entity(Document& doc, core::Entity e);
 
-  // The translate gizmo of the free view: three handles from the selected entity along its
-  // parent's axes (x red, y green, z blue), in preview pixels. Nothing without a selection
-  // with a Transform, outside the free view, or when the entity is behind the camera.
+  // The gizmo of the free view on the selection, along its parent's axes (x red, y green,
+  // z blue), in preview pixels: translate and scale handles are the segments origin_px ->
+  // tip_px; rotate handles are the rings about each axis (ring_px, closed, in the direction a
+  // positive rotation turns). Nothing without a selection with a Transform, outside the free
+  // view, or when the entity is behind the camera.
   struct Gizmo {
+    GizmoMode mode = GizmoMode::translate;
     glm::vec2 origin_px{0.0f};
     std::array<glm::vec2, 3> tip_px{};
-    std::array<glm::vec3, 3> axis_local{};  // one step of the handle in the local translation
+    std::array<std::vector<glm::vec2>, 3> ring_px;  // empty where the ring reaches behind the camera
+    std::array<glm::vec3, 3> axis_local{};  // one handle's length in the local translation
   };
   std::optional<Gizmo> gizmo(Document& doc);
-  // Handle `axis` (0 x, 1 y, 2 z) dragged `pixels` (preview pixels, x right, y down) since the
-  // drag began at translation `from`: the selection moves from there along that axis by the
-  // dragged length's share of the handle, rounded to multiples of snap_m when snap_m > 0.
-  // One undo step per `merge_key`.
-  core::Status drag_gizmo(Document& doc, int axis, glm::vec2 pixels, glm::vec3 from, float snap_m,
-                          const std::string& merge_key);
+  void set_gizmo_mode(GizmoMode mode) { gizmo_mode_ = mode; }
+  GizmoMode gizmo_mode() const { return gizmo_mode_; }
   // The handle under a point (preview pixels) within `reach_px`, or -1.
   int gizmo_handle_at(Document& doc, glm::vec2 point_px, float reach_px);
+  // A drag of a handle: which, where it was grabbed, and the selection's transform then.
+  struct GizmoDrag {
+    int axis = -1;  // 0 x, 1 y, 2 z
+    glm::vec2 grab_px{0.0f};
+    scene::Transform from;
+  };
+  // The drag that a press at `point_px` begins, or nothing off the handles.
+  std::optional<GizmoDrag> begin_gizmo_drag(Document& doc, glm::vec2 point_px, float reach_px);
+  // The drag moved `pixels` (preview pixels, x right, y down) since it began. translate: along
+  // the axis by the dragged length's share of the handle; rotate: about the axis by the
+  // length dragged along the ring (one radian per radian of the ring on screen); scale: that
+  // axis's scale times 1 + the share. `snap` > 0 rounds the result to its multiples: metres,
+  // degrees or scale steps. One undo step per `merge_key`.
+  core::Status drag_gizmo(Document& doc, const GizmoDrag& drag, glm::vec2 pixels, float snap,
+                          const std::string& merge_key);
+
+  // The entity drawn at a point of the viewport's image (preview pixels) in the left, right,
+  // real depth and free views, read from the raster pass's entity ids (phantoms included);
+  // null where nothing is drawn. The headset view picks nothing.
+  core::Result<core::Entity> pick(Document& doc, glm::vec2 point_px);
+
+  // Everything of the preview's own that render() shows (view, frame, focus, camera, gizmo):
+  // with the document's revision and selection, it tells when to render again.
+  std::string state_key() const;
 
   // The viewport's image now (linear RGB at the preview size; the headset view is the eye's
   // panels, near first, then the perceived image, side by side).
@@ -105,6 +132,7 @@ class Preview {
   core::Result<image::Image> render_free(Document& doc);
   render::ViewCamera free_camera() const;
   std::optional<Gizmo> gizmo_at(const glm::mat4& parent_frame, glm::vec3 local) const;
+  core::Result<render::ViewCamera> pick_camera(Document& doc);
   core::Result<const pipeline::CaptureSweep*> sweep(int width, int height);
 
   gpu::Context& ctx_;
@@ -117,6 +145,7 @@ class Preview {
   std::optional<double> focus_D_;
   ViewMode view_ = ViewMode::left;
   OrbitCamera orbit_;
+  GizmoMode gizmo_mode_ = GizmoMode::translate;
   std::unique_ptr<pipeline::FramePipeline> headset_;
   std::optional<pipeline::CaptureSweep> sweep_;  // of frame_, at sweep_key_'s size
   std::string sweep_key_;

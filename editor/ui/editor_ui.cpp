@@ -192,6 +192,11 @@ void EditorUi::shortcuts(const std::vector<platform::Window::KeyPress>& presses)
     } else if (!ctrl && p.key == GLFW_KEY_F && !doc_.selected().is_null()) {
       preview_.set_view(ViewMode::free);  // frame the selection in the free camera
       preview_.frame_entity(doc_, doc_.selected());
+    } else if (!ctrl && preview_.view() == ViewMode::free &&
+               (p.key == GLFW_KEY_W || p.key == GLFW_KEY_E || p.key == GLFW_KEY_R)) {
+      preview_.set_gizmo_mode(p.key == GLFW_KEY_W   ? GizmoMode::translate
+                              : p.key == GLFW_KEY_E ? GizmoMode::rotate
+                                                    : GizmoMode::scale);
     }
   }
 }
@@ -280,56 +285,77 @@ PixelRect EditorUi::viewport_pane(PixelRect area) {
     if (ImGui::SliderFloat("tracker error", &error, -0.6f, 0.6f, "%.2f D"))
       preview_.settings().tracker_error_D = error;
   }
-  const ImVec2 at = ImGui::GetCursorScreenPos(), room = ImGui::GetContentRegionAvail();
-  if (preview_.view() == ViewMode::free && room.x > 0 && room.y > 0) {
-    // Drag to orbit, wheel to move in: over the picture only.
-    ImGui::InvisibleButton("##picture", room);
-    remember_rect("viewport/free");
-    OrbitCamera& orbit = preview_.orbit();
-    // Window points to preview pixels: the picture is fitted into the pane, centred.
-    const float pw = float(preview_.settings().width_px), ph = float(preview_.settings().height_px);
-    const float scale = std::min(room.x / pw, room.y / ph);
-    const ImVec2 mouse = ImGui::GetIO().MousePos;
-    const glm::vec2 at_px((mouse.x - at.x - 0.5f * (room.x - pw * scale)) / scale,
-                          (mouse.y - at.y - 0.5f * (room.y - ph * scale)) / scale);
-    if (const auto g = preview_.gizmo(doc_)) {  // where the handles are, for tests
-      const char* names[] = {"gizmo/x", "gizmo/y", "gizmo/z"};
-      for (int i = 0; i < 3; ++i) {
-        const glm::vec2 tip = g->tip_px[size_t(i)];
-        item_rects_[names[i]] = {int(at.x + 0.5f * (room.x - pw * scale) + tip.x * scale) - 2,
-                                 int(at.y + 0.5f * (room.y - ph * scale) + tip.y * scale) - 2, 4, 4};
-      }
-    }
-    if (ImGui::IsItemActivated()) {  // on a gizmo handle: move the selection; else orbit
-      gizmo_axis_ = preview_.gizmo_handle_at(doc_, at_px, 6.0f / scale);
-      gizmo_pixels_ = glm::vec2(0.0f);
-      if (gizmo_axis_ >= 0) {
-        gizmo_from_ = doc_.scene().registry.get<scene::Transform>(doc_.selected()).translation;
-        ++drag_;
-      }
-    }
-    if (!ImGui::IsItemActive()) gizmo_axis_ = -1;
-    if (ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
-      const ImVec2 d = ImGui::GetIO().MouseDelta;
-      if (gizmo_axis_ >= 0) {
-        gizmo_pixels_ += glm::vec2(d.x, d.y) / scale;
-        // Ctrl snaps to centimetres.
-        report(preview_.drag_gizmo(doc_, gizmo_axis_, gizmo_pixels_, gizmo_from_,
-                                   ImGui::GetIO().KeyCtrl ? 0.01f : 0.0f,
-                                   "gizmo#" + std::to_string(drag_)));
-      } else {
-        orbit.yaw_deg -= 0.3f * d.x;
-        orbit.pitch_deg = std::clamp(orbit.pitch_deg + 0.3f * d.y, -89.0f, 89.0f);
-      }
-    }
-    if (ImGui::IsItemHovered() && ImGui::GetIO().MouseWheel != 0.0f)
-      orbit.distance_m = std::clamp(orbit.distance_m * std::pow(0.9f, ImGui::GetIO().MouseWheel),
-                                    0.05f, 100.0f);
+  if (preview_.view() == ViewMode::free) {
+    ImGui::SameLine();
+    const char* modes[] = {"move (W)", "rotate (E)", "scale (R)"};
+    int mode = int(preview_.gizmo_mode());
+    ImGui::SetNextItemWidth(110);
+    if (ImGui::Combo("gizmo", &mode, modes, 3)) preview_.set_gizmo_mode(GizmoMode(mode));
   }
+  const ImVec2 at = ImGui::GetCursorScreenPos(), room = ImGui::GetContentRegionAvail();
+  if (preview_.view() != ViewMode::headset && room.x > 0 && room.y > 0) picture_input({at.x, at.y}, {room.x, room.y});
   ImGui::End();
   const PixelRect picture{int(at.x), int(at.y), int(room.x), int(room.y)};
   item_rects_["viewport/picture"] = picture;
   return picture;
+}
+
+// Mouse input over the viewport's picture: a click picks the entity under it (by the raster
+// pass's entity ids); in the free view a drag on a gizmo handle edits the selection, any
+// other drag orbits and the wheel moves in.
+void EditorUi::picture_input(glm::vec2 at, glm::vec2 room) {
+  ImGui::InvisibleButton("##picture", ImVec2(room.x, room.y));
+  remember_rect("viewport/picture_input");
+  // Window points to preview pixels: the picture is fitted into the pane, centred.
+  const float pw = float(preview_.settings().width_px), ph = float(preview_.settings().height_px);
+  const float scale = std::min(room.x / pw, room.y / ph);
+  const glm::vec2 corner(at.x + 0.5f * (room.x - pw * scale), at.y + 0.5f * (room.y - ph * scale));
+  const ImVec2 mouse = ImGui::GetIO().MousePos;
+  const glm::vec2 at_px = (glm::vec2(mouse.x, mouse.y) - corner) / scale;
+  const bool free_view = preview_.view() == ViewMode::free;
+  if (const auto g = free_view ? preview_.gizmo(doc_) : std::nullopt) {  // for tests
+    const char* names[] = {"gizmo/x", "gizmo/y", "gizmo/z"};
+    for (int i = 0; i < 3; ++i) {
+      const glm::vec2 handle = g->mode == GizmoMode::rotate && !g->ring_px[size_t(i)].empty()
+                                   ? g->ring_px[size_t(i)][g->ring_px[size_t(i)].size() / 8]
+                                   : g->tip_px[size_t(i)];
+      const glm::vec2 p = corner + handle * scale;
+      item_rects_[names[i]] = {int(p.x) - 2, int(p.y) - 2, 4, 4};
+    }
+  }
+  if (ImGui::IsItemActivated()) {
+    pressed_at_ = glm::vec2(mouse.x, mouse.y);
+    gizmo_drag_ = free_view ? preview_.begin_gizmo_drag(doc_, at_px, 6.0f / scale) : std::nullopt;
+    gizmo_pixels_ = glm::vec2(0.0f);
+    if (gizmo_drag_) ++drag_;
+  }
+  if (ImGui::IsItemDeactivated() && glm::length(glm::vec2(mouse.x, mouse.y) - pressed_at_) < 3.0f &&
+      !gizmo_drag_) {  // a click, not a drag
+    auto picked = preview_.pick(doc_, at_px);
+    if (!picked) log(picked.error().message, true);
+    else if (!picked.value().is_null()) report(doc_.select(picked.value()));
+  }
+  if (!ImGui::IsItemActive()) gizmo_drag_.reset();
+  if (free_view && ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
+    const ImVec2 d = ImGui::GetIO().MouseDelta;
+    if (gizmo_drag_) {
+      gizmo_pixels_ += glm::vec2(d.x, d.y) / scale;
+      // Ctrl snaps: centimetres, 15 degrees, tenths of the scale.
+      const float snaps[3] = {0.01f, 15.0f, 0.1f};
+      report(preview_.drag_gizmo(doc_, *gizmo_drag_, gizmo_pixels_,
+                                 ImGui::GetIO().KeyCtrl ? snaps[int(preview_.gizmo_mode())] : 0.0f,
+                                 "gizmo#" + std::to_string(drag_)));
+    } else {
+      OrbitCamera& orbit = preview_.orbit();
+      orbit.yaw_deg -= 0.3f * d.x;
+      orbit.pitch_deg = std::clamp(orbit.pitch_deg + 0.3f * d.y, -89.0f, 89.0f);
+    }
+  }
+  if (free_view && ImGui::IsItemHovered() && ImGui::GetIO().MouseWheel != 0.0f) {
+    OrbitCamera& orbit = preview_.orbit();
+    orbit.distance_m = std::clamp(orbit.distance_m * std::pow(0.9f, ImGui::GetIO().MouseWheel),
+                                  0.05f, 100.0f);
+  }
 }
 
 // ---- inspector ----

@@ -57,6 +57,7 @@ class EditorUi {
   void hierarchy_node(core::Entity e, const std::vector<core::Entity>& all);
   PixelRect viewport_pane(PixelRect area);
   void inspector_pane(PixelRect area);
+  void picture_input(glm::vec2 at, glm::vec2 room);  // the picture's corner and size
   void field_widget(core::Entity e, const core::ComponentInfo& info, const core::FieldInfo& f);
   void assets_pane(PixelRect area);
   void timeline_pane(PixelRect area);
@@ -74,10 +75,10 @@ class EditorUi {
   std::vector<std::pair<std::string, bool>> log_;  // line, is an error
   std::map<std::string, PixelRect> item_rects_;
   int drag_ = 0;  // counts drags: one drag of a field is one undo step
-  float focus_D_ = 1.5f;
-  int gizmo_axis_ = -1;  // the handle being dragged, or -1
-  glm::vec3 gizmo_from_{0.0f};
-  glm::vec2 gizmo_pixels_{0.0f};  // the slider's value while the focus preview is off
+  float focus_D_ = 1.5f;  // the slider's value while the focus preview is off
+  std::optional<Preview::GizmoDrag> gizmo_drag_;  // of the handle being dragged
+  glm::vec2 gizmo_pixels_{0.0f};  // dragged since the drag began, in preview pixels
+  glm::vec2 pressed_at_{0.0f};     // where the mouse went down on the picture (window points)
   bool playing_ = false, loop_ = true;
   float speed_ = 1.0f;
   double played_s_ = 0;  // capture time played since the shown frame

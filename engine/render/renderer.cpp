@@ -14,6 +14,8 @@ using gpu::check;
 namespace {
 constexpr VkFormat color_format = VK_FORMAT_R32G32B32A32_SFLOAT;
 constexpr VkFormat linear_depth_format = VK_FORMAT_R32_SFLOAT;
+// Ids as floats: exact up to 2^24 draws a view, and read back like every other target.
+constexpr VkFormat entity_id_format = VK_FORMAT_R32_SFLOAT;
 constexpr VkFormat depth_format = VK_FORMAT_D32_SFLOAT;
 
 struct FrameUniforms {
@@ -24,7 +26,7 @@ struct FrameUniforms {
 struct DrawConstants {
   glm::mat4 model_view;
   glm::vec4 base_color;
-  glm::vec4 params;  // alpha cutoff, unlit, alpha mode (0 opaque, 1 mask, 2 blend), unused
+  glm::vec4 params;  // alpha cutoff, unlit, alpha mode (0 opaque, 1 mask, 2 blend), entity id
 };
 
 VkPrimitiveTopology vk_topology(scene::Topology t) {
@@ -178,7 +180,7 @@ core::Result<VkPipeline> Renderer::create_raster_pipeline(scene::Topology topolo
 
   const VkColorComponentFlags all = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT |
                                     VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
-  VkPipelineColorBlendAttachmentState blend[2] = {};
+  VkPipelineColorBlendAttachmentState blend[3] = {};
   // Colour: phantoms write none; blended surfaces composite premultiplied "over".
   blend[0].colorWriteMask = kind == DrawKind::phantom ? 0 : all;
   if (kind == DrawKind::blend) {
@@ -198,18 +200,21 @@ core::Result<VkPipeline> Renderer::create_raster_pipeline(scene::Topology topolo
     blend[1].srcAlphaBlendFactor = blend[1].dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
     blend[1].alphaBlendOp = VK_BLEND_OP_MIN;
   }
+  // The entity id of the surface that passed the depth test last: the nearest opaque one, or a
+  // blended one in front of it (drawn far to near).
+  blend[2].colorWriteMask = VK_COLOR_COMPONENT_R_BIT;
   VkPipelineColorBlendStateCreateInfo color_blend{
       VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
-  color_blend.attachmentCount = 2;
+  color_blend.attachmentCount = 3;
   color_blend.pAttachments = blend;
   const VkDynamicState dynamic_states[3] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR,
                                             VK_DYNAMIC_STATE_CULL_MODE};
   VkPipelineDynamicStateCreateInfo dynamic{VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO};
   dynamic.dynamicStateCount = 3;
   dynamic.pDynamicStates = dynamic_states;
-  const VkFormat color_formats[2] = {color_format, linear_depth_format};
+  const VkFormat color_formats[3] = {color_format, linear_depth_format, entity_id_format};
   VkPipelineRenderingCreateInfo rendering{VK_STRUCTURE_TYPE_PIPELINE_RENDERING_CREATE_INFO};
-  rendering.colorAttachmentCount = 2;
+  rendering.colorAttachmentCount = 3;
   rendering.pColorAttachmentFormats = color_formats;
   rendering.depthAttachmentFormat = depth_format;
 
@@ -351,7 +356,7 @@ core::Result<std::vector<Renderer::Draw>> Renderer::collect_draws(scene::Scene& 
                                  : (m.alpha_mode == scene::AlphaMode::blend ? DrawKind::blend
                                                                             : DrawKind::opaque);
       draws.push_back({gp.value(), texture, model_view, m.base_color, m.alpha_cutoff, m.alpha_mode,
-                       m.double_sided, kind, -model_view[3].z});
+                       m.double_sided, kind, -model_view[3].z, e});
     }
   });
   if (failure) return *failure;
@@ -377,16 +382,19 @@ core::Result<Renderer::Targets*> Renderer::targets_for(int width, int height) {
   auto linear = gpu::Image2D::create(
       ctx_, w, h, linear_depth_format,
       VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT | readback);
+  auto entity_id =
+      gpu::Image2D::create(ctx_, w, h, entity_id_format, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | readback);
   auto depth =
       gpu::Image2D::create(ctx_, w, h, depth_format, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT);
   auto background = gpu::Image2D::create(
       ctx_, w, h, color_format, VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
   auto composite =
       gpu::Image2D::create(ctx_, w, h, color_format, VK_IMAGE_USAGE_STORAGE_BIT | readback);
-  for (auto* r : {&color, &linear, &depth, &background, &composite})
+  for (auto* r : {&color, &linear, &entity_id, &depth, &background, &composite})
     if (!*r) return r->error();
   t.color = std::move(color.value());
   t.linear_depth = std::move(linear.value());
+  t.entity_id = std::move(entity_id.value());
   t.depth = std::move(depth.value());
   t.background = std::move(background.value());
   t.composite = std::move(composite.value());
@@ -401,9 +409,10 @@ core::Result<Renderer::Targets*> Renderer::targets_for(int width, int height) {
   return &(targets_[key] = std::move(t));
 }
 
-void Renderer::record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCamera& camera,
+void Renderer::record_raster(VkCommandBuffer cmd, Targets& t, const ViewCamera& camera,
                              const std::vector<Draw>& draws) {
-  VkRenderingAttachmentInfo colors[2] = {{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO},
+  VkRenderingAttachmentInfo colors[3] = {{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO},
+                                         {VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO},
                                          {VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO}};
   colors[0].imageView = t.color.view();
   colors[0].imageLayout = VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL;
@@ -414,6 +423,8 @@ void Renderer::record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCa
   colors[1].imageView = t.linear_depth.view();
   const float inf = std::numeric_limits<float>::infinity();
   colors[1].clearValue.color = {{inf, 0.0f, 0.0f, 0.0f}};
+  colors[2] = colors[0];
+  colors[2].imageView = t.entity_id.view();
   VkRenderingAttachmentInfo depth{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
   depth.imageView = t.depth.view();
   depth.imageLayout = VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
@@ -423,7 +434,7 @@ void Renderer::record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCa
   VkRenderingInfo info{VK_STRUCTURE_TYPE_RENDERING_INFO};
   info.renderArea = {{0, 0}, {t.color.width(), t.color.height()}};
   info.layerCount = 1;
-  info.colorAttachmentCount = 2;
+  info.colorAttachmentCount = 3;
   info.pColorAttachments = colors;
   info.pDepthAttachment = &depth;
   vkCmdBeginRendering(cmd, &info);
@@ -432,7 +443,9 @@ void Renderer::record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCa
   vkCmdSetViewport(cmd, 0, 1, &viewport);
   vkCmdSetScissor(cmd, 0, 1, &scissor);
   VkPipeline bound = VK_NULL_HANDLE;
+  t.drawn.clear();
   for (const Draw& d : draws) {
+    t.drawn.push_back(d.entity);
     VkPipeline p = raster_pipelines_.at({d.primitive->topology, d.kind});
     if (p != bound) {
       vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, p);
@@ -448,7 +461,7 @@ void Renderer::record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCa
     const DrawConstants c{
         d.model_view, d.base_color,
         glm::vec4(d.alpha_cutoff, d.primitive->topology == scene::Topology::triangles ? 0.0f : 1.0f,
-                  float(int(d.alpha_mode)), 0.0f)};
+                  float(int(d.alpha_mode)), float(t.drawn.size()))};
     vkCmdPushConstants(cmd, raster_layout_,
                        VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof c, &c);
     const VkDeviceSize offset = 0;
@@ -475,14 +488,18 @@ core::Result<RasterTargets> Renderer::rasterize(scene::Scene& scene, scene::Asse
   const auto color = graph.import_image("color", t.color.handle(), t.color.aspect());
   const auto linear =
       graph.import_image("linear_depth", t.linear_depth.handle(), t.linear_depth.aspect());
+  const auto entity_id =
+      graph.import_image("entity_id", t.entity_id.handle(), t.entity_id.aspect());
   const auto depth = graph.import_image("depth", t.depth.handle(), t.depth.aspect());
   graph.add_pass("raster",
                  {{color, gpu::Usage::color_attachment},
                   {linear, gpu::Usage::color_attachment},
+                  {entity_id, gpu::Usage::color_attachment},
                   {depth, gpu::Usage::depth_attachment}},
                  [&](VkCommandBuffer cmd) { record_raster(cmd, t, camera, draws.value()); });
   graph.mark_output(color, gpu::Usage::compute_read);
   graph.mark_output(linear, gpu::Usage::compute_read);
+  graph.mark_output(entity_id, gpu::Usage::transfer_src);
   auto ms = gpu::run_graph_timed(ctx_, graph, timestamps_);
   if (!ms) return ms.error();
   return RasterTargets{&t.color, &t.linear_depth, ms.value()};
@@ -531,6 +548,22 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
   if (!d) return d.error();
   out.depth = std::move(d.value());
   return out;
+}
+
+core::Result<EntityIds> Renderer::entity_ids(int width, int height) {
+  auto it = targets_.find({width, height});
+  if (it == targets_.end())
+    return make_error("no raster pass at " + std::to_string(width) + "x" + std::to_string(height) +
+                      " to read entity ids from");
+  auto ids = gpu::download(ctx_, it->second.entity_id, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+  if (!ids) return ids.error();
+  return EntityIds{std::move(ids.value()), it->second.drawn};
+}
+
+core::Entity EntityIds::at(int x, int y) const {
+  if (x < 0 || y < 0 || x >= ids.width || y >= ids.height) return core::null_entity;
+  const auto k = size_t(ids.at(x, y, 0));
+  return k >= 1 && k <= entities.size() ? entities[k - 1] : core::null_entity;
 }
 
 }  // namespace mrfs::render

@@ -42,6 +42,14 @@ struct RasterTargets {
   double gpu_ms = 0;
 };
 
+// Which entity drew each pixel of the last raster pass: `ids` holds 0 where nothing was drawn,
+// else k for entities[k - 1] (phantoms included: they hide what is behind them). For picking.
+struct EntityIds {
+  image::Image ids;  // 1 channel, at the view's size
+  std::vector<core::Entity> entities;
+  core::Entity at(int x, int y) const;  // null outside the image or where nothing was drawn
+};
+
 // What a raster pass draws.
 enum class Draws {
   all,          // virtual content, with phantom occluders hiding what is behind them
@@ -63,6 +71,9 @@ class Renderer {
   // Rasterizes the view and leaves the result on the GPU (for passes that consume it there).
   core::Result<RasterTargets> rasterize(scene::Scene& scene, scene::AssetCache& assets,
                                         const ViewCamera& camera, Draws draws = Draws::all);
+
+  // The entity ids of the last rasterize() or render() at this size.
+  core::Result<EntityIds> entity_ids(int width, int height);
 
   Light light;
 
@@ -88,9 +99,11 @@ class Renderer {
     bool double_sided;
     DrawKind kind;
     float view_depth;  // for sorting blended draws back to front
+    core::Entity entity;
   };
   struct Targets {
-    gpu::Image2D color, linear_depth, depth, background, composite;
+    gpu::Image2D color, linear_depth, entity_id, depth, background, composite;
+    std::vector<core::Entity> drawn;  // by the last raster pass: entity_id k is drawn[k - 1]
     VkDescriptorSet composite_set = VK_NULL_HANDLE;
   };
 
@@ -105,7 +118,7 @@ class Renderer {
   core::Result<std::vector<Draw>> collect_draws(scene::Scene& scene, scene::AssetCache& assets,
                                                 const ViewCamera& camera, Draws which);
   core::Result<Targets*> targets_for(int width, int height);
-  void record_raster(VkCommandBuffer cmd, const Targets& t, const ViewCamera& camera,
+  void record_raster(VkCommandBuffer cmd, Targets& t, const ViewCamera& camera,
                      const std::vector<Draw>& draws);
 
   gpu::Context& ctx_;

@@ -51,15 +51,26 @@ TEST(Document, EveryEditUndoesToTheSameTextAndRedoesToItsResult) {
       {"delete", [&] { (void)doc.select(doc.find("rig")); return doc.delete_selected(); }},
       {"import", [&] { return ok(doc.import_model(model)); }},
   };
+  // text() is kept between changes: it must never be stale, and the revision (what the
+  // viewport watches) must move on every change.
+  auto fresh = [&] { return scene::scene_to_json(doc.scene()); };
   for (const auto& [what, apply] : edits) {
     const std::string before = doc.text();
+    uint64_t revision = doc.revision();
     ASSERT_TRUE(apply()) << what;
     const std::string after = doc.text();
     EXPECT_NE(after, before) << what;
+    EXPECT_EQ(after, fresh()) << what;
+    EXPECT_NE(doc.revision(), revision) << what;
+    revision = doc.revision();
     ASSERT_TRUE(doc.undo()) << what;
     EXPECT_EQ(doc.text(), before) << what;
+    EXPECT_EQ(doc.text(), fresh()) << what;
+    EXPECT_NE(doc.revision(), revision) << what;
+    revision = doc.revision();
     ASSERT_TRUE(doc.redo()) << what;
     EXPECT_EQ(doc.text(), after) << what;
+    EXPECT_NE(doc.revision(), revision) << what;
   }
   EXPECT_EQ(doc.history().size(), edits.size());
   EXPECT_TRUE(doc.dirty());

@@ -212,7 +212,24 @@ TEST(EditorWindow, TheViewportShowsThePreviewOverTheCaptureAndRealInputEditsUndo
   xdotool("key ctrl+s");
   EXPECT_EQ(wait_for_change(scene, moved), original);
 
-  // 5. Ctrl+Q with nothing unsaved closes the editor cleanly (no validation errors).
+  // 5. A click on the box in the free view's picture (framed at its centre) picks the mesh
+  // that draws it; Delete removes that entity; Ctrl+Z brings it back.
+  xdotool("mousemove " + at(rects["viewport/picture"]) + " click 1");
+  sleep_ms(300);
+  xdotool("key Delete");
+  sleep_ms(200);
+  xdotool("key ctrl+s");
+  const std::string picked_and_deleted = wait_for_change(scene, original);
+  Document after_pick;
+  ASSERT_TRUE(after_pick.open(scene));
+  EXPECT_TRUE(after_pick.find("box01").is_null()) << "the click picked the box's mesh";
+  EXPECT_FALSE(after_pick.find("grey box (1.2 m)").is_null()) << "and only that entity";
+  xdotool("key ctrl+z");
+  sleep_ms(200);
+  xdotool("key ctrl+s");
+  EXPECT_EQ(wait_for_change(scene, picked_and_deleted), original);
+
+  // 6. Ctrl+Q with nothing unsaved closes the editor cleanly (no validation errors).
   xdotool("key ctrl+q");
   EXPECT_EQ(editor.wait(20), 0) << read(dir / "editor.log");
 }

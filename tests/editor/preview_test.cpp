@@ -2,6 +2,9 @@
 // capture, the focus preview, the headset view, and scripts that look at them.
 #include <fstream>
 
+#include <glm/gtc/constants.hpp>
+#include <glm/gtc/quaternion.hpp>
+
 #include <gtest/gtest.h>
 
 #include "editor/preview/preview.h"
@@ -208,16 +211,24 @@ TEST(Preview, TheGizmoMovesTheSelectionAlongTheDraggedAxis) {
   const glm::vec3 from = doc.scene().registry.get<scene::Transform>(box).translation;
   EXPECT_EQ(p.gizmo_handle_at(doc, g->tip_px[0], 3.0f), 0);
   EXPECT_EQ(p.gizmo_handle_at(doc, g->tip_px[1], 3.0f), 1);
+  EXPECT_FALSE(p.begin_gizmo_drag(doc, g->origin_px + glm::vec2(40, 40), 3.0f));  // off the handles
   const size_t steps = doc.history().size();
   const glm::vec2 along_x = g->tip_px[0] - g->origin_px;
-  ASSERT_TRUE(p.drag_gizmo(doc, 0, 0.5f * along_x, from, 0.0f, "drag 1"));
-  ASSERT_TRUE(p.drag_gizmo(doc, 0, along_x, from, 0.0f, "drag 1"));
+  const auto drag_x = p.begin_gizmo_drag(doc, g->tip_px[0], 3.0f);
+  ASSERT_TRUE(drag_x);
+  EXPECT_EQ(drag_x->axis, 0);
+  ASSERT_TRUE(p.drag_gizmo(doc, *drag_x, 0.5f * along_x, 0.0f, "drag 1"));
+  ASSERT_TRUE(p.drag_gizmo(doc, *drag_x, along_x, 0.0f, "drag 1"));
   glm::vec3 now = doc.scene().registry.get<scene::Transform>(doc.find("grey box (1.2 m)")).translation;
   EXPECT_NEAR(now.x - from.x, g->axis_local[0].x, 1e-4);  // the handle's length
   EXPECT_FLOAT_EQ(now.y, from.y);
   EXPECT_FLOAT_EQ(now.z, from.z);
   EXPECT_EQ(doc.history().size(), steps + 1);
-  ASSERT_TRUE(p.drag_gizmo(doc, 2, 0.3f * (g->tip_px[2] - g->origin_px), now, 0.1f, "drag 2"));
+  const auto moved = p.gizmo(doc);  // where the handles are now
+  ASSERT_TRUE(moved);
+  const auto drag_z = p.begin_gizmo_drag(doc, moved->tip_px[2], 3.0f);
+  ASSERT_TRUE(drag_z);
+  ASSERT_TRUE(p.drag_gizmo(doc, *drag_z, 0.3f * (moved->tip_px[2] - moved->origin_px), 0.1f, "drag 2"));
   now = doc.scene().registry.get<scene::Transform>(doc.find("grey box (1.2 m)")).translation;
   EXPECT_NEAR(std::fmod(std::abs(now.z) + 1e-5, 0.1), 0.0, 1e-4);  // snapped to 0.1 m
   auto image = p.render(doc);
@@ -225,6 +236,107 @@ TEST(Preview, TheGizmoMovesTheSelectionAlongTheDraggedAxis) {
   ASSERT_TRUE(doc.undo());
   ASSERT_TRUE(doc.undo());
   EXPECT_EQ(doc.scene().registry.get<scene::Transform>(doc.find("grey box (1.2 m)")).translation, from);
+  test::expect_no_validation_errors();
+}
+
+// Rotate: dragging along the z ring by its on-screen length of a quarter turn turns the
+// selection 90 degrees about z, snapping rounds to 15 degrees; scale: dragging the x handle its
+// own length doubles the x scale.
+TEST(Preview, TheGizmoRotatesAndScalesTheSelection) {
+  const fs::path dir = test::temp_dir();
+  OverSmallCapture demo(dir, 128, 76);
+  ASSERT_TRUE(demo.preview) << "no preview";
+  Document& doc = demo.doc;
+  Preview& p = *demo.preview;
+  p.set_view(ViewMode::free);
+  p.orbit().yaw_deg = 0.0f;  // looking down -z: the z ring faces the camera
+  p.orbit().pitch_deg = 0.0f;
+  const core::Entity box = doc.find("grey box (1.2 m)");
+  ASSERT_TRUE(doc.select(box));
+  p.frame_entity(doc, box);
+  const scene::Transform before = doc.scene().registry.get<scene::Transform>(box);
+
+  p.set_gizmo_mode(GizmoMode::rotate);
+  const auto g = p.gizmo(doc);
+  ASSERT_TRUE(g);
+  const auto& ring = g->ring_px[2];
+  ASSERT_GT(ring.size(), 8u);
+  const glm::vec2 grab = 0.5f * (ring[0] + ring[1]);  // on the +x side of the ring
+  const auto drag = p.begin_gizmo_drag(doc, grab, 3.0f);
+  ASSERT_TRUE(drag);
+  EXPECT_EQ(drag->axis, 2);
+  const glm::vec2 tangent = glm::normalize(ring[1] - ring[0]);
+  const float quarter_px = 0.25f * 2.0f * glm::pi<float>() * glm::length(ring[1] - ring[0]) *
+                           float(ring.size() - 1) / (2.0f * glm::pi<float>());
+  ASSERT_TRUE(p.drag_gizmo(doc, *drag, quarter_px * tangent, 0.0f, "turn"));
+  glm::quat turned = doc.scene().registry.get<scene::Transform>(box).rotation;
+  const glm::vec3 x_now = glm::mat3_cast(turned) * glm::inverse(glm::mat3_cast(before.rotation)) *
+                          glm::vec3(1, 0, 0);
+  EXPECT_NEAR(x_now.x, 0.0f, 1e-3);  // +x turned onto +y: 90 degrees about +z
+  EXPECT_NEAR(x_now.y, 1.0f, 1e-3);
+  ASSERT_TRUE(p.drag_gizmo(doc, *drag, 0.4f * quarter_px * tangent, 15.0f, "turn"));  // 36 -> 30
+  turned = doc.scene().registry.get<scene::Transform>(box).rotation;
+  const float degrees = glm::degrees(glm::angle(turned * glm::inverse(before.rotation)));
+  EXPECT_NEAR(degrees, 30.0f, 0.05f);
+  EXPECT_EQ(doc.scene().registry.get<scene::Transform>(box).translation, before.translation);
+
+  p.set_gizmo_mode(GizmoMode::scale);
+  const auto s = p.gizmo(doc);
+  ASSERT_TRUE(s);
+  const auto stretch = p.begin_gizmo_drag(doc, s->tip_px[0], 3.0f);
+  ASSERT_TRUE(stretch);
+  ASSERT_TRUE(p.drag_gizmo(doc, *stretch, s->tip_px[0] - s->origin_px, 0.0f, "stretch"));
+  const glm::vec3 scale = doc.scene().registry.get<scene::Transform>(box).scale;
+  EXPECT_NEAR(scale.x, 2.0f * before.scale.x, 1e-3);
+  EXPECT_FLOAT_EQ(scale.y, before.scale.y);
+  auto image = p.render(doc);  // the scale handles: squares at the tips
+  ASSERT_TRUE(image) << image.error().message;
+  ASSERT_TRUE(doc.undo());  // one step per drag
+  ASSERT_TRUE(doc.undo());
+  EXPECT_EQ(doc.scene().registry.get<scene::Transform>(box).rotation, before.rotation);
+  EXPECT_EQ(doc.scene().registry.get<scene::Transform>(box).scale, before.scale);
+  test::expect_no_validation_errors();
+}
+
+// Picking reads the raster pass's entity ids: the middle of an entity's projection picks it,
+// an empty corner picks nothing, in the rig camera's view and in the free view.
+TEST(Preview, AClickPicksTheEntityUnderIt) {
+  const fs::path dir = test::temp_dir();
+  OverSmallCapture demo(dir, 128, 76);
+  ASSERT_TRUE(demo.preview) << "no preview";
+  Document& doc = demo.doc;
+  Preview& p = *demo.preview;
+  // The entity that draws: the mesh under the "grey box (1.2 m)" group.
+  core::Entity box;
+  const core::Entity group = doc.find("grey box (1.2 m)");
+  doc.scene().registry.view<scene::Mesh>().each([&](core::Entity e, scene::Mesh&) {
+    if (doc.scene().registry.get<scene::Transform>(e).parent == group) box = e;
+  });
+  ASSERT_FALSE(box.is_null());
+  for (ViewMode view : {ViewMode::left, ViewMode::free}) {
+    p.set_view(view);
+    if (view == ViewMode::free) p.frame_entity(doc, box);
+    // Where the box's centre lands: the free view is centred on it.
+    const glm::mat4 world = scene::world_matrix(doc.scene().registry, box);
+    const core::Entity left = render::find_camera(doc.scene(), scene::Eye::left);
+    auto rig = render::camera_view(doc.scene(), left, 128, 76);
+    ASSERT_TRUE(rig);
+    const glm::vec2 centre = view == ViewMode::free ? glm::vec2(64, 38) : [&] {
+      const glm::vec4 c = rig.value().projection * rig.value().view * world[3];
+      return glm::vec2((c.x / c.w * 0.5f + 0.5f) * 128, (c.y / c.w * 0.5f + 0.5f) * 76);
+    }();
+    auto picked = p.pick(doc, centre);
+    ASSERT_TRUE(picked) << picked.error().message;
+    EXPECT_EQ(picked.value(), box) << "view " << int(view);
+  }
+  p.set_view(ViewMode::free);
+  p.orbit().distance_m = 0.5f;
+  p.orbit().target = glm::vec3(0.0f, 50.0f, 0.0f);  // looking at the empty sky
+  auto nothing = p.pick(doc, {2, 2});
+  ASSERT_TRUE(nothing) << nothing.error().message;
+  EXPECT_TRUE(nothing.value().is_null());
+  p.set_view(ViewMode::headset);
+  EXPECT_FALSE(p.pick(doc, {2, 2}));  // nothing to pick there: an error, not a guess
   test::expect_no_validation_errors();
 }
 

@@ -10,7 +10,8 @@ ReferenceRaster reference_raster(const std::vector<WorldTriangle>& triangles,
                                  const render::ViewCamera& camera) {
   const int w = camera.width_px, h = camera.height_px;
   ReferenceRaster out{image::Image(w, h, 1, 0.0f),
-                      image::Image(w, h, 1, std::numeric_limits<float>::infinity())};
+                      image::Image(w, h, 1, std::numeric_limits<float>::infinity()),
+                      image::Image(w, h, 1, 0.0f)};
   const glm::mat4 view_projection = camera.projection * camera.view;
   for (const WorldTriangle& t : triangles) {
     glm::vec2 p[3];
@@ -50,6 +51,7 @@ ReferenceRaster reference_raster(const std::vector<WorldTriangle>& triangles,
         if (depth < out.depth.at(x, y, 0)) {
           out.depth.at(x, y, 0) = depth;
           out.coverage.at(x, y, 0) = 1.0f;
+          out.owner.at(x, y, 0) = t.owner;
         }
       }
   }

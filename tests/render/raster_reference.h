@@ -1,5 +1,5 @@
 // Plain C++ reference of the raster pass's geometry: which pixels triangles cover and their
-// linear depth, with the GPU's conventions (pixel-centre sampling, Vulkan's counter-clockwise
+// linear depth and which triangle is nearest, with the GPU's conventions (pixel-centre sampling, Vulkan's counter-clockwise
 // front faces with back faces culled, perspective-correct depth, nearest surface wins).
 #pragma once
 
@@ -16,11 +16,13 @@ namespace mrfs::test {
 struct WorldTriangle {
   glm::vec3 v[3];
   bool double_sided = false;
+  float owner = 0;  // what the owner image records where this triangle is nearest
 };
 
 struct ReferenceRaster {
   image::Image coverage;  // 1 where a triangle covers the pixel centre
   image::Image depth;     // metres along the view axis, +inf where uncovered
+  image::Image owner;     // the nearest triangle's owner, 0 where uncovered
 };
 
 // All vertices must lie in front of the near plane (the reference does not clip).

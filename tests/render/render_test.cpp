@@ -243,8 +243,10 @@ TEST(Raster, MatchesTheCpuReferenceRasterizer) {
   ASSERT_TRUE(view);
 
   std::vector<test::WorldTriangle> triangles;
+  std::vector<core::Entity> owners;  // triangle owner k is owners[k - 1]
   scene::AssetCache assets;
   s.registry.view<scene::Mesh>().each([&](core::Entity e, scene::Mesh& mesh) {
+    owners.push_back(e);
     const glm::mat4 world = scene::world_matrix(s.registry, e);
     auto resolved = assets.resolve(s, mesh);
     ASSERT_TRUE(resolved);
@@ -254,12 +256,15 @@ TEST(Raster, MatchesTheCpuReferenceRasterizer) {
         for (int k = 0; k < 3; ++k)
           t.v[k] = glm::vec3(world * glm::vec4(p.vertices[p.indices[i + k]].position, 1));
         t.double_sided = p.material.double_sided;
+        t.owner = float(owners.size());
         triangles.push_back(t);
       }
   });
   const test::ReferenceRaster expected = test::reference_raster(triangles, view.value());
   const RenderedView v = render_scene(s, cam);
-  size_t agree = 0, both = 0, covered = 0;
+  auto ids = renderer().entity_ids(test_width, test_height);
+  ASSERT_TRUE(ids) << ids.error().message;
+  size_t agree = 0, both = 0, covered = 0, same_entity = 0;
   double worst_depth = 0;
   for (int y = 0; y < test_height; ++y)
     for (int x = 0; x < test_width; ++x) {
@@ -268,6 +273,8 @@ TEST(Raster, MatchesTheCpuReferenceRasterizer) {
       covered += cpu ? 1 : 0;
       if (gpu && cpu) {
         ++both;
+        const core::Entity owner = owners[size_t(expected.owner.at(x, y, 0)) - 1];
+        same_entity += ids.value().at(x, y) == owner ? 1 : 0;
         worst_depth = std::max(worst_depth,
                                double(std::abs(v.depth.at(x, y, 0) - expected.depth.at(x, y, 0))));
       }
@@ -277,6 +284,10 @@ TEST(Raster, MatchesTheCpuReferenceRasterizer) {
   // Edge pixels whose centre lies within rounding of an edge may differ (fill rules).
   EXPECT_GE(double(agree) / pixels, 0.995);
   EXPECT_LT(worst_depth, 1e-3) << "linear depth in metres";
+  // The entity ids for picking: the nearest surface's entity (edges between two may differ).
+  EXPECT_GE(double(same_entity) / double(both), 0.995);
+  EXPECT_TRUE(ids.value().at(0, 0).is_null() || expected.coverage.at(0, 0, 0) > 0);
+  EXPECT_TRUE(ids.value().at(-1, 5).is_null());  // outside the image
   test::expect_no_validation_errors();
 }
 
