@@ -1,6 +1,7 @@
 #include "editor/document/script.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 
 #include "engine/core/file_io.h"
@@ -184,7 +185,14 @@ core::Status ScriptRunner::run(const std::vector<std::string>& w) {
       said("bundled " + std::to_string(m.value().files.size()) + " files into " + w[1]);
       return core::ok_status();
     }
-    auto d = pipeline::deploy(doc_.path(), w[1]);
+    // One line per step (bundling, checking, copying, ...), not per file copied.
+    std::string last_step;
+    auto d = pipeline::deploy(doc_.path(), w[1], [&](double done, const std::string& step) {
+      const std::string kind = step.substr(0, step.find(' '));
+      if (kind == last_step) return;
+      last_step = kind;
+      said("deploy " + std::to_string(int(std::lround(100 * done))) + "%: " + step);
+    });
     if (!d) return d.error();
     said("deployed to " + w[1] + ": " + d.value().release + " is current, verified");
     return core::ok_status();

@@ -132,6 +132,7 @@ PixelRect EditorUi::build(double frame_ms, double preview_ms) {
   assets_pane({0, top + upper, W / 4, lower});
   timeline_pane({W / 4, top + upper, W * 7 / 20, lower});
   log_pane({W / 4 + W * 7 / 20, top + upper, W - W / 4 - W * 7 / 20, lower});
+  finish_deploy();
   status_bar({0, H - status, W, status}, frame_ms, preview_ms);
   dialogs();
   return picture;
@@ -578,7 +579,30 @@ void EditorUi::status_bar(PixelRect area, double frame_ms, double preview_ms) {
   ImGui::Text("%s | frame %.1f ms | preview %.0f ms | %s%s", device_name_.c_str(), frame_ms,
               preview_ms, doc_.path().empty() ? "untitled" : doc_.path().string().c_str(),
               doc_.dirty() ? " *" : "");
+  if (deploy_) {  // the deploy's progress, at the right of the bar
+    const DeployJob::Progress p = deploy_->progress();
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(160);
+    ImGui::ProgressBar(float(p.done), ImVec2(160, 0));
+    ImGui::SameLine();
+    ImGui::Text("deploy: %s", p.step.c_str());
+    remember_rect("status/deploy");
+  }
   ImGui::End();
+}
+
+// A finished deploy's verified result or its error, into the log.
+void EditorUi::finish_deploy() {
+  if (!deploy_) return;
+  const auto result = deploy_->result();
+  if (!result) return;
+  if (result.value()) {
+    log("deployed: " + result.value().value().release + " is current on " + deploy_->target() +
+        ", every file verified there");
+  } else {
+    log("deploy failed: " + result.value().error().message, true);
+  }
+  deploy_.reset();
 }
 
 // ---- dialogs ----
@@ -646,12 +670,14 @@ void EditorUi::dialogs() {
       log("deploy: save the scene first", true);
       return;
     }
+    if (deploy_) {
+      log("deploy: one is running to " + deploy_->target() + "; wait for it", true);
+      return;
+    }
     settings_.deploy_target = deploy_buffer_;
     report(settings_.save());
     log("deploying " + doc_.path().string() + " to " + settings_.deploy_target + "...");
-    auto d = pipeline::deploy(doc_.path(), settings_.deploy_target);
-    if (d) log("deployed: " + d.value().release + " is current on " + settings_.deploy_target + ", every file verified there");
-    else log("deploy failed: " + d.error().message, true);
+    deploy_ = std::make_unique<DeployJob>(doc_.path(), settings_.deploy_target);
   });
 }
 

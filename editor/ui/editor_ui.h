@@ -7,9 +7,11 @@
 #include <chrono>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "editor/document/deploy_job.h"
 #include "editor/document/document.h"
 #include "editor/preview/preview.h"
 #include "editor/ui/ui_renderer.h"
@@ -64,6 +66,7 @@ class EditorUi {
   void log_pane(PixelRect area);
   void status_bar(PixelRect area, double frame_ms, double preview_ms);
   void dialogs();
+  void finish_deploy();
   void report(const core::Status& s);
   std::string unique_name(const std::string& base);
   void remember_rect(const std::string& key);
@@ -89,6 +92,7 @@ class EditorUi {
   char path_buffer_[1024] = {};
   char import_buffer_[1024] = {};
   char deploy_buffer_[1024] = {};
+  std::unique_ptr<DeployJob> deploy_;  // the deploy running, if one is
 };
 
 }  // namespace mrfs::editor

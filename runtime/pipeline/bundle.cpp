@@ -373,8 +373,12 @@ core::Status swap_link(const fs::path& link, const fs::path& target) {
   return core::ok_status();
 }
 
+// The shares of a deploy each step begins at (bundling starts at 0).
+constexpr double check_share = 0.3, copy_share = 0.4, verify_share = 0.85, switch_share = 0.95;
+
 core::Result<DeployResult> deploy_local(const fs::path& bundle, const Manifest& m,
-                                        const fs::path& target, const std::string& given) {
+                                        const fs::path& target, const std::string& given,
+                                        const DeployProgress& progress) {
   std::error_code ec;
   const fs::path current = target / "current", previous = target / "previous";
   if (fs::exists(fs::symlink_status(current)) && !fs::is_symlink(fs::symlink_status(current)))
@@ -392,9 +396,16 @@ core::Result<DeployResult> deploy_local(const fs::path& bundle, const Manifest& 
   };
   if (auto s = copy_file_into(bundle / "manifest.json", staging / "manifest.json"); !s)
     return fail(s.error().message);
-  for (const BundleFile& f : m.files)
+  for (size_t k = 0; k < m.files.size(); ++k) {
+    const BundleFile& f = m.files[k];
+    progress(copy_share + (verify_share - copy_share) * double(k) / double(m.files.size()),
+             "copying " + f.path + " (" + std::to_string(k + 1) + "/" +
+                 std::to_string(m.files.size()) + ")");
     if (auto s = copy_file_into(bundle / f.path, staging / f.path); !s) return fail(s.error().message);
+  }
+  progress(verify_share, "verifying every file on the target");
   if (auto v = verify_bundle(staging); !v) return fail(v.error().message);
+  progress(switch_share, "switching current to the new release");
   fs::rename(staging, releases / id, ec);
   if (ec) return fail(ec.message());
   const fs::path old = fs::is_symlink(fs::symlink_status(current)) ? fs::read_symlink(current) : fs::path();
@@ -476,7 +487,7 @@ core::Result<std::string> run_command(const std::string& command, const std::str
 }
 
 core::Result<DeployResult> deploy_ssh(const fs::path& bundle, const Manifest& m,
-                                      const std::string& url) {
+                                      const std::string& url, const DeployProgress& progress) {
   auto t = parse_ssh_target(url);
   if (!t) return t.error();
   // The OpenSSH client, with options from MRFS_SSH (for keys and known hosts) if set.
@@ -492,6 +503,7 @@ core::Result<DeployResult> deploy_ssh(const fs::path& bundle, const Manifest& m,
   // (A staging folder an interrupted deploy left behind is replaced, not added to.)
   const std::string unpack = "set -e; rm -rf " + dir + "/" + staging + "; mkdir -p " + dir + "/" +
                              staging + "; tar -xf - -C " + dir + "/" + staging;
+  progress(copy_share, "copying " + std::to_string(m.files.size()) + " files to " + url);
   if (auto s = run_command("tar -C " + shell_quoted(bundle.string()) + " -cf - " + files + " | " +
                                ssh + shell_quoted(unpack),
                            "copying to " + url);
@@ -522,6 +534,7 @@ core::Result<DeployResult> deploy_ssh(const fs::path& bundle, const Manifest& m,
       "[ \"$r\" = \"$run\" ] || rm -rf \"$r\"; done; echo releases/$id";
   const fs::path sums_file = fs::temp_directory_path() / ("mrfs-deploy-" + id + ".sha256");
   if (auto s = core::write_text_file_atomically(sums_file, sums); !s) return s.error();
+  progress(verify_share, "verifying every file on " + url + " and switching current");
   const auto finished =
       run_command(ssh + shell_quoted(finish) + " < " + shell_quoted(sums_file.string()),
                   "verifying and swapping on " + url);
@@ -537,10 +550,14 @@ core::Result<DeployResult> deploy_ssh(const fs::path& bundle, const Manifest& m,
 }
 }  // namespace
 
-core::Result<DeployResult> deploy(const fs::path& scene_or_bundle, const std::string& target) {
+core::Result<DeployResult> deploy(const fs::path& scene_or_bundle, const std::string& target,
+                                  const DeployProgress& progress_or_none) {
+  const DeployProgress progress =
+      progress_or_none ? progress_or_none : [](double, const std::string&) {};
   fs::path bundle = scene_or_bundle;
   std::optional<fs::path> temporary;
   if (!fs::is_directory(scene_or_bundle)) {
+    progress(0.0, "bundling " + scene_or_bundle.string());
     temporary = fs::temp_directory_path() /
                 ("mrfs-bundle-" + std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
     auto made = make_bundle(scene_or_bundle, *temporary);
@@ -548,13 +565,15 @@ core::Result<DeployResult> deploy(const fs::path& scene_or_bundle, const std::st
     bundle = *temporary;
   }
   auto result = [&]() -> core::Result<DeployResult> {
+    progress(check_share, "checking the bundle");
     auto manifest = verify_bundle(bundle);
     if (!manifest) return manifest.error();
-    if (target.rfind("ssh://", 0) == 0) return deploy_ssh(bundle, manifest.value(), target);
-    return deploy_local(bundle, manifest.value(), target, target);
+    if (target.rfind("ssh://", 0) == 0) return deploy_ssh(bundle, manifest.value(), target, progress);
+    return deploy_local(bundle, manifest.value(), target, target, progress);
   }();
   std::error_code ec;
   if (temporary) fs::remove_all(*temporary, ec);
+  if (result) progress(1.0, "deployed " + result.value().release);
   return result;
 }
 

@@ -25,6 +25,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -75,7 +76,11 @@ core::Status mark_running(const std::filesystem::path& target,
 // Deploys a scene (bundled first) or a bundle folder to `target`: a local folder or
 // ssh://[user@]host[:port]/dir (through the system's OpenSSH client; the headset needs only a
 // POSIX shell, tar and sha256sum).
+// `progress` (if set) hears each step with the share of the deploy done before it, 0 to 1:
+// bundling, checking the bundle, copying (file by file to a folder), verifying on the target,
+// switching `current`. It is called on the deploying thread.
+using DeployProgress = std::function<void(double done, const std::string& step)>;
 core::Result<DeployResult> deploy(const std::filesystem::path& scene_or_bundle,
-                                  const std::string& target);
+                                  const std::string& target, const DeployProgress& progress = {});
 
 }  // namespace mrfs::pipeline

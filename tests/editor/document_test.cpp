@@ -1,9 +1,11 @@
 // The editor's document model and scripts, without a window: every edit undoes to the same
 // file byte for byte, drags merge, autosaves recover, bad input leaves the document alone.
 #include <fstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 
+#include "editor/document/deploy_job.h"
 #include "editor/document/document.h"
 #include "editor/document/script.h"
 #include "engine/core/file_io.h"
@@ -190,6 +192,31 @@ TEST(Document, AutosaveEvery30SecondsAndRecoveryAfterACrash) {
   EXPECT_EQ(read(file), unsaved);
 }
 
+// The editor's deploy runs beside the UI: its progress moves, it ends with the verified
+// release (or the error), and the headset folder then holds it as current.
+TEST(DeployJob, RunsOnItsOwnThreadAndEndsWithTheVerifiedReleaseOrTheError) {
+  const fs::path dir = test::temp_dir();
+  const fs::path scene = test::make_demo_over_small_capture(dir);
+  auto wait = [](const DeployJob& job) {
+    for (int i = 0; i < 1200 && !job.result(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return job.result();
+  };
+  DeployJob good(scene, (dir / "headset").string());
+  EXPECT_EQ(good.target(), (dir / "headset").string());
+  const auto done = wait(good);
+  ASSERT_TRUE(done) << "the deploy did not end within 60 s";
+  ASSERT_TRUE(done.value()) << done.value().error().message;
+  EXPECT_EQ(good.progress().done, 1.0);
+  EXPECT_EQ(fs::read_symlink(dir / "headset/current"), done.value().value().release);
+
+  std::ofstream(dir / "not_a_folder") << "x";  // the target is a file
+  DeployJob bad(scene, (dir / "not_a_folder").string());
+  const auto failed = wait(bad);
+  ASSERT_TRUE(failed);
+  EXPECT_FALSE(failed.value());
+  EXPECT_LT(bad.progress().done, 1.0);
+}
+
 TEST(EditorScript, RunsCommandsAndNamesTheLineThatFailed) {
   const fs::path dir = test::temp_dir();
   const fs::path scene = test::make_demo_over_small_capture(dir);
@@ -224,8 +251,11 @@ TEST(EditorScript, RunsCommandsAndNamesTheLineThatFailed) {
             core::null_entity);  // the parent step was undone
   EXPECT_FLOAT_EQ(check.scene().registry.get<scene::Transform>(check.find("left hand")).scale.y, 0.02f);
   EXPECT_TRUE(fs::is_symlink(dir / "headset/current"));
-  ASSERT_EQ(log.size(), 3u);  // saved, bundled, deployed
-  EXPECT_NE(log[2].find("verified"), std::string::npos);
+  // saved, bundled, the deploy's steps (one line each: bundling, checking, copying,
+  // verifying, switching, deployed), then its verified result.
+  ASSERT_EQ(log.size(), 9u) << testing::PrintToString(log);
+  EXPECT_NE(log[4].find("deploy 40%: copying"), std::string::npos) << log[4];
+  EXPECT_NE(log[8].find("verified"), std::string::npos);
 
   std::ofstream(dir / "bad.txt") << "open " << scene.string() << "\nselect rig\nset Transform.scale [1]\n";
   auto bad = ScriptRunner(doc, nullptr).run_file(dir / "bad.txt");

@@ -1,5 +1,6 @@
 // Bundles (every referenced file, hashed) and deploys (verified on the target, swapped in
 // atomically, refused without touching `current`).
+#include <algorithm>
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -131,8 +132,25 @@ TEST(Deploy, SwapsCurrentAtomicallyKeepsPreviousAndRefusesBadBundlesWithoutTouch
   const fs::path dir = test::temp_dir();
   const fs::path scene = test::make_demo_over_small_capture(dir);
   const fs::path target = dir / "headset";
-  auto first = pipeline::deploy(scene, target.string());  // a scene: bundled on the way
+  std::vector<std::pair<double, std::string>> steps;
+  auto first = pipeline::deploy(scene, target.string(),  // a scene: bundled on the way
+                                [&](double done, const std::string& step) { steps.push_back({done, step}); });
   ASSERT_TRUE(first) << first.error().message;
+  // Progress: from 0 to 1, never back, through every step, each file copied named.
+  ASSERT_GE(steps.size(), 5u + first.value().manifest.files.size());
+  EXPECT_EQ(steps.front().first, 0.0);
+  EXPECT_EQ(steps.back().first, 1.0);
+  for (size_t i = 1; i < steps.size(); ++i) EXPECT_GE(steps[i].first, steps[i - 1].first) << steps[i].second;
+  auto heard = [&](const std::string& what) {
+    return std::any_of(steps.begin(), steps.end(), [&](auto& s) { return s.second.find(what) != std::string::npos; });
+  };
+  EXPECT_TRUE(heard("bundling"));
+  EXPECT_TRUE(heard("checking the bundle"));
+  EXPECT_TRUE(heard("copying scene.mrscene"));
+  EXPECT_TRUE(heard("(1/" + std::to_string(first.value().manifest.files.size()) + ")"));
+  EXPECT_TRUE(heard("verifying every file"));
+  EXPECT_TRUE(heard("switching current"));
+  EXPECT_TRUE(heard("deployed " + first.value().release));
   ASSERT_TRUE(fs::is_symlink(target / "current"));
   EXPECT_EQ(fs::read_symlink(target / "current"), first.value().release);
   EXPECT_TRUE(pipeline::verify_bundle(target / "current"));
