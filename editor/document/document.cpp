@@ -458,12 +458,20 @@ core::Status Document::reset_component(Entity e, const std::string& component) {
   });
 }
 
+std::string Document::scene_relative(const fs::path& file) const {
+  return fs::absolute(file).lexically_normal().lexically_relative(fs::absolute(scene_.folder).lexically_normal())
+      .generic_string();
+}
+
+core::Status Document::set_path_field(Entity e, const std::string& component,
+                                      const std::string& field, const fs::path& file) {
+  return set_field(e, component, field, scene_relative(file));
+}
+
 core::Result<Entity> Document::import_model(const fs::path& model) {
   auto loaded = scene::load_gltf(model);
   if (!loaded) return loaded.error();
-  const std::string asset =
-      fs::absolute(model).lexically_normal().lexically_relative(fs::absolute(scene_.folder))
-          .generic_string();
+  const std::string asset = scene_relative(model);
   Entity root;
   auto s = edit("import " + model.filename().string(), "", [&]() -> core::Status {
     auto r = scene::import_gltf(scene_, loaded.value(), asset, model.stem().string());

@@ -95,6 +95,12 @@ class Document {
   core::Status set_field_json(core::Entity e, const std::string& component_dot_field,
                               const std::string& json_value);
   core::Status reset_component(core::Entity e, const std::string& component);  // to defaults
+  // Sets a path field to a file or folder, written relative to the scene's folder as the
+  // scene file stores it.
+  core::Status set_path_field(core::Entity e, const std::string& component, const std::string& field,
+                              const std::filesystem::path& file);
+  // A file's path as the scene stores it: relative to the scene's folder, '/' separated.
+  std::string scene_relative(const std::filesystem::path& file) const;
   // A glTF/GLB file's node hierarchy under a new root (stored relative to the scene folder).
   core::Result<core::Entity> import_model(const std::filesystem::path& model);
 

@@ -387,6 +387,17 @@ void EditorUi::field_widget(Entity e, const core::ComponentInfo& info, const cor
       break;
     }
     case core::FieldKind::text: {
+      if (const auto kind = asset_file_of(f.asset)) {  // a picker over the project's assets
+        if (ImGui::BeginCombo(("##pick" + label).c_str(), "", ImGuiComboFlags_NoPreview)) {
+          for (const AssetEntry& a : assets())
+            if (a.kind == *kind && ImGui::Selectable(a.path.generic_string().c_str()))
+              report(doc_.set_path_field(e, info.name, f.name, a.path));
+          ImGui::EndCombo();
+        }
+        remember_rect("inspector/" + info.name + "." + f.name + "/pick");
+        ImGui::SameLine(0, 2);
+        ImGui::SetNextItemWidth(ImGui::CalcItemWidth() - ImGui::GetFrameHeight() - 2);
+      }
       char buffer[1024];
       copy_text(buffer, sizeof buffer, std::get<std::string>(value));
       ImGui::InputText(label.c_str(), buffer, sizeof buffer);
@@ -487,6 +498,20 @@ void EditorUi::inspector_pane(PixelRect area) {
 
 // ---- bottom strip ----
 
+// The assets under assets/ and content/ (beside the current folder), listed again every two
+// seconds rather than walked every frame.
+const std::vector<AssetEntry>& EditorUi::assets() {
+  const auto now = std::chrono::steady_clock::now();
+  if (now - assets_listed_ > std::chrono::seconds(2)) {
+    assets_ = list_assets({"assets", "content"});
+    assets_listed_ = now;
+  }
+  return assets_;
+}
+
+// Models: a click puts the path in the import field, a double click imports it. Images: a
+// click textures the selection. Captures: a click makes it the scene's capture background.
+// Scenes: a click opens one (when nothing is unsaved).
 void EditorUi::assets_pane(PixelRect area) {
   place(area);
   ImGui::Begin("Assets", nullptr, pane_flags);
@@ -494,20 +519,58 @@ void EditorUi::assets_pane(PixelRect area) {
   ImGui::InputText("##import", import_buffer_, sizeof import_buffer_);
   ImGui::SameLine();
   if (ImGui::Button("Import")) dropped({import_buffer_});
-  // Models under assets/ and content/ (beside the current folder): click to import.
-  for (const char* root : {"assets", "content"}) {
-    std::error_code ec;
-    if (!fs::is_directory(root, ec)) continue;
-    for (auto it = fs::recursive_directory_iterator(root, ec); it != fs::recursive_directory_iterator();
-         it.increment(ec)) {
-      if (ec) break;
-      const std::string ext = it->path().extension().string();
-      if (ext != ".gltf" && ext != ".glb") continue;
-      if (ImGui::Selectable(it->path().generic_string().c_str()))
-        copy_text(import_buffer_, sizeof import_buffer_, it->path().generic_string());
+  const char* headers[] = {"models", "images", "captures", "scenes"};
+  for (int kind = 0; kind < 4; ++kind) {
+    if (!ImGui::CollapsingHeader(headers[kind], ImGuiTreeNodeFlags_DefaultOpen)) continue;
+    for (const AssetEntry& a : assets()) {
+      if (int(a.kind) != kind) continue;
+      const std::string path = a.path.generic_string();
+      if (!ImGui::Selectable(path.c_str(), false, ImGuiSelectableFlags_AllowDoubleClick)) {
+        remember_rect("assets/" + path);
+        continue;
+      }
+      remember_rect("assets/" + path);
+      use_asset(a, ImGui::IsMouseDoubleClicked(ImGuiMouseButton_Left));
     }
   }
   ImGui::End();
+}
+
+void EditorUi::use_asset(const AssetEntry& a, bool double_click) {
+  const Entity selected = doc_.selected();
+  switch (a.kind) {
+    case AssetFile::model:
+      copy_text(import_buffer_, sizeof import_buffer_, a.path.generic_string());
+      if (double_click) dropped({a.path.string()});
+      return;
+    case AssetFile::image:
+      if (selected.is_null()) {
+        log("select an entity to texture with " + a.path.generic_string(), true);
+        return;
+      }
+      if (!doc_.scene().registry.has<scene::Material>(selected)) report(doc_.add_component(selected, "Material"));
+      report(doc_.set_path_field(selected, "Material", "base_color_texture", a.path));
+      return;
+    case AssetFile::capture: {
+      Entity background;
+      doc_.scene().registry.view<scene::CaptureBackground>().each(
+          [&](Entity e, scene::CaptureBackground&) { if (background.is_null()) background = e; });
+      if (background.is_null()) {
+        auto made = doc_.add_entity(unique_name("capture background"), EntityTemplate::capture_background);
+        if (!made) return log(made.error().message, true);
+        background = made.value();
+      }
+      report(doc_.set_path_field(background, "CaptureBackground", "capture", a.path));
+      return;
+    }
+    case AssetFile::scene:
+      if (doc_.dirty()) {
+        log("save or undo the changes to this scene before opening " + a.path.generic_string(), true);
+        return;
+      }
+      report(doc_.open(a.path));
+      return;
+  }
 }
 
 void EditorUi::advance_playback(std::chrono::steady_clock::time_point now) {

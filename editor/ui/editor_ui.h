@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "editor/document/asset_list.h"
 #include "editor/document/deploy_job.h"
 #include "editor/document/document.h"
 #include "editor/preview/preview.h"
@@ -62,6 +63,8 @@ class EditorUi {
   void picture_input(glm::vec2 at, glm::vec2 room);  // the picture's corner and size
   void field_widget(core::Entity e, const core::ComponentInfo& info, const core::FieldInfo& f);
   void assets_pane(PixelRect area);
+  const std::vector<AssetEntry>& assets();
+  void use_asset(const AssetEntry& a, bool double_click);
   void timeline_pane(PixelRect area);
   void log_pane(PixelRect area);
   void status_bar(PixelRect area, double frame_ms, double preview_ms);
@@ -92,6 +95,8 @@ class EditorUi {
   char path_buffer_[1024] = {};
   char import_buffer_[1024] = {};
   char deploy_buffer_[1024] = {};
+  std::vector<AssetEntry> assets_;
+  std::chrono::steady_clock::time_point assets_listed_{};
   std::unique_ptr<DeployJob> deploy_;  // the deploy running, if one is
 };
 

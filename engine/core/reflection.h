@@ -34,10 +34,14 @@ struct Range {
   double max;
 };
 
+// What a text field names, for pickers: a glTF/GLB model, an image, a capture folder.
+enum class AssetKind { none, model, image, capture };
+
 struct FieldInfo {
   std::string name;
   std::string description;
   FieldKind kind;
+  AssetKind asset = AssetKind::none;  // text fields that hold a path relative to the scene
   FieldValue default_value;
   std::optional<Range> range;  // for integer, real and the components of vectors
   std::vector<std::string> enum_names;
@@ -122,6 +126,14 @@ class ComponentBuilder {
                           std::optional<Range> range = std::nullopt) {
     static_assert(!std::is_enum_v<T>, "use enumeration() for enum fields");
     add(std::move(name), member, std::move(description), range, {});
+    return *this;
+  }
+
+  // A text field holding a path (relative to the scene) to an asset of that kind.
+  ComponentBuilder& asset_path(std::string name, std::string C::*member, std::string description,
+                               AssetKind kind) {
+    add(std::move(name), member, std::move(description), std::nullopt, {});
+    info_.fields.back().asset = kind;
     return *this;
   }
 

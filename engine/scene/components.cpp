@@ -13,12 +13,13 @@ core::TypeRegistry make_types() {
       .field("rotation", &Transform::rotation, "orientation as a unit quaternion", Range{-1.0, 1.0})
       .field("scale", &Transform::scale, "scale per axis", Range{-1e4, 1e4});
   types.add<Mesh>("Mesh")
-      .field("asset", &Mesh::asset, "glTF/GLB path relative to the scene, or builtin:<shape>")
+      .asset_path("asset", &Mesh::asset, "glTF/GLB path relative to the scene, or builtin:<shape>",
+                  core::AssetKind::model)
       .field("node", &Mesh::node, "glTF node whose mesh is drawn", Range{0, 1e6});
   types.add<Material>("Material")
       .field("base_color", &Material::base_color, "linear RGBA factor", Range{0.0, 1.0})
-      .field("base_color_texture", &Material::base_color_texture,
-             "image path relative to the scene; empty for none")
+      .asset_path("base_color_texture", &Material::base_color_texture,
+                  "image path relative to the scene; empty for none", core::AssetKind::image)
       .enumeration("alpha_mode", &Material::alpha_mode, "how alpha is used",
                    {"opaque", "mask", "blend"})
       .field("alpha_cutoff", &Material::alpha_cutoff, "mask threshold", Range{0.0, 1.0});
@@ -76,7 +77,8 @@ core::TypeRegistry make_types() {
       .field("spin_axis", &Animation::spin_axis, "axis of the rotation (parent frame)")
       .field("spin_deg_s", &Animation::spin_deg_s, "rotation speed, deg/s", Range{-1e5, 1e5});
   types.add<CaptureBackground>("CaptureBackground")
-      .field("capture", &CaptureBackground::capture, "capture folder relative to the scene")
+      .asset_path("capture", &CaptureBackground::capture, "capture folder relative to the scene",
+                  core::AssetKind::capture)
       .field("frame", &CaptureBackground::frame, "frame index shown", Range{0, 1e9});
   types.add<FocalStackSettings>("FocalStackSettings")
       .enumeration("method", &FocalStackSettings::method, "how the focal stack is rendered",

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "editor/document/asset_list.h"
 #include "editor/document/deploy_job.h"
 #include "editor/document/document.h"
 #include "editor/document/script.h"
@@ -190,6 +191,42 @@ TEST(Document, AutosaveEvery30SecondsAndRecoveryAfterACrash) {
   EXPECT_FALSE(fs::exists(again.autosave_path()));
   EXPECT_FALSE(Document::recoverable_autosave(file));
   EXPECT_EQ(read(file), unsaved);
+}
+
+// The asset browser's listing: models, images, captures (not their frames) and scenes, by
+// kind then path; path fields are stored relative to the scene, as its file writes them.
+TEST(Assets, TheBrowserListsEachKindAndPathFieldsAreStoredRelativeToTheScene) {
+  const fs::path dir = test::temp_dir();
+  fs::create_directories(dir / "assets/models/cube");
+  fs::create_directories(dir / "content/captures/desk");
+  fs::create_directories(dir / "content/scenes");
+  for (const char* f : {"assets/models/cube/cube.gltf", "assets/models/b.glb", "assets/models/cube/Skin.PNG",
+                        "assets/readme.txt", "content/captures/desk/capture.json",
+                        "content/captures/desk/frame_0000.png", "content/scenes/desk.mrscene"})
+    std::ofstream(dir / f) << "x";
+  const auto listed = list_assets({dir / "assets", dir / "content", dir / "missing"});
+  std::vector<std::pair<AssetFile, std::string>> got;
+  for (const AssetEntry& a : listed) got.push_back({a.kind, a.path.lexically_relative(dir).generic_string()});
+  const std::vector<std::pair<AssetFile, std::string>> want = {
+      {AssetFile::model, "assets/models/b.glb"},
+      {AssetFile::model, "assets/models/cube/cube.gltf"},
+      {AssetFile::image, "assets/models/cube/Skin.PNG"},
+      {AssetFile::capture, "content/captures/desk"},
+      {AssetFile::scene, "content/scenes/desk.mrscene"}};
+  EXPECT_EQ(got, want);
+  // The reflected path fields say what they name, so the inspector can offer a picker.
+  EXPECT_EQ(scene::component_types().find("Mesh")->field("asset")->asset, core::AssetKind::model);
+  EXPECT_EQ(scene::component_types().find("Material")->field("base_color_texture")->asset,
+            core::AssetKind::image);
+  EXPECT_EQ(scene::component_types().find("CaptureBackground")->field("capture")->asset,
+            core::AssetKind::capture);
+  EXPECT_EQ(scene::component_types().find("Name")->field("value")->asset, core::AssetKind::none);
+
+  Document doc(dir / "content/scenes");
+  auto e = doc.add_entity("bg", EntityTemplate::capture_background);
+  ASSERT_TRUE(e);
+  ASSERT_TRUE(doc.set_path_field(e.value(), "CaptureBackground", "capture", dir / "content/captures/desk"));
+  EXPECT_EQ(doc.scene().registry.get<scene::CaptureBackground>(e.value()).capture, "../captures/desk");
 }
 
 // The editor's deploy runs beside the UI: its progress moves, it ends with the verified
