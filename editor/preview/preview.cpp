@@ -50,7 +50,7 @@ core::Status Preview::open_capture(Document& doc) {
   capture_ = std::move(c.value());
   capture_path_ = path;
   sweep_.reset();
-  background_frame_ = -1;
+  background_key_.clear();
   frame_ = std::min<int>(frame_, int(capture_->frames.size()) - 1);
   return core::ok_status();
 }
@@ -82,6 +82,18 @@ core::Result<const pipeline::CaptureSweep*> Preview::sweep(int width, int height
   return &*sweep_;
 }
 
+// The shown capture frame, decoded and cover-fitted to the view once per frame and size.
+core::Result<const image::Image*> Preview::fitted_background(int width, int height) {
+  const std::string key = std::to_string(frame_) + " " + std::to_string(width) + "x" + std::to_string(height);
+  if (background_key_ != key) {
+    auto frame = rig::read_capture_frame(*capture_, size_t(frame_));
+    if (!frame) return frame.error();
+    background_ = image::to_rgb(image::resize_cover(frame.value(), width, height));
+    background_key_ = key;
+  }
+  return &background_;
+}
+
 core::Result<image::Image> Preview::render_eye(Document& doc, scene::Eye eye) {
   scene::Scene& sc = doc.scene();
   const core::Entity cam = render::find_camera(sc, eye);
@@ -91,18 +103,23 @@ core::Result<image::Image> Preview::render_eye(Document& doc, scene::Eye eye) {
   if (!view) return view.error();
   const int w = view.value().width_px, h = view.value().height_px;
   if (!focus_D_) {  // the all-in-focus composite over the capture frame
-    if (capture_ && background_frame_ != frame_) {  // decoded once per frame shown
-      auto frame = rig::read_capture_frame(*capture_, size_t(frame_));
-      if (!frame) return frame.error();
-      background_ = std::move(frame.value());
-      background_frame_ = frame_;
-    }
-    const image::Image* background = capture_ ? &background_ : nullptr;
-    auto rendered = renderers_.raster->render(sc, assets_, view.value(), background);
-    if (!rendered) return rendered.error();
-    return rendered.value().composite.empty()
-               ? image::to_rgb(rendered.value().color)
-               : image::to_rgb(rendered.value().composite);
+    auto raster = renderers_.raster->rasterize(sc, assets_, view.value());
+    if (!raster) return raster.error();
+    // Only the colour comes back from the GPU; the background was fitted to the view once per
+    // frame shown, and "over" is a multiply-add a pixel (the transfers cost more than it).
+    auto color = renderers_.raster->raster_color(w, h);
+    if (!color) return color.error();
+    const image::Image& c = color.value();
+    if (!capture_) return image::to_rgb(c);
+    auto background = fitted_background(w, h);
+    if (!background) return background.error();
+    const image::Image& bg = *background.value();
+    image::Image out(w, h, 3);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        for (int k = 0; k < 3; ++k)
+          out.at(x, y, k) = c.at(x, y, k) + (1.0f - c.at(x, y, 3)) * bg.at(x, y, k);
+    return out;
   }
   if (!capture_) return make_error("the focus preview mixes with the capture: the scene has none");
   auto s = sweep(w, h);

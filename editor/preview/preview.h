@@ -134,6 +134,7 @@ class Preview {
   std::optional<Gizmo> gizmo_at(const glm::mat4& parent_frame, glm::vec3 local) const;
   core::Result<render::ViewCamera> pick_camera(Document& doc);
   core::Result<const pipeline::CaptureSweep*> sweep(int width, int height);
+  core::Result<const image::Image*> fitted_background(int width, int height);
 
   gpu::Context& ctx_;
   PreviewSettings settings_;
@@ -149,8 +150,8 @@ class Preview {
   std::unique_ptr<pipeline::FramePipeline> headset_;
   std::optional<pipeline::CaptureSweep> sweep_;  // of frame_, at sweep_key_'s size
   std::string sweep_key_;
-  image::Image background_;  // the capture frame background_frame_ of capture_path_, decoded
-  int background_frame_ = -1;
+  image::Image background_;  // a capture frame of capture_path_ fitted to a view: background_key_
+  std::string background_key_;
 };
 
 // The script commands that need a viewport, on a Preview: scripts run headless with them.

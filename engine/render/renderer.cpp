@@ -550,6 +550,14 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
   return out;
 }
 
+core::Result<image::Image> Renderer::raster_color(int width, int height) {
+  auto it = targets_.find({width, height});
+  if (it == targets_.end())
+    return make_error("no raster pass at " + std::to_string(width) + "x" + std::to_string(height) +
+                      " to read the colour of");
+  return gpu::download(ctx_, it->second.color, VK_IMAGE_LAYOUT_GENERAL);
+}
+
 core::Result<EntityIds> Renderer::entity_ids(int width, int height) {
   auto it = targets_.find({width, height});
   if (it == targets_.end())

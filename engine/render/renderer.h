@@ -74,6 +74,9 @@ class Renderer {
 
   // The entity ids of the last rasterize() or render() at this size.
   core::Result<EntityIds> entity_ids(int width, int height);
+  // The colour (premultiplied RGBA) of the last rasterize() or render() at this size: for
+  // callers that need nothing else read back (each read of a target costs a transfer).
+  core::Result<image::Image> raster_color(int width, int height);
 
   Light light;
 
