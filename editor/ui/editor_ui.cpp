@@ -674,20 +674,28 @@ void EditorUi::dialogs() {
   if (quit_asked_) ImGui::OpenPopup("Unsaved changes");
   if (ImGui::BeginPopupModal("Unsaved changes", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
     ImGui::Text("%s has unsaved changes.", doc_.path().empty() ? "The scene" : doc_.path().string().c_str());
-    if (!doc_.path().empty() && ImGui::Button("Save and quit")) {
-      report(doc_.save());
-      quit_confirmed_ = !doc_.dirty();
-      quit_asked_ = false;
-      ImGui::CloseCurrentPopup();
+    // Each button's place is remembered under dialog/<label>, for tests.
+    auto button = [&](const char* label) {
+      const bool clicked = ImGui::Button(label);
+      remember_rect(std::string("dialog/") + label);
+      return clicked;
+    };
+    if (!doc_.path().empty()) {
+      if (button("Save and quit")) {
+        report(doc_.save());
+        quit_confirmed_ = !doc_.dirty();
+        quit_asked_ = false;
+        ImGui::CloseCurrentPopup();
+      }
+      ImGui::SameLine();
     }
-    ImGui::SameLine();
-    if (ImGui::Button("Quit without saving")) {
+    if (button("Quit without saving")) {
       quit_confirmed_ = true;
       quit_asked_ = false;
       ImGui::CloseCurrentPopup();
     }
     ImGui::SameLine();
-    if (ImGui::Button("Cancel")) {
+    if (button("Cancel")) {
       quit_asked_ = false;
       ImGui::CloseCurrentPopup();
     }

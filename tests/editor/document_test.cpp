@@ -1,5 +1,7 @@
 // The editor's document model and scripts, without a window: every edit undoes to the same
 // file byte for byte, drags merge, autosaves recover, bad input leaves the document alone.
+#include <unistd.h>
+
 #include <fstream>
 #include <thread>
 
@@ -115,6 +117,32 @@ TEST(Document, ASliderDragIsOneStep) {
   ASSERT_TRUE(doc.set_field(doc.find("box"), "Transform", "translation", glm::vec3(1, 0, 0), "drag 2"));
   EXPECT_EQ(doc.history().size(), 2u);
   EXPECT_FALSE(doc.can_redo());
+}
+
+// A save that cannot be written (here: its temporary file's name is taken by a folder) keeps
+// the old file byte for byte and the edits in the document, still unsaved.
+TEST(Document, AFailedSaveKeepsTheOldFileAndTheEdits) {
+  const fs::path dir = test::temp_dir();
+  const fs::path file = demo_copy(dir);
+  Document doc;
+  ASSERT_TRUE(doc.open(file));
+  const std::string on_disk = read(file);
+  ASSERT_TRUE(doc.add_entity("new work", EntityTemplate::phantom_box));
+  fs::path blocker = file;
+  blocker += ".tmp-" + std::to_string(::getpid());
+  fs::create_directories(blocker / "inside");
+  auto saved = doc.save();
+  ASSERT_FALSE(saved);
+  EXPECT_NE(saved.error().message.find(blocker.filename().string()), std::string::npos) << saved.error().message;
+  EXPECT_EQ(read(file), on_disk);
+  EXPECT_TRUE(doc.dirty());
+  EXPECT_FALSE(doc.find("new work").is_null());
+  fs::remove_all(blocker);
+  ASSERT_TRUE(doc.save());
+  EXPECT_FALSE(doc.dirty());
+  Document again;
+  ASSERT_TRUE(again.open(file));
+  EXPECT_FALSE(again.find("new work").is_null());
 }
 
 TEST(Document, BadEditsAndAMalformedSceneLeaveTheDocumentAsItWas) {

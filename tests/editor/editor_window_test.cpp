@@ -229,9 +229,27 @@ TEST(EditorWindow, TheViewportShowsThePreviewOverTheCaptureAndRealInputEditsUndo
   xdotool("key ctrl+s");
   EXPECT_EQ(wait_for_change(scene, picked_and_deleted), original);
 
-  // 6. Ctrl+Q with nothing unsaved closes the editor cleanly (no validation errors).
+  // 6. Ctrl+Q with unsaved changes asks and keeps running; Cancel goes back to the work.
+  rects = wait_for_map(map, "hierarchy/grey box (1.2 m)");
+  xdotool("mousemove " + at(rects["hierarchy/grey box (1.2 m)"], 0.3) + " click 1");
+  sleep_ms(200);
+  xdotool("key ctrl+d");  // duplicate it: an unsaved change
+  sleep_ms(200);
+  xdotool("key ctrl+q");
+  rects = wait_for_map(map, "dialog/Cancel");
+  ASSERT_TRUE(rects.contains("dialog/Quit without saving"));
+  EXPECT_EQ(editor.wait(1), -1) << "the editor quit with unsaved changes without asking";
+  xdotool("mousemove " + at(rects["dialog/Cancel"]) + " click 1");
+  sleep_ms(300);
+  EXPECT_EQ(editor.wait(1), -1) << "Cancel keeps the editor open";
+  xdotool("key ctrl+z");  // back to what is saved
+  sleep_ms(200);
+
+  // 7. Ctrl+Q with nothing unsaved closes the editor cleanly (no validation errors), and the
+  // file is the one saved.
   xdotool("key ctrl+q");
   EXPECT_EQ(editor.wait(20), 0) << read(dir / "editor.log");
+  EXPECT_EQ(read(scene), original);
 }
 
 }  // namespace
