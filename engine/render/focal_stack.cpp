@@ -10,6 +10,8 @@
 #include "engine/optics/diopter.h"
 #include "shaders/accumulate_comp.h"
 #include "shaders/coc_filter_comp.h"
+#include "shaders/coc_filter_spans_comp.h"
+#include "shaders/mpi_row_prefix_comp.h"
 #include "shaders/ddc_comp.h"
 #include "shaders/mpi_clear_tiles_comp.h"
 #include "shaders/mpi_dilate_comp.h"
@@ -52,6 +54,10 @@ struct OccupancyParams {
   glm::ivec2 size;
   int32_t columns, planes;
   glm::ivec2 tiles;
+};
+struct RowPrefixParams {
+  glm::ivec2 size, tiles, plane_origin;
+  int32_t plane;
 };
 struct FilterParams {
   glm::ivec2 size, tiles, plane_origin;
@@ -259,6 +265,11 @@ struct FocalStackRenderer::Frame {
   int result = 0;                // which mpi[] holds the MPI after dilation
   std::vector<Blur> blur_table;  // per plane, the focal images by ascending radius
   VkDescriptorSet dilate_sets[2]{}, occupancy_sets[2]{}, filter_sets[2]{};
+  // The spans filter's row prefix sums of one plane (reused plane after plane) and, per row,
+  // the pixel range they cover.
+  gpu::Image2D row_prefix;
+  gpu::Buffer row_ranges;
+  VkDescriptorSet row_prefix_sets[2]{}, spans_sets[2]{};
   std::map<std::pair<const gpu::ComputePipeline*, VkImageView>, VkDescriptorSet> view_sets;
 
   int planes() const { return setup.settings.mpi_planes; }
@@ -297,6 +308,8 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding dilate[4] = {img, img, img, buf};
   const gpu::DescriptorBinding occupancy[2] = {img, buf};
   const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, buf, img, img};
+  const gpu::DescriptorBinding row_prefix[4] = {img, img, buf, buf};
+  const gpu::DescriptorBinding spans_filter[9] = {img, img, buf, buf, buf, img, img, img, buf};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
@@ -307,6 +320,8 @@ core::Status FocalStackRenderer::init() {
       {&dilate_, shaders::mpi_dilate_comp, dilate, sizeof(DilateParams)},
       {&occupancy_, shaders::mpi_occupancy_comp, occupancy, sizeof(OccupancyParams)},
       {&filter_, shaders::coc_filter_comp, filter, sizeof(FilterParams)},
+      {&row_prefix_, shaders::mpi_row_prefix_comp, row_prefix, sizeof(RowPrefixParams)},
+      {&spans_filter_, shaders::coc_filter_spans_comp, spans_filter, sizeof(FilterParams)},
       {&ddc_, shaders::ddc_comp, ddc, sizeof(DdcParams)},
       {&accumulate_, shaders::accumulate_comp, accumulate, sizeof(AccumulateParams)},
       {&tile_reach_, shaders::mpi_tile_reach_comp, tile_reach, sizeof(TileReachParams)},
@@ -327,8 +342,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                           frame_->focal_images() == int(setup.focus_D.size());
   if (!same_shape) {
     frame_.reset();
-    for (auto* p : {&primary_, &warp_, &dilate_, &occupancy_, &filter_, &ddc_, &accumulate_,
-                    &tile_reach_, &clear_tiles_})
+    for (auto* p : {&primary_, &warp_, &dilate_, &occupancy_, &filter_, &row_prefix_,
+                    &spans_filter_, &ddc_, &accumulate_, &tile_reach_, &clear_tiles_})
       p->descriptors().reset();
     VkPhysicalDeviceProperties props;
     vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
@@ -339,12 +354,12 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto focal_shape = atlas_shape(int(setup.focus_D.size()), setup.width_px, setup.height_px,
                                    max_dim, "focal images");
     if (!focal_shape) return focal_shape.error();
-    // Two MPI atlases (dilation ping-pongs), the focal atlas and its depth, the primary plane
-    // map and the real depth.
+    // Two MPI atlases (dilation ping-pongs), the focal atlas and its depth, one plane's row
+    // prefix sums, the primary plane map and the real depth.
     const double pixels = double(setup.width_px) * setup.height_px;
     const double focal_cells = focal_shape.value().columns * focal_shape.value().rows;
     const double bytes =
-        pixels * 16.0 * (2.0 * mpi_shape.value().columns * mpi_shape.value().rows + focal_cells) +
+        pixels * 16.0 * (2.0 * mpi_shape.value().columns * mpi_shape.value().rows + focal_cells + 1.0) +
         pixels * 4.0 * (focal_cells + 2.0);
     VkPhysicalDeviceMemoryProperties memory;
     vkGetPhysicalDeviceMemoryProperties(ctx_.physical_device(), &memory);
@@ -380,8 +395,16 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto real_depth = gpu::Image2D::create(
         ctx_, w, h, VK_FORMAT_R32_SFLOAT,
         VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+    auto row_prefix = gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT,
+                                           VK_IMAGE_USAGE_STORAGE_BIT);
+    auto row_ranges = gpu::Buffer::create(ctx_, sizeof(int32_t) * 2 * h,
+                                          VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
     if (!focal_depth) return focal_depth.error();
     if (!real_depth) return real_depth.error();
+    if (!row_prefix) return row_prefix.error();
+    if (!row_ranges) return row_ranges.error();
+    f->row_prefix = std::move(row_prefix.value());
+    f->row_ranges = std::move(row_ranges.value());
     f->focal_depth = std::move(focal_depth.value());
     f->real_depth = std::move(real_depth.value());
     const size_t plane_tiles = size_t(f->tiles.x) * f->tiles.y * s.mpi_planes;
@@ -431,10 +454,20 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
       auto d = dilate_.descriptors().allocate();
       auto o = occupancy_.descriptors().allocate();
       auto k = filter_.descriptors().allocate();
-      if (!d || !o || !k) return make_error("out of focal-stack descriptor sets");
+      auto rp = row_prefix_.descriptors().allocate();
+      auto sp = spans_filter_.descriptors().allocate();
+      if (!d || !o || !k || !rp || !sp) return make_error("out of focal-stack descriptor sets");
       f->dilate_sets[i] = d.value();
       f->occupancy_sets[i] = o.value();
       f->filter_sets[i] = k.value();
+      f->row_prefix_sets[i] = rp.value();
+      f->spans_sets[i] = sp.value();
+      gpu::DescriptorWriter()
+          .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
+          .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
+          .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
+          .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->row_ranges.handle())
+          .update(ctx_, f->row_prefix_sets[i]);
       gpu::DescriptorWriter()
           .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
           .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[1 - i].view(), VK_IMAGE_LAYOUT_GENERAL)
@@ -522,6 +555,18 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
         .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
         .update(ctx_, f.filter_sets[i]);
+  for (int i = 0; i < 2; ++i)  // the same, with the row prefix sums
+    gpu::DescriptorWriter()
+        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
+        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
+        .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle())
+        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
+        .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .image(7, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .buffer(8, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.row_ranges.handle())
+        .update(ctx_, f.spans_sets[i]);
   // How far content spreads, in tiles: dilation over all its iterations; the filter by the
   // widest blur of each plane.
   std::vector<int32_t> dilate_reach(
@@ -744,7 +789,8 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   const auto args = k.import_buffer("tile_args", f.tile_args.handle());
   const auto list = k.import_buffer("tile_list", f.tile_list.handle());
   add_tile_lists(k, source, occupancy, args, list, f.result, f.filter_reach_set);
-  // Sorted: one dispatch per plane covering every focal image; naive: one per plane and image.
+  // Sorted and spans: one dispatch per plane covering every focal image (spans after the
+  // plane's row prefix sums); naive: one per plane and image.
   std::vector<FilterParams> dispatches;
   const int n = f.focal_images();
   const double tolerance_D = occlusion_tolerance_D(s);
@@ -753,27 +799,46 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
     dispatches.push_back({f.size, f.tiles, f.mpi_origin(plane_index), plane_index, first, count,
                           float(plane_D), float(plane_D + tolerance_D)});
   };
-  if (s.filter == scene::CocFilter::sorted) {
-    for (int p = 0; p < s.mpi_planes; ++p) add(p, p * n, n);
-  } else {
+  if (s.filter == scene::CocFilter::naive) {
     for (int image_index = 0; image_index < n; ++image_index)
       for (int p = 0; p < s.mpi_planes; ++p)
         for (int j = 0; j < n; ++j)
           if (f.blur_table[size_t(p * n + j)].focal_image == image_index) add(p, p * n + j, 1);
+  } else {
+    for (int p = 0; p < s.mpi_planes; ++p) add(p, p * n, n);
   }
-  for (const FilterParams& d : dispatches)
-    k.add_pass("coc_filter",
-               {{source, Usage::compute_read},
-                {args, Usage::indirect_read},
-                {list, Usage::compute_read},
-                {real_depth, Usage::compute_read},
-                {focal, Usage::compute_read_write},
-                {focal_depth, Usage::compute_read_write}},
-               [&, d](VkCommandBuffer cmd) {
-                 filter_.dispatch_indirect(cmd, f.filter_sets[f.result], &d, sizeof d,
-                                           f.tile_args.handle(),
-                                           VkDeviceSize(d.plane) * 4 * sizeof(uint32_t));
-               });
+  const bool spans = s.filter == scene::CocFilter::spans;
+  const auto prefix = k.import_image("row_prefix", f.row_prefix.handle(), f.row_prefix.aspect());
+  const auto ranges = k.import_buffer("row_ranges", f.row_ranges.handle());
+  for (const FilterParams& d : dispatches) {
+    if (spans)
+      k.add_pass("row_prefix",
+                 {{source, Usage::compute_read},
+                  {occupancy, Usage::compute_read},
+                  {prefix, Usage::compute_write},
+                  {ranges, Usage::compute_write}},
+                 [&, d](VkCommandBuffer cmd) {
+                   const RowPrefixParams r{f.size, f.tiles, d.plane_origin, d.plane};
+                   row_prefix_.dispatch(cmd, f.row_prefix_sets[f.result], &r, sizeof r,
+                                        uint32_t(f.size.y), 1, 64, 1);
+                 });
+    std::vector<gpu::Access> access = {{source, Usage::compute_read},
+                                       {args, Usage::indirect_read},
+                                       {list, Usage::compute_read},
+                                       {real_depth, Usage::compute_read},
+                                       {focal, Usage::compute_read_write},
+                                       {focal_depth, Usage::compute_read_write}};
+    if (spans) {
+      access.push_back({prefix, Usage::compute_read});
+      access.push_back({ranges, Usage::compute_read});
+    }
+    k.add_pass(spans ? "coc_filter_spans" : "coc_filter", access, [&, d, spans](VkCommandBuffer cmd) {
+      (spans ? spans_filter_ : filter_)
+          .dispatch_indirect(cmd, spans ? f.spans_sets[f.result] : f.filter_sets[f.result], &d,
+                             sizeof d, f.tile_args.handle(),
+                             VkDeviceSize(d.plane) * 4 * sizeof(uint32_t));
+    });
+  }
   k.mark_output(focal, Usage::compute_read_write);
   k.mark_output(focal_depth, Usage::compute_read_write);
   auto ms = gpu::run_graph_timed(ctx_, k, timestamps_);

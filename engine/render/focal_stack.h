@@ -5,13 +5,14 @@
 // Methods (scene::FocalStackSettings):
 // - five / stereo: views (the camera centre, plus the aperture rim's four diagonal points or the
 //   other eye's centre) fill a multi-plane image; edge dilation; each plane blurred with its
-//   circle of confusion per focal image and composited back to front ("sorted" reuses the
-//   smaller kernels' sums; "naive" blurs every plane for every focal image on its own).
+//   circle of confusion per focal image and composited back to front ("spans" sums each disk
+//   row by row from the plane's row prefix sums, O(r) a pixel; "sorted", the paper's, reuses
+//   the smaller kernels' sums; "naive" blurs every plane for every focal image on its own).
 // - ddc: the centre view, every pixel gathered with a disk of its own CoC (the fast fallback).
 // - accum: the ground truth, an accumulation buffer over a grid of views across the aperture,
 //   each with its projection sheared so that the focus plane stays fixed.
 //
-// All passes are Vulkan compute (shaders/mpi_*.comp, coc_filter.comp, ddc.comp,
+// All passes are Vulkan compute (shaders/mpi_*.comp, coc_filter*.comp, ddc.comp,
 // accumulate.comp), scheduled through the frame graph, with GPU times from timestamp queries.
 #pragma once
 
@@ -170,7 +171,7 @@ class FocalStackRenderer {
   gpu::Context& ctx_;
   Renderer& renderer_;
   gpu::ComputePipeline primary_, warp_, dilate_, occupancy_, tile_reach_, clear_tiles_, filter_,
-      ddc_, accumulate_;
+      row_prefix_, spans_filter_, ddc_, accumulate_;
   gpu::TimestampQueries timestamps_;
   std::unique_ptr<Frame> frame_;
   gpu::Image2D host_color_[8], host_depth_[8];  // render_views / render_ddc inputs

@@ -84,7 +84,7 @@ core::TypeRegistry make_types() {
       .enumeration("method", &FocalStackSettings::method, "how the focal stack is rendered",
                    {"five", "stereo", "ddc", "accum"})
       .enumeration("filter", &FocalStackSettings::filter, "CoC filtering of the MPI",
-                   {"sorted", "naive"})
+                   {"sorted", "naive", "spans"})
       .field("mpi_planes", &FocalStackSettings::mpi_planes, "MPI planes", Range{2, 256})
       .field("mpi_near_D", &FocalStackSettings::mpi_near_D, "nearest MPI plane, D",
              Range{0.01, 100})

@@ -117,6 +117,7 @@ enum class FocalStackMethod {
 enum class CocFilter {
   sorted,  // per plane, CoCs of all focal images in ascending order, each reusing the last sum
   naive,   // every plane blurred separately for every focal image
+  spans,   // each disk summed row by row from the plane's row prefix sums: O(r) a pixel
 };
 struct FocalStackSettings {
   FocalStackMethod method = FocalStackMethod::five;

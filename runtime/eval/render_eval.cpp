@@ -128,7 +128,7 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
     scene::AssetCache assets;
     core::log_info("eval render: warm-up");
     for (auto method : {FocalStackMethod::ddc, FocalStackMethod::five, FocalStackMethod::stereo})
-      for (auto filter : {CocFilter::sorted, CocFilter::naive}) {
+      for (auto filter : {CocFilter::sorted, CocFilter::naive, CocFilter::spans}) {
         auto warm =
             run_method(r, first.value(), assets, o.width_px, o.height_px, focus, method, filter);
         if (!warm) return make_error(o.scenes.front().string() + ": " + warm.error().message);
@@ -175,8 +175,19 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
         auto naive =
             run_method(r, s, assets, o.width_px, o.height_px, focus, method, CocFilter::naive);
         if (!naive) return make_error(path.string() + ": " + naive.error().message);
+        // The spans filter: the same disks summed row by row; its quality next to the paper's.
+        auto spans =
+            run_method(r, s, assets, o.width_px, o.height_px, focus, method, CocFilter::spans);
+        if (!spans) return make_error(path.string() + ": " + spans.error().message);
+        const Quality qs = quality(mr_frames(spans.value().stack, backgrounds.value()), truth_frames);
+        m["psnr_spans"] = qs.psnr;
+        m["ssim_spans"] = qs.ssim;
         m["ms_naive"] = naive.value().gpu.stack_ms();
         m["ms_sorted"] = sorted.value().gpu.stack_ms();
+        m["ms_spans"] = spans.value().gpu.stack_ms();
+        m["ms_stages_spans"] = {{"mpi", spans.value().gpu.mpi_ms},
+                                {"dilate", spans.value().gpu.dilate_ms},
+                                {"filter", spans.value().gpu.filter_ms}};
         m["ms_stages_sorted"] = {{"mpi", sorted.value().gpu.mpi_ms},
                                  {"dilate", sorted.value().gpu.dilate_ms},
                                  {"filter", sorted.value().gpu.filter_ms}};
@@ -191,13 +202,17 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
              fixed(quality_of["five"].psnr, 2) + " | " + fixed(quality_of["stereo"].psnr, 2) +
              " |\n| | SSIM | " + fixed(quality_of["ddc"].ssim, 4) + " | " +
              fixed(quality_of["five"].ssim, 4) + " | " + fixed(quality_of["stereo"].ssim, 4) +
-             " |\n| | GPU ms views + stack | " + fixed(methods["ddc"]["ms_views"], 1) + " + " +
-             fixed(methods["ddc"]["ms_filter"], 1) + " | " + fixed(methods["five"]["ms_views"], 1) +
-             " + " + fixed(methods["five"]["ms_naive"], 1) + " / " +
-             fixed(methods["five"]["ms_sorted"], 1) + " | " +
+             " |\n| | GPU ms views + stack (naive / sorted / spans) | " +
+             fixed(methods["ddc"]["ms_views"], 1) + " + " + fixed(methods["ddc"]["ms_filter"], 1) +
+             " | " + fixed(methods["five"]["ms_views"], 1) + " + " +
+             fixed(methods["five"]["ms_naive"], 1) + " / " + fixed(methods["five"]["ms_sorted"], 1) +
+             " / " + fixed(methods["five"]["ms_spans"], 1) + " | " +
              fixed(methods["stereo"]["ms_views"], 1) + " + " +
              fixed(methods["stereo"]["ms_naive"], 1) + " / " +
-             fixed(methods["stereo"]["ms_sorted"], 1) + " |\n";
+             fixed(methods["stereo"]["ms_sorted"], 1) + " / " +
+             fixed(methods["stereo"]["ms_spans"], 1) + " |\n| | PSNR dB with spans | | " +
+             fixed(methods["five"]["psnr_spans"], 2) + " | " +
+             fixed(methods["stereo"]["psnr_spans"], 2) + " |\n";
 
     if (!o.report.empty()) {
       // Centre crops at the nearest and farthest focus: ground truth, DDC, ours (five).
@@ -263,8 +278,10 @@ core::Result<std::string> bench_render(gpu::Context& ctx, const RenderBenchOptio
   const Config configs[] = {{FocalStackMethod::ddc, CocFilter::sorted, "ddc"},
                             {FocalStackMethod::five, CocFilter::sorted, "five_sorted"},
                             {FocalStackMethod::five, CocFilter::naive, "five_naive"},
+                            {FocalStackMethod::five, CocFilter::spans, "five_spans"},
                             {FocalStackMethod::stereo, CocFilter::sorted, "stereo_sorted"},
-                            {FocalStackMethod::stereo, CocFilter::naive, "stereo_naive"}};
+                            {FocalStackMethod::stereo, CocFilter::naive, "stereo_naive"},
+                            {FocalStackMethod::stereo, CocFilter::spans, "stereo_spans"}};
   for (const Config& c : configs) {
     // A fresh focal-stack renderer per method, so its allocations fall inside the measurement.
     const uint64_t before = gpu::memory_stats().allocated_bytes;

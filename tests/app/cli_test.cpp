@@ -203,6 +203,10 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
   for (const char* m : {"five", "stereo"}) {
     EXPECT_GT(double(methods[m]["ms_naive"]), 0.0) << m;
     EXPECT_GT(double(methods[m]["ms_sorted"]), 0.0) << m;
+    EXPECT_GT(double(methods[m]["ms_spans"]), 0.0) << m;
+    // The spans filter has the sorted one's weights: the same quality, to rounding.
+    EXPECT_NEAR(double(methods[m]["psnr_spans"]), double(methods[m]["psnr"]), 0.1) << m;
+    EXPECT_NEAR(double(methods[m]["ssim_spans"]), double(methods[m]["ssim"]), 0.002) << m;
   }
   EXPECT_EQ(int(methods["five"]["views"]), 5);
   EXPECT_EQ(int(methods["stereo"]["views"]), 2);
@@ -332,12 +336,14 @@ TEST(Cli, BenchRenderReportsEveryMethodWithPeakMemory) {
   auto text = core::read_text_file(dir / "bench.json");
   ASSERT_TRUE(text) << text.error().message;
   const auto doc = nlohmann::json::parse(text.value());
-  ASSERT_EQ(doc["methods"].size(), 5u);
+  ASSERT_EQ(doc["methods"].size(), 7u);
   for (const auto& m : doc["methods"]) {
     EXPECT_GT(double(m["ms_stack"]), 0.0) << m["name"];
     EXPECT_GT(double(m["peak_gpu_mib"]), 0.0) << m["name"];
   }
   EXPECT_EQ(doc["methods"][1]["name"], "five_sorted");
+  EXPECT_EQ(doc["methods"][3]["name"], "five_spans");
+  EXPECT_EQ(doc["methods"][6]["name"], "stereo_spans");
   EXPECT_GT(double(doc["methods"][1]["ms_mpi"]), 0.0);
 }
 

@@ -192,6 +192,29 @@ TEST(FocalStack, SortedAndNaiveFilteringMatchTheCpuReference) {
   test::expect_no_validation_errors();
 }
 
+// The spans filter sums each disk row by row from prefix sums: the same weights as the
+// reference's tap loop, in another order (tolerance: float rounding of the row sums).
+TEST(FocalStack, SpansFilteringMatchesTheCpuReference) {
+  FocalStackSetup setup = small_setup();
+  setup.keep_mpi = true;
+  setup.settings.filter = scene::CocFilter::spans;
+  for (const auto& focus : {std::vector<double>{0.7, 1.5, 2.5, 3.6}, {0.5, 2.0, 4.0}}) {
+    setup.focus_D = focus;
+    // The second run with wide disks (up to 9 px radius): many rows, rows that begin and end
+    // inside the content's range.
+    if (focus.size() == 3) setup.lens.aperture_m = 0.05;
+    auto spans = focal_renderer().render_views(five_views(setup), setup);
+    ASSERT_TRUE(spans) << spans.error().message;
+    const image::FocalStack cpu = test::reference_filter(spans.value().mpi, setup);
+    ASSERT_EQ(spans.value().stack.size(), focus.size());
+    for (size_t i = 0; i < cpu.size(); ++i) {
+      EXPECT_LT(max_difference(spans.value().stack.images[i], cpu.images[i]), 1e-4) << i;
+      EXPECT_GT(nonempty(spans.value().stack.images[i]), size_t(100)) << i;
+    }
+  }
+  test::expect_no_validation_errors();
+}
+
 TEST(FocalStack, SortedFilteringOfElevenFocalImagesMatchesTheCpuReference) {
   FocalStackSetup setup = small_setup();
   setup.keep_mpi = true;

@@ -1,0 +1,93 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// CoC filtering of one MPI plane into its focal images, composited "over" what the planes
+// behind it left there, as coc_filter.comp does, with the same disk weights, but in O(r) per
+// pixel: the whole rings of a disk (every tap with squared distance <= d2) are, row by row,
+// spans |dx| <= floor(sqrt(d2 - dy^2)), each summed from the plane's row prefix sums
+// (mpi_row_prefix.comp) with two reads; the straddling ring's taps, a handful at one distance,
+// are read one by one with their fractional weight.
+//
+// Real-world occlusion and the alpha-weighted diopters are as in coc_filter.comp.
+#include "mpi_common.glsl"
+
+layout(local_size_x = 16, local_size_y = 16) in;
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D mpi;
+layout(set = 0, binding = 1, rgba32f) uniform image2D focal;
+layout(std430, set = 0, binding = 2) readonly buffer Taps { vec4 taps[]; };  // dx, dy, distance, ring end
+struct Blur {
+  int focal_image;
+  int full_end;       // taps [0, full_end) have weight 1
+  int ring_end;       // taps [full_end, ring_end), the partial ring, have weight ring_weight
+  float ring_weight;
+  float inv_area;     // 1 / disk_area(radius)
+  float radius;
+  ivec2 focal_origin;  // where the focal image starts in its atlas
+};
+layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
+layout(std430, set = 0, binding = 4) readonly buffer TileLists { uint tile_list[]; };
+layout(set = 0, binding = 5, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
+layout(set = 0, binding = 6, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
+layout(set = 0, binding = 7, rgba32f) uniform readonly image2D prefix;  // of this plane
+layout(std430, set = 0, binding = 8) readonly buffer RowRanges { ivec2 row_range[]; };
+layout(push_constant) uniform Params {
+  ivec2 size;
+  ivec2 tiles;
+  ivec2 plane_origin;  // where the plane starts in the MPI atlas
+  int plane;
+  int first_blur;
+  int blur_count;
+  float plane_D;
+  float hidden_above_D;  // the real surface hides the plane where it is nearer than this
+} pc;
+
+vec4 tap(ivec2 p) {
+  return inside(p, pc.size) ? imageLoad(mpi, pc.plane_origin + p) : vec4(0.0);
+}
+
+// floor(sqrt(v)) for v >= 0, exactly.
+int isqrt(int v) {
+  int a = int(sqrt(float(v)));
+  while (a * a > v) --a;
+  while ((a + 1) * (a + 1) <= v) ++a;
+  return a;
+}
+
+// The sum of the plane's pixels x0..x1 of row y (any x0, x1; outside the image counts 0).
+vec4 span(int y, int x0, int x1) {
+  if (y < 0 || y >= pc.size.y) return vec4(0.0);
+  ivec2 range = row_range[y];
+  x0 = max(x0, range.x);
+  x1 = min(x1, range.y);
+  if (x0 > x1) return vec4(0.0);
+  vec4 s = imageLoad(prefix, ivec2(x1, y));
+  if (x0 > range.x) s -= imageLoad(prefix, ivec2(x0 - 1, y));
+  return s;
+}
+
+void main() {
+  int per_plane = pc.tiles.x * pc.tiles.y;
+  ivec2 p = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]) * 16 +
+            ivec2(gl_LocalInvocationID.xy);
+  if (!inside(p, pc.size)) return;
+  if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
+  for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b) {
+    Blur blur = blurs[b];
+    // The whole rings: every tap out to the last one before full_end (taps are by distance).
+    float reach = taps[blur.full_end - 1].z;
+    int d2 = int(round(reach * reach));
+    int rows = isqrt(d2);
+    vec4 whole = vec4(0.0);
+    for (int dy = -rows; dy <= rows; ++dy) {
+      int half_width = isqrt(d2 - dy * dy);
+      whole += span(p.y + dy, p.x - half_width, p.x + half_width);
+    }
+    vec4 ring = vec4(0.0);
+    for (int k = blur.full_end; k < blur.ring_end; ++k) ring += tap(p + ivec2(taps[k].xy));
+    vec4 layer = (whole + blur.ring_weight * ring) * blur.inv_area;
+    if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
+    ivec2 q = blur.focal_origin + p;
+    imageStore(focal, q, layer + (1.0 - layer.a) * imageLoad(focal, q));
+    float behind = imageLoad(focal_depth, q).r;
+    imageStore(focal_depth, q, vec4(layer.a * pc.plane_D + (1.0 - layer.a) * behind));
+  }
+}

@@ -1,0 +1,41 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Row prefix sums of one MPI plane, for the spans filter (coc_filter_spans.comp): a disk is a
+// stack of horizontal spans, and with prefix[x] = sum of the row's pixels up to x a span costs
+// two reads. One invocation sums one row, in order, over the row's occupied tiles only: the
+// range [first, last] of pixels it covers is written beside it (first > last: nothing there),
+// and the filter treats the prefix as 0 before `first` and as prefix[last] after `last`. Summed
+// in order, a run of empty pixels leaves the sum unchanged, so a span over empty pixels sums to
+// exactly 0.
+#include "mpi_common.glsl"
+
+layout(local_size_x = 64) in;
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D mpi;
+layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D prefix;  // one plane
+layout(std430, set = 0, binding = 2) readonly buffer Occupancy { uint occupied[]; };
+layout(std430, set = 0, binding = 3) writeonly buffer RowRanges { ivec2 row_range[]; };
+layout(push_constant) uniform Params {
+  ivec2 size;
+  ivec2 tiles;
+  ivec2 plane_origin;  // where the plane starts in the MPI atlas
+  int plane;
+} pc;
+
+void main() {
+  int y = int(gl_GlobalInvocationID.x);
+  if (y >= pc.size.y) return;
+  int row_tiles = (pc.plane * pc.tiles.y + y / 16) * pc.tiles.x;
+  int first_tile = pc.tiles.x, last_tile = -1;
+  for (int t = 0; t < pc.tiles.x; ++t)
+    if (occupied[row_tiles + t] != 0u) {
+      first_tile = min(first_tile, t);
+      last_tile = t;
+    }
+  int first = first_tile * 16, last = min(last_tile * 16 + 15, pc.size.x - 1);
+  row_range[y] = ivec2(first, last);
+  vec4 sum = vec4(0.0);
+  for (int x = first; x <= last; ++x) {
+    sum += imageLoad(mpi, pc.plane_origin + ivec2(x, y));
+    imageStore(prefix, ivec2(x, y), sum);
+  }
+}
