@@ -8,8 +8,8 @@
 #include "mpi_common.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;
-layout(set = 0, binding = 0, rgba32f) uniform readonly image2D source;
-layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D destination;
+layout(set = 0, binding = 0, rgba16f) uniform readonly image2D source;
+layout(set = 0, binding = 1, rgba16f) uniform writeonly image2D destination;
 layout(set = 0, binding = 2, r32f) uniform readonly image2D primary_plane;
 layout(std430, set = 0, binding = 3) readonly buffer TileLists { uint tile_list[]; };
 layout(push_constant) uniform Params {

@@ -10,7 +10,7 @@
 #include "mpi_common.glsl"
 
 layout(local_size_x = 64) in;
-layout(set = 0, binding = 0, rgba32f) uniform readonly image2D mpi;
+layout(set = 0, binding = 0, rgba16f) uniform readonly image2D mpi;
 layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D prefix;  // one plane
 layout(std430, set = 0, binding = 2) readonly buffer Occupancy { uint occupied[]; };
 layout(std430, set = 0, binding = 3) writeonly buffer RowRanges { ivec2 row_range[]; };

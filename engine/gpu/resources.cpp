@@ -1,5 +1,7 @@
 #include "engine/gpu/resources.h"
 
+#include <glm/gtc/packing.hpp>
+
 #include <atomic>
 #include <cmath>
 #include <cstring>
@@ -177,6 +179,8 @@ int channels_of(VkFormat format) {
       return 1;
     case VK_FORMAT_R32G32B32A32_SFLOAT:
       return 4;
+    case VK_FORMAT_R16G16B16A16_SFLOAT:
+      return 4;
     case VK_FORMAT_R8G8B8A8_UNORM:
       return 4;
     case VK_FORMAT_R8G8B8A8_SRGB:
@@ -191,8 +195,10 @@ bool is_8bit(VkFormat f) {
   return f == VK_FORMAT_R8G8B8A8_UNORM || f == VK_FORMAT_R8G8B8A8_SRGB;
 }
 
+bool is_half(VkFormat f) { return f == VK_FORMAT_R16G16B16A16_SFLOAT; }
+
 size_t texel_bytes(VkFormat f) {
-  return is_8bit(f) ? 4 : sizeof(float) * channels_of(f);
+  return is_8bit(f) ? 4 : (is_half(f) ? 2 : sizeof(float)) * channels_of(f);
 }
 
 VkBufferImageCopy whole_image_copy(const Image2D& img) {
@@ -250,6 +256,12 @@ core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
       bytes[i] = uint8_t(std::lround(std::clamp(pixels.pixels[i], 0.0f, 1.0f) * 255.0f));
     return upload_bytes(ctx, target, bytes, final_layout);
   }
+  if (is_half(target.format())) {
+    std::vector<uint16_t> halves(pixels.pixels.size());
+    for (size_t i = 0; i < halves.size(); ++i) halves[i] = glm::packHalf1x16(pixels.pixels[i]);
+    const auto* bytes = reinterpret_cast<const uint8_t*>(halves.data());
+    return upload_bytes(ctx, target, {bytes, halves.size() * sizeof(uint16_t)}, final_layout);
+  }
   const auto* first = reinterpret_cast<const uint8_t*>(pixels.pixels.data());
   return upload_bytes(ctx, target, {first, pixels.pixels.size() * sizeof(float)}, final_layout);
 }
@@ -259,8 +271,8 @@ core::Result<image::Image> download(Context& ctx, const Image2D& source, VkImage
   if (channels == 0 || is_8bit(source.format()))
     return make_error("download: only float images can be read back");
   image::Image out(int(source.width()), int(source.height()), channels);
-  auto staging =
-      Buffer::create(ctx, out.pixels.size() * sizeof(float), VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  const size_t bytes = size_t(source.width()) * source.height() * texel_bytes(source.format());
+  auto staging = Buffer::create(ctx, bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
   if (!staging) return staging.error();
   const VkBufferImageCopy region = whole_image_copy(source);
   auto status = ctx.submit_and_wait([&](VkCommandBuffer cmd) {
@@ -272,7 +284,12 @@ core::Result<image::Image> download(Context& ctx, const Image2D& source, VkImage
       transition(cmd, source, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, layout);
   });
   if (!status) return status.error();
-  std::memcpy(out.pixels.data(), staging.value().mapped(), out.pixels.size() * sizeof(float));
+  if (is_half(source.format())) {
+    const auto* halves = static_cast<const uint16_t*>(staging.value().mapped());
+    for (size_t i = 0; i < out.pixels.size(); ++i) out.pixels[i] = glm::unpackHalf1x16(halves[i]);
+  } else {
+    std::memcpy(out.pixels.data(), staging.value().mapped(), bytes);
+  }
   return out;
 }
 

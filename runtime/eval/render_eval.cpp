@@ -248,7 +248,8 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
         " views (grid " + std::to_string(o.accum_grid) +
         ") each composited over the capture frame nearest its focus. PSNR/SSIM on sRGB "
         "values, averaged over the focal images. Times: GPU ms (timestamp queries), all-in-focus "
-        "views + focal stack (naive / sorted CoC filtering).\n\n" +
+        "views + focal stack (naive / sorted / spans CoC filtering; the PSNR and SSIM rows "
+        "are the sorted filter's, the paper's).\n\n" +
         table +
         "\nThe paper (RTX 2080Ti, its own scenes): PSNR DDC 25.3-35.3 dB, ours 32.1-42.5 dB; "
         "SSIM DDC 0.889-0.984, ours 0.965-0.996.\n\n" +

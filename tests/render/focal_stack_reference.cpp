@@ -3,8 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include <glm/gtc/packing.hpp>
+
 namespace mrfs::test {
 namespace {
+// The GPU's MPI atlases store half floats: the reference stores what they would.
+float as_half(float v) { return glm::unpackHalf1x16(glm::packHalf1x16(v)); }
+
 int plane_of(float depth_m, const scene::FocalStackSettings& s) {
   const float step = (s.mpi_near_D - s.mpi_far_D) / float(s.mpi_planes - 1);
   const int k = int(std::floor((1.0f / depth_m - s.mpi_far_D) / step + 0.5f));
@@ -79,6 +84,8 @@ ReferenceMpi reference_mpi(std::span<const render::HostView> views,
         if (plane.at(x, y, 3) == 0) set_rgba(plane, x, y, view.color, sx, sy);
       }
   }
+  for (image::Image& plane : mpi.planes)
+    for (float& v : plane.pixels) v = as_half(v);
   return mpi;
 }
 
@@ -100,7 +107,7 @@ void reference_dilate(ReferenceMpi& mpi, const render::FocalStackSetup& setup) {
                 ++count;
               }
           if (count > 0)
-            for (int c = 0; c < 4; ++c) mpi.planes[k].at(x, y, c) = sum[c] / float(count);
+            for (int c = 0; c < 4; ++c) mpi.planes[k].at(x, y, c) = as_half(sum[c] / float(count));
         }
     }
 }

@@ -149,7 +149,9 @@ TEST(Mix, FilterWithRealDepthMatchesTheCpuReference) {
   std::vector<image::Image> depth;
   const image::FocalStack ref = test::reference_filter(mpi.planes, s, &depth);
   for (size_t i = 0; i < s.focus_D.size(); ++i) {
-    EXPECT_LT(max_difference(gpu_stack.stack.images[i], ref.images[i]), 1e-4) << i;
+    // The MPI is stored in half floats, rounded by the device toward zero or to nearest: up to
+    // one half-float step (1/1024 below 1) from the reference's MPI.
+    EXPECT_LE(max_difference(gpu_stack.stack.images[i], ref.images[i]), 1.0 / 1024.0) << i;
     EXPECT_LT(max_difference(gpu_stack.depth_D[i], depth[i]), 1e-4) << i;
   }
   test::expect_no_validation_errors();
