@@ -6,25 +6,6 @@
 
 namespace mrfs::app {
 
-Args parse(int argc, char** argv, int first) {
-  Args a;
-  for (int i = first; i < argc; ++i) {
-    std::string s = argv[i];
-    if (flag_names.count(s)) {
-      a.flags.insert(s);
-    } else if (s.rfind("--", 0) == 0) {
-      if (i + 1 >= argc) {
-        a.error = s + " needs a value";
-        return a;
-      }
-      a.options[s] = argv[++i];
-    } else {
-      a.positional.push_back(s);
-    }
-  }
-  return a;
-}
-
 int fail(const std::string& message) {
   std::fprintf(stderr, "mrfs: %s\n", message.c_str());
   return 1;

@@ -1,5 +1,5 @@
-// Command-line helpers the verbs share: "--key value" options after positional arguments (and
-// a few bare flags), number parsing with clear failures, and running a GPU verb.
+// Command-line helpers the verbs share: the parsed arguments (cli.h parses them), number
+// parsing with clear failures, and running a GPU verb.
 #pragma once
 
 #include <functional>
@@ -18,15 +18,10 @@ namespace mrfs::app {
 struct Args {
   std::vector<std::string> positional;
   std::map<std::string, std::string> options;
-  std::set<std::string> flags;  // options that take no value (flag_names)
-  std::string error;
+  std::set<std::string> flags;  // options that take no value, when given
   bool has(const std::string& option) const { return options.count(option) > 0; }
 };
 
-// Options that are flags: they take no value.
-inline const std::set<std::string> flag_names = {"--simulate", "--no-ground-truth", "--unpaced", "--serial"};
-
-Args parse(int argc, char** argv, int first);
 
 int fail(const std::string& message);
 bool parse_size(const std::string& s, int& w, int& h);

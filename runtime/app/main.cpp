@@ -1,4 +1,5 @@
-// mrfs: the command line. Each verb parses its own arguments and calls into the modules.
+// mrfs: the command line. cli.cpp declares and parses each verb's arguments; the handlers
+// here check their values and call into the modules.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,6 +18,7 @@
 #include "engine/scene/gltf_loader.h"
 #include "engine/scene/scene_file.h"
 #include "runtime/app/args.h"
+#include "runtime/app/cli.h"
 #include "runtime/eval/display_eval.h"
 #include "runtime/pipeline/display_run.h"
 #include "runtime/eval/mix_eval.h"
@@ -30,132 +32,6 @@ using namespace mrfs;
 using namespace mrfs::app;
 
 namespace {
-const char* usage = R"(mrfs: video see-through mixed reality with focus cues
-
-usage:
-  mrfs run <scene.mrscene | bundle dir> [--source aravis:ID[,ID2] | playback:DIR | synthetic:SCENE]
-           [--gaze fixed:D | sim:D[,BIAS,NOISE] | trace:FILE | pupil:HOST[:PORT]]
-           [--sink files[:DIR] | null | window | window:headset[:M0,M1,...]] [--out DIR]
-           [--frames N | --duration S] [--stats FILE] [--size WxH] [--motion M] [--watch DIR]
-           [--display-lens sim | optotune:PORT] [--unpaced] [--serial] [--accum-grid N]
-           [schedule options]
-      The headset loop: per frame and eye, the newest captured stack (capture runs on its own
-      thread) -> motion compensation -> gaze (display volume) -> focal-stack render and mix ->
-      decomposition -> sink. Default source: the scene's CaptureBackground, looping at its
-      pace. Prints a live status line; writes run.json (--out or --stats). Ctrl-C, SIGTERM
-      or closing a window ends it after the current frame. --watch: swap in bundles deployed
-      to DIR between frames. Sinks: files (panels, perceived views, frames.json), a tiled
-      debug window (panels and perceived view per eye), headset windows (one per eye and
-      panel, each covering monitor Mi), or null.
-  mrfs bundle <scene.mrscene> --out <dir>
-      The scene and every file it references, with manifest.json (sizes and SHA-256).
-  mrfs deploy <scene.mrscene | bundle dir> --to <dir | ssh://[user@]host[:port]/dir>
-      Copies a bundle to the headset, verifies it there, and makes it `current`.
-  mrfs bench run [<scene.mrscene>] [--json <file>] [--frames N] [--sizes WxH,...] [--source S]
-      The loop on a synthetic capture (content/synthetic/moving_desk), pipelined and serial, at
-      1024x602 and 256x150: fps, per-stage ms, latency, as JSON.
-  mrfs play <scene.mrscene> --out <dir> [--frame N] [--size WxH]
-            [--motion patchmatch|dis|farneback|none]
-      Renders each eye's virtual content over a frame of the scene's recorded capture and
-      writes <eye>.png / <eye>.exr (composite, render RGBA, depth Z), <eye>_render.png,
-      <eye>_alpha.png, <eye>_depth.png (16-bit, mm) and play.json into <dir>. With virtual
-      content: capture_stack.exr (the capture's focal stack at that frame, compensated for
-      motion by --motion; default patchmatch for a capture of several sweeps, none for a
-      single sweep), <eye>_stack.exr/.png (the rendered focal stack)
-      and, with a DisplayLayout, the layered-display panels.
-  mrfs scene import <model.gltf|.glb> --into <scene.mrscene> [--name NAME]
-      Adds the model's node hierarchy to the scene (creating the scene if it does not exist).
-  mrfs capture import <folder of stills> --focus-range <first_D>:<last_D> --out <capture dir>
-                      [--order natural|name|list:FILE]
-                      [--fps F] [--exposure-ms T]
-      Turns a focal sweep of still images into a capture folder (capture.json + EXR frames).
-  mrfs bench raster <scene.mrscene> [--json <file>] [--frames N] [--size WxH]
-      GPU time of the raster pass (timestamp queries), median over N frames, as JSON.
-  mrfs bench render [<scene.mrscene>] [--json <file>] [--frames N] [--size WxH]
-                    [--focal-images N]
-      Focal-stack rendering per method (ddc, five and stereo, sorted and naive): median GPU
-      time of each stage and peak GPU memory, as JSON. Default scene:
-      content/eval/scene_a_slats.mrscene; 1024x602, 7 focal images.
-  mrfs bench decompose [<scene.mrscene>] [--json <file>] [--size WxH] [--iterations N]
-                       [--runs N]
-      Layered-display decomposition times for 2L-0.6D, 3L-0.6D and 3L-1.2D (0.1 D focal
-      stacks of the scene's capture, 7/7/13 images): median GPU precompute and per-iteration
-      time of SART and weighted SART, and the fourier solve's CPU time, as JSON. 1024x602.
-  mrfs eval render [<scene.mrscene>...] [--json <file>] [--report <dir>] [--size WxH]
-                   [--focal-images N] [--focus-range <near_D>:<far_D>] [--accum-grid N]
-      Table 1 of the paper: PSNR/SSIM of DDC, five and stereo against the accumulation-buffer
-      ground truth (grid N x N over the aperture, default 31), all composited over the scene's
-      capture, and their GPU times. Default scenes: content/eval/scene_*; 1024x602, 7 focal
-      images over 4-0.67 D. The report folder gets report.md and crops per scene.
-  mrfs display <capture dir | stack.exr> --out <dir> (--vergence D | --gaze <trace.csv>)
-               [--layout <layout.json>] [--solver weighted_sart|sart|fourier] [--iterations N]
-               [--frames N] [--fps F] [--perceive D1,D2,...]
-      Decomposes the focal stack onto the panels of a layered display whose volume follows the
-      gaze (a Pupil Player gaze_positions.csv or a t_s,vergence_D CSV), frame by frame. Writes
-      per frame frame_NNNNNN_panel<k>.png, _panels.exr (focus_D = panel position), what the eye
-      sees at the vergence (_perceived_vergence.png) and at each --perceive distance, plus
-      frames.json and display.json (gaze state, volume centre, GPU times).
-  mrfs eval decompose [<scene.mrscene>] [--json <file>] [--report <dir>] [--size WxH]
-                      [--iterations N] [--vergence D] [--tracker-error D] [--timing-runs N]
-      Fig. 10 and Table 2: PSNR/SSIM of the perceived images against the target focal images
-      per iteration of SART and weighted SART (and the fourier solver), 2 panels over 0.6 D
-      centred at vergence + tracker error (default 2.0 + 0.3 D); and precompute / iteration
-      times for 2L-0.6D, 3L-0.6D and 3L-1.2D with 0.1 D focal stacks. Default scene:
-      content/eval/scene_a_slats.mrscene, 1024x602, 100 iterations.
-  mrfs eval display [<scene.mrscene>...] [--json <file>] [--report <dir>] [--size WxH]
-                    [--iterations N] [--grating-iterations N] [--vergence D]
-                    [--max-cpd N] [--offset-step D]
-      Fig. 11: mean perceived contrast of 1-20 cpd gratings against the offset of the volume
-      from the vergence and over a tracker error of +-e, for a varifocal display and 2L-0.6D,
-      3L-0.6D and 3L-1.2D; and PSNR/SSIM of the perceived image against the image focused at
-      the vergence for tracker errors 0.1-0.6 D. Weighted SART, 20 iterations on the gratings,
-      4 (the product default) on the scenes. Default scenes: scene_a_slats and
-      scene_b_perforated in content/eval.
-
-  mrfs eval motion [<scene.mrscene>...] [--json <file>] [--report <dir>] [--size WxH]
-                   [--focal-images 2,3,5,7] [--intervals 0.1,...,0.6] [--stacks N]
-                   [--accum-grid N] [--methods none,patchmatch,dis,farneback]
-                   [--keyboard <sweep dir>] [--timing-sizes WxH,...]
-                   [--patch-size 13] [--pyramid-levels 8]
-      Fig. 8: synthetic focal stack videos of content/synthetic/*.mrscene per number of focal
-      images and interval; PSNR/SSIM (mean, std) of every method's compensated images against
-      the ground truth; the keyboard sweep shaken per frame; time per stack. 256x150 default.
-      --pyramid-levels 1 --patch-size 9: PatchMatch on a single level, the paper's setting.
-  mrfs bench motion [--json <file>] [--size WxH] [--focal-images 2,3,5,7] [--keyboard <dir>]
-                    [--patch-size 13] [--pyramid-levels 8]
-      PatchMatch compensation's GPU time per stack (flow, concatenation, remap), 1024x602.
-  mrfs eval mix [<mix_scene.mrscene>...] [--json <file>] [--report <dir>] [--size WxH]
-                [--focal-images N] [--accum-grid N]
-      Paper section 5.2: each mixing method (over, phantom, paper, paper_capture_depth, focus)
-      against the accumulation ground truth of real and virtual content together, PSNR/SSIM
-      over the image and the interaction region, and the depth-from-focus error. Default
-      scenes: content/eval/mix_*; 1024x602, 7 focal images over 4-0.67 D, 15x15 grid.
-  mrfs bench mix [<mix_scene.mrscene>] [--json <file>] [--size WxH] [--focal-images N] [--runs N]
-      Median GPU ms per frame of depth from focus, the mixing pass and the sorted filter in
-      the same run, 1024x602, 7 focal images. Default scene content/eval/mix_a_post.mrscene.
-  mrfs record --source <aravis:ID|synthetic:SCENE> --frames N --out <dir> [schedule options]
-              [--size WxH] [--pixel-format Mono8|Mono16|BayerRG8|RGB8] [--gain-db G]
-              [--trigger Line0|free] [--accum-grid N] [--exposure-samples N] [--no-ground-truth]
-      Records a capture folder frame by frame (each EXR whole before capture.json lists it),
-      tagged with the lens schedule's focus distances. synthetic: films the scene through the
-      lens model and writes each stack's ground truth into <dir>/ground_truth/.
-  mrfs calibrate lens (--images <dir> | --simulate --response-ms T [--noise S]
-                       [--phases A:B:STEP] [--save-images <dir>]) [--out <calibration.json>]
-      Lens response time from laser-line images over a trigger-phase sweep (phase in the file
-      name or phases.csv); prints "response time: <t> ms" and writes the calibration + plot.
-  mrfs signal --out <dir> [schedule options] [--rate HZ] [--duration S] [--full-scale-V V]
-              [--upload host[:port]]
-      The lens drive s(t), lens response and trigger: schedule.json, signal.csv, drive.bin and
-      trigger.bin (int16 DAC codes), signal.png; --upload sends them to a SCPI generator.
-  mrfs bench capture [--json <file>] [--size WxH] [--fps F] [--frames N]
-      fps and dropped frames through Aravis's fake GigE camera (1024x602, 30 Hz) and the time
-      to write and read one EXR frame, as JSON.
-
-schedule options: --focus D1,D2,... --fps F --exposure-ms T --response-ms T | --calibration <f>
-  --lens-model delay|first_order|second_order --trigger-phase-ms T | --schedule <schedule.json>
-
-environment: MRFS_VALIDATION=1 enables the Vulkan validation layers.
-)";
 
 int cmd_play(const Args& a) {
   if (a.positional.size() != 1 || !a.options.count("--out"))
@@ -546,61 +422,57 @@ int cmd_eval_display(const Args& a) {
     return fail("--offset-step: expected diopters");
   return run_with_context([&](gpu::Context& ctx) { return eval::eval_display(ctx, o); });
 }
+
+// Each verb's handler, by its name in cli.cpp's declarations.
+const std::map<std::string, int (*)(const Args&)>& handlers() {
+  static const std::map<std::string, int (*)(const Args&)> h = {
+      {"run", cmd_run},
+      {"bundle", cmd_bundle},
+      {"deploy", cmd_deploy},
+      {"bench run", cmd_bench_run},
+      {"play", cmd_play},
+      {"display", cmd_display},
+      {"record", cmd_record},
+      {"signal", cmd_signal},
+      {"scene import", cmd_scene_import},
+      {"capture import", cmd_capture_import},
+      {"calibrate lens", cmd_calibrate_lens},
+      {"bench capture", cmd_bench_capture},
+      {"bench raster", cmd_bench_raster},
+      {"bench render", cmd_bench_render},
+      {"bench decompose", cmd_bench_decompose},
+      {"bench motion", cmd_bench_motion},
+      {"bench mix", cmd_bench_mix},
+      {"eval render", cmd_eval_render},
+      {"eval decompose", cmd_eval_decompose},
+      {"eval display", cmd_eval_display},
+      {"eval motion", cmd_eval_motion},
+      {"eval mix", cmd_eval_mix},
+  };
+  return h;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
-    std::fputs(usage, argc < 2 ? stderr : stdout);
+    std::fputs(usage_text().c_str(), argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;
   }
-  const std::string verb = argv[1];
-  const std::string sub = argc > 2 ? argv[2] : "";
-  if (verb == "--version") {
+  if (!std::strcmp(argv[1], "--version")) {
     std::printf("mrfs %s\n", MRFS_VERSION);
     return 0;
   }
-  // `mrfs <verb> ... --help`: the usage (every verb's options are listed there).
-  for (int i = 2; i < argc; ++i)
-    if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
-      std::fputs(usage, stdout);
-      return 0;
-    }
+  const VerbSpec* verb = find_verb(argc, argv);
+  if (!verb) {
+    std::fprintf(stderr, "mrfs: '%s%s%s' is not a command\n\n%s", argv[1], argc > 2 ? " " : "",
+                 argc > 2 ? argv[2] : "", usage_text().c_str());
+    return 2;
+  }
+  auto parsed = parse_verb_args(*verb, argc, argv);
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
   try {
-    if (verb == "play" || verb == "display" || verb == "record" || verb == "signal" ||
-        verb == "run" || verb == "bundle" || verb == "deploy") {
-      Args a = parse(argc, argv, 2);
-      if (!a.error.empty()) return fail(a.error);
-      if (verb == "run") return cmd_run(a);
-      if (verb == "bundle") return cmd_bundle(a);
-      if (verb == "deploy") return cmd_deploy(a);
-      if (verb == "record") return cmd_record(a);
-      if (verb == "signal") return cmd_signal(a);
-      return verb == "play" ? cmd_play(a) : cmd_display(a);
-    }
-    if ((verb == "scene" || verb == "capture" || verb == "bench" || verb == "eval" ||
-         verb == "calibrate") &&
-        argc > 2) {
-      Args a = parse(argc, argv, 3);
-      if (!a.error.empty()) return fail(a.error);
-      if (verb == "scene" && sub == "import") return cmd_scene_import(a);
-      if (verb == "capture" && sub == "import") return cmd_capture_import(a);
-      if (verb == "calibrate" && sub == "lens") return cmd_calibrate_lens(a);
-      if (verb == "bench" && sub == "capture") return cmd_bench_capture(a);
-      if (verb == "bench" && sub == "raster") return cmd_bench_raster(a);
-      if (verb == "bench" && sub == "render") return cmd_bench_render(a);
-      if (verb == "bench" && sub == "decompose") return cmd_bench_decompose(a);
-      if (verb == "eval" && sub == "render") return cmd_eval_render(a);
-      if (verb == "eval" && sub == "decompose") return cmd_eval_decompose(a);
-      if (verb == "eval" && sub == "display") return cmd_eval_display(a);
-      if (verb == "eval" && sub == "motion") return cmd_eval_motion(a);
-      if (verb == "bench" && sub == "motion") return cmd_bench_motion(a);
-      if (verb == "eval" && sub == "mix") return cmd_eval_mix(a);
-      if (verb == "bench" && sub == "mix") return cmd_bench_mix(a);
-      if (verb == "bench" && sub == "run") return cmd_bench_run(a);
-    }
+    return handlers().at(verb->verb)(std::get<Args>(parsed));
   } catch (const std::exception& e) {
     return fail(std::string("internal error: ") + e.what());
   }
-  std::fprintf(stderr, "mrfs: unknown command\n%s", usage);
-  return 2;
 }

@@ -1,5 +1,6 @@
 // The mrfs command line end to end: capture import, scene import, play.
 #include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -522,12 +523,57 @@ TEST(Cli, BadInputGivesAClearErrorAndNonZeroStatus) {
                               out),
             0);
   EXPECT_NE(out.find("--order: 'shuffled'"), std::string::npos) << out;
-  EXPECT_NE(test::run_command(mrfs("frobnicate"), out), 0);
-  // --help after a verb is the usage, not "--help needs a value"; --version names the version.
-  EXPECT_EQ(test::run_command(mrfs("play --help"), out), 0) << out;
-  EXPECT_NE(out.find("usage:"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(mrfs("frobnicate"), out), 2);  // usage errors exit with 2
+  EXPECT_NE(out.find("'frobnicate' is not a command"), std::string::npos) << out;
   EXPECT_EQ(test::run_command(mrfs("--version"), out), 0) << out;
   EXPECT_EQ(out.rfind("mrfs 0.", 0), 0u) << out;
+}
+
+// Every verb `mrfs --help` lists has its own --help naming each of its options; an option a
+// verb does not know is a usage error (exit 2) that names it, and a misspelling gets the
+// closest valid option, before any work is done.
+TEST(Cli, EveryVerbHasHelpAndUnknownOptionsAreUsageErrors) {
+  std::string usage;
+  ASSERT_EQ(test::run_command(mrfs("--help"), usage), 0) << usage;
+  std::istringstream lines(usage);
+  std::vector<std::pair<std::string, std::vector<std::string>>> verbs;  // verb, its options
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("  mrfs ", 0) == 0) {
+      std::istringstream words(line.substr(7));
+      std::string verb, word;
+      while (words >> word && word[0] != '<' && word[0] != '[') verb += (verb.empty() ? "" : " ") + word;
+      verbs.push_back({verb, {}});
+    }
+    if (verbs.empty()) continue;
+    for (size_t at = line.find("[--"); at != std::string::npos; at = line.find("[--", at + 1))
+      verbs.back().second.push_back(line.substr(at + 1, line.find_first_of(" ]", at + 1) - at - 1));
+  }
+  ASSERT_GE(verbs.size(), 20u) << usage;
+  for (const auto& [verb, options] : verbs) {
+    std::string out;
+    ASSERT_EQ(test::run_command(mrfs(verb + " --help"), out), 0) << verb << "\n" << out;
+    EXPECT_NE(out.find("Options:"), std::string::npos) << verb;
+    for (const std::string& o : options) EXPECT_NE(out.find(o), std::string::npos) << verb << " " << o;
+    EXPECT_EQ(test::run_command(mrfs(verb + " --definitely-not-an-option 1"), out), 2) << verb << out;
+    EXPECT_NE(out.find("'--definitely-not-an-option' is not an option of mrfs " + verb),
+              std::string::npos) << out;
+  }
+  // A slip of the keyboard: the job does not run, and the message says what was meant.
+  const auto dir = test::temp_dir();
+  std::string out;
+  EXPECT_EQ(test::run_command(mrfs("play " + (test::source_dir() / "content/demo/desk.mrscene").string() +
+                                   " --out " + (dir / "p").string() + " --motoin dis"),
+                              out),
+            2);
+  EXPECT_NE(out.find("did you mean --motion?"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "p"));
+  EXPECT_EQ(test::run_command(mrfs("play --out"), out), 2);  // a missing value
+  EXPECT_NE(out.find("--out"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(mrfs("bench capture stray"), out), 2);  // takes no positionals
+  EXPECT_NE(out.find("'stray'"), std::string::npos) << out;
+  // A negative number is a value, not an option: it reaches the verb, which judges it.
+  EXPECT_EQ(test::run_command(mrfs("play x.mrscene --out " + (dir / "q").string() + " --frame -1"), out), 1);
+  EXPECT_NE(out.find("--frame: expected a frame index"), std::string::npos) << out;
 }
 
 }  // namespace
