@@ -188,7 +188,7 @@ core::Status Document::recover(const fs::path& scene_file) {
                                           scene_file.parent_path());
       !check)
     return check.error();
-  if (fs::exists(scene_file)) {
+  if (core::path_exists(scene_file)) {
     if (auto s = open(scene_file); !s) return s;
   } else {
     new_scene(scene_file.parent_path());

@@ -18,4 +18,10 @@ Status write_atomically(const std::filesystem::path& path,
 
 Status write_text_file_atomically(const std::filesystem::path& path, const std::string& text);
 
+// Whether a path names a regular file / a folder / anything. Never throws: names read from
+// files can be anything (longer than the file system allows, say), and are simply not there.
+bool is_file(const std::filesystem::path& path);
+bool is_folder(const std::filesystem::path& path);
+bool path_exists(const std::filesystem::path& path);
+
 }  // namespace mrfs::core

@@ -126,7 +126,7 @@ core::Status write_exr(const fs::path& path, const Image& image,
 }
 
 core::Result<ExrImage> read_exr(const fs::path& path) {
-  if (!fs::is_regular_file(path)) return make_error(path.string() + ": no such EXR file");
+  if (!core::is_file(path)) return make_error(path.string() + ": no such EXR file");
   use_all_cores();
   try {
     Imf::InputFile file(path.c_str());
@@ -174,7 +174,7 @@ core::Status write_exr_stack(const fs::path& path, const FocalStack& stack,
 }
 
 core::Result<FocalStack> read_exr_stack(const fs::path& path) {
-  if (!fs::is_regular_file(path)) return make_error(path.string() + ": no such EXR file");
+  if (!core::is_file(path)) return make_error(path.string() + ": no such EXR file");
   try {
     Imf::MultiPartInputFile file(path.c_str());
     FocalStack stack;

@@ -1,4 +1,5 @@
 #include "engine/scene/gltf_loader.h"
+#include "engine/core/file_io.h"
 
 #include <cstring>
 #include <fstream>
@@ -30,7 +31,7 @@ bool inside(const Sandbox& box, const std::string& path) {
 // Existence is answered truthfully so that a path outside the folder reaches sandbox_read and
 // is refused there with a message that says why, instead of a bare "file not found".
 bool sandbox_exists(const std::string& path, void*) {
-  return fs::is_regular_file(path);
+  return core::is_file(path);
 }
 
 std::string sandbox_expand(const std::string& path, void*) {

@@ -81,7 +81,7 @@ int cmd_scene_import(const Args& a) {
   auto model = scene::load_gltf(model_path);
   if (!model) return fail(model.error().message);
   scene::Scene sc;
-  if (fs::exists(scene_path)) {
+  if (core::path_exists(scene_path)) {
     auto loaded = scene::load_scene(scene_path);
     if (!loaded) return fail(loaded.error().message);
     sc = std::move(loaded.value());
@@ -299,7 +299,7 @@ int cmd_bench_decompose(const Args& a) {
 // The shared keyboard sweep, when the checkout has the shared data beside it.
 fs::path default_keyboard() {
   const fs::path p = "../shared/data/focalstack-keyboard";
-  return fs::is_directory(p) ? p : fs::path();
+  return core::is_folder(p) ? p : fs::path();
 }
 
 bool parse_counts(const std::string& s, std::vector<int>& out) {

@@ -1,5 +1,6 @@
 #include "runtime/display/gaze.h"
 
+#include "engine/core/numbers.h"
 #include "runtime/display/pupil_network.h"
 
 #include <algorithm>
@@ -126,7 +127,11 @@ struct TraceBuilder {
                         " s; gaze traces must be in time order");
     last_t_s = t_s;
     if (!vergence_D) return core::ok_status();
-    const int64_t t_ns = int64_t(std::llround((t_s - first_t_s) * 1e9));
+    const auto since_first_ns = core::to_int64((t_s - first_t_s) * 1e9);
+    if (!since_first_ns)
+      return make_error(source + ":" + std::to_string(line) + ": time " + std::to_string(t_s) +
+                        " s is not a time this trace can hold");
+    const int64_t t_ns = *since_first_ns;
     const double filtered_D = smoother.add(t_ns, *vergence_D);
     samples.push_back({t_ns, filtered_D, confidence});
     return core::ok_status();

@@ -9,6 +9,7 @@
 #include <zmq.hpp>
 
 #include "engine/core/log.h"
+#include "engine/core/numbers.h"
 
 namespace mrfs::display {
 using core::make_error;
@@ -202,7 +203,9 @@ void PupilNetworkTracker::handle(const std::string& topic, const std::string& pa
   const bool binocular = topic.rfind("gaze.3d.01.", 0) == 0;
   std::lock_guard lock(mutex_);
   ++stats_.received;
-  if (!parsed || !confidence || !timestamp) {
+  const std::optional<int64_t> t_ns =
+      timestamp ? core::to_int64((*timestamp - stats_.clock_offset_s) * 1e9) : std::nullopt;
+  if (!parsed || !confidence || !timestamp || !t_ns) {
     ++stats_.malformed;
   } else if (!binocular) {
     ++stats_.monocular;
@@ -212,9 +215,8 @@ void PupilNetworkTracker::handle(const std::string& topic, const std::string& pa
     ++stats_.malformed;
   } else {
     const double vergence = vergence_from_rays_D(geometry, geometry + 3, geometry + 6, geometry + 9);
-    const auto t_ns = int64_t(std::llround((*timestamp - stats_.clock_offset_s) * 1e9));
-    if (latest_ && t_ns < latest_->t_ns) return;  // out of order: older than what is shown
-    latest_ = GazeSample{t_ns, smoother_.add(t_ns, vergence), *confidence};
+    if (latest_ && *t_ns < latest_->t_ns) return;  // out of order: older than what is shown
+    latest_ = GazeSample{*t_ns, smoother_.add(*t_ns, vergence), *confidence};
     ++stats_.used;
   }
 }

@@ -23,8 +23,8 @@ core::Result<WindowSinkOptions> parse_window_sink(const std::string& spec) {
   while (start <= list.size()) {
     const size_t comma = std::min(list.find(',', start), list.size());
     const std::string part = list.substr(start, comma - start);
-    if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos)
-      return make_error("--sink '" + spec + "': monitor '" + part + "' is not a number");
+    if (part.empty() || part.size() > 4 || part.find_first_not_of("0123456789") != std::string::npos)
+      return make_error("--sink '" + spec + "': monitor '" + part + "' is not a monitor number");
     o.monitors.push_back(std::stoi(part));
     start = comma + 1;
   }

@@ -350,7 +350,9 @@ core::Status write_plots(const json& doc, const MotionEvalOptions& o) {
         std::to_string(w) + "x" + std::to_string(h), {}, {}, method_colors[i++ % 4]};
     s.markers = true;
     for (const auto& t : doc["timing"])
-      if (t["width"] == w && t["height"] == h) {
+      // Without PatchMatch among the methods there is no PatchMatch time to plot (a const
+      // json's operator[] must not be asked for a key it lacks).
+      if (t["width"] == w && t["height"] == h && t.contains("patchmatch")) {
         s.x.push_back(t["focal_images"].get<double>());
         s.y.push_back(t["patchmatch"]["total_ms"].get<double>());
       }

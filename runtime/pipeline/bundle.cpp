@@ -113,7 +113,7 @@ core::Status copy_file_into(const fs::path& from, const fs::path& to) {
   std::error_code ec;
   fs::create_directories(to.parent_path(), ec);
   if (ec) return make_error(to.parent_path().string() + ": " + ec.message());
-  if (!fs::is_regular_file(from)) return make_error(from.string() + ": no such file");
+  if (!core::is_file(from)) return make_error(from.string() + ": no such file");
   fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec);
   if (ec) return make_error("copying " + from.string() + ": " + ec.message());
   return core::ok_status();
@@ -556,7 +556,7 @@ core::Result<DeployResult> deploy(const fs::path& scene_or_bundle, const std::st
       progress_or_none ? progress_or_none : [](double, const std::string&) {};
   fs::path bundle = scene_or_bundle;
   std::optional<fs::path> temporary;
-  if (!fs::is_directory(scene_or_bundle)) {
+  if (!core::is_folder(scene_or_bundle)) {
     progress(0.0, "bundling " + scene_or_bundle.string());
     temporary = fs::temp_directory_path() /
                 ("mrfs-bundle-" + std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));

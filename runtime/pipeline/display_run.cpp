@@ -23,7 +23,7 @@ namespace {
 // The input as a focal stack of RGB images at the layout's processing size.
 core::Result<image::FocalStack> load_input(const fs::path& input, const display::Layout& l) {
   image::FocalStack stack;
-  if (fs::is_directory(input)) {
+  if (core::is_folder(input)) {
     auto capture = rig::load_capture(input);
     if (!capture) return capture.error();
     for (size_t i = 0; i < capture.value().frames.size(); ++i) {

@@ -78,7 +78,7 @@ struct RunScene {
 };
 
 core::Result<RunScene> resolve_scene(const fs::path& path) {
-  if (!fs::is_directory(path)) return RunScene{path, {}, {}};
+  if (!core::is_folder(path)) return RunScene{path, {}, {}};
   // The real folder, not a deploy target's `current` link: a later deploy moves that link.
   std::error_code ec;
   const fs::path bundle = fs::canonical(path, ec);

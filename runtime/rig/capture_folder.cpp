@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/core/file_io.h"
+#include "engine/core/numbers.h"
 #include "engine/core/log.h"
 #include "engine/image/exr_io.h"
 #include "engine/image/png_io.h"
@@ -108,7 +109,7 @@ core::Result<Capture> load_capture(const fs::path& folder) {
       if (!g.is_object() || !g.contains("file") || !g["file"].is_string() ||
           !plain_relative_name(g["file"]) || !g.contains("first_frame") ||
           !g["first_frame"].is_number_unsigned() || !g.contains("timestamp_ns") ||
-          !g["timestamp_ns"].is_number())
+          !g["timestamp_ns"].is_number_integer())
         return make_error(where + ": needs file (inside the folder), first_frame, timestamp_ns");
       c.ground_truth.push_back({g["file"].get<std::string>(), g["first_frame"].get<uint64_t>(),
                                 g["timestamp_ns"].get<int64_t>()});
@@ -128,7 +129,7 @@ core::Result<Capture> load_capture(const fs::path& folder) {
       if (!f["source_file"].is_string()) return make_error(where + ".source_file: not a string");
       frame.source_file = f["source_file"].get<std::string>();
     }
-    if (!fs::is_regular_file(folder / frame.file))
+    if (!core::is_file(folder / frame.file))
       return make_error(where + ".file: " + (folder / frame.file).string() + " does not exist");
     double timestamp = 0, sequence = 0;
     for (auto [key, out] : {std::pair{"focus_D", &frame.focus_D},
@@ -139,9 +140,12 @@ core::Result<Capture> load_capture(const fs::path& folder) {
     if (frame.focus_D < 0 || frame.focus_D > 100)
       return make_error(where + ".focus_D: outside 0..100 D");
     if (frame.exposure_ms <= 0) return make_error(where + ".exposure_ms: must be positive");
-    if (sequence < 0) return make_error(where + ".sequence: negative");
-    frame.timestamp_ns = int64_t(timestamp);
-    frame.sequence = uint64_t(sequence);
+    const auto timestamp_ns = core::to_int64(timestamp), sequence_number = core::to_int64(sequence);
+    if (!timestamp_ns) return make_error(where + ".timestamp_ns: " + std::to_string(timestamp) + " is not a time in ns");
+    if (!sequence_number || *sequence_number < 0)
+      return make_error(where + ".sequence: " + std::to_string(sequence) + " is not a frame number");
+    frame.timestamp_ns = *timestamp_ns;
+    frame.sequence = uint64_t(*sequence_number);
     if (!c.frames.empty() && frame.timestamp_ns < c.frames.back().timestamp_ns)
       return make_error(where + ".timestamp_ns: earlier than the frame before");
     c.frames.push_back(frame);

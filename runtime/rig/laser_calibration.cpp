@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <random>
 #include <regex>
@@ -193,9 +194,13 @@ core::Result<std::vector<LaserImage>> load_laser_images(const fs::path& folder) 
     std::smatch match;
     if (sidecar.count(li.name))
       li.phase_ms = sidecar.at(li.name);
-    else if (std::regex_search(li.name, match, phase_in_name))
-      li.phase_ms = std::stod(match[1]);
-    else
+    else if (std::regex_search(li.name, match, phase_in_name)) {
+      // strtod, not stod: a digit run too long for a double is this file's error, not a throw.
+      li.phase_ms = std::strtod(match[1].str().c_str(), nullptr);
+      if (!std::isfinite(li.phase_ms) || li.phase_ms > 1e6)
+        return make_error(f.string() + ": the phase in the name, " + match[1].str().substr(0, 40) +
+                          " ms, is not a trigger phase (0-1e6 ms)");
+    } else
       return make_error(f.string() +
                         ": no phase in the name (e.g. phase_4.25ms.png) or in phases.csv");
     auto img = image::read_png(f, image::PngEncoding::raw);

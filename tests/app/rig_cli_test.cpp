@@ -317,6 +317,18 @@ TEST(MotionCli, EvalMotionScoresEveryMethodAgainstTheGroundTruth) {
   EXPECT_GT(doc["timing"][0]["patchmatch"]["flow_ms"].get<double>(), 0.0);
   for (const char* f : {"report.md", "fig8_psnr.png", "fig8_ssim.png", "fig8_timing.png"})
     EXPECT_TRUE(fs::exists(dir / "report" / f)) << f;
+
+  // Without PatchMatch among the methods the report has no PatchMatch times to plot, and says
+  // so by an empty plot rather than reading what is not there.
+  ASSERT_EQ(test::run_command(mrfs("eval motion " + scene() +
+                                   " --size 48x28 --focal-images 2 --intervals 0.5 --stacks 1"
+                                   " --accum-grid 2 --timing-sizes 48x28 --methods none,dis"
+                                   " --keyboard " + (test::shared_data_dir() / "focalstack-keyboard").string() +
+                                   " --report " + (dir / "report2").string()),
+                              log),
+            0)
+      << log;
+  EXPECT_TRUE(fs::exists(dir / "report2/fig8_timing.png"));
 }
 
 TEST(MotionCli, BenchMotionReportsStagesPerStack) {

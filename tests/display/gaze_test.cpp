@@ -96,6 +96,9 @@ TEST(Gaze, BadTracesGetErrorsThatNameTheLine) {
   EXPECT_NE(message("g.csv", "t_s,vergence_D\n0,nan\n").find("no usable"), std::string::npos);
   EXPECT_NE(message("h.csv", "t_s,vergence_D\n0,1\n0.5,1\n0.2,1\n").find("goes back"),
             std::string::npos);
+  // A time no nanosecond count holds: the line's error, not an undefined conversion.
+  EXPECT_NE(message("i.csv", "t_s,vergence_D\n0,1\n1e300,1\n").find("i.csv:3: time"),
+            std::string::npos);
 }
 
 TEST(Gaze, PlainTraceSkipsNaNsAndPlaysBackWithSampleAndHold) {

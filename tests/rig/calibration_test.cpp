@@ -72,6 +72,17 @@ TEST(LaserCalibration, BadImagesAreNamed) {
   EXPECT_NE(cal.error().message.find("dark_0.png: no laser spot"), std::string::npos);
 }
 
+// A phase in a file name that no trigger sweep has (a run of 230 digits) is that file's error.
+TEST(LaserCalibration, AnImpossiblePhaseInAFileNameIsAnErrorNamingTheFile) {
+  const fs::path dir = test::temp_dir();
+  const std::string name = "phase_" + std::string(230, '9') + "ms.png";  // 255 bytes at most
+  ASSERT_TRUE(image::write_png(dir / name, image::Image(8, 8, 1, 0.5f), image::PngEncoding::raw));
+  auto images = load_laser_images(dir);
+  ASSERT_FALSE(images);
+  EXPECT_NE(images.error().message.find("is not a trigger phase"), std::string::npos)
+      << images.error().message;
+}
+
 TEST(LaserCalibration, LoadsPhasesFromNamesOrASidecar) {
   const fs::path base = test::temp_dir();
   const fs::path dir = base / "laser_images";

@@ -171,7 +171,22 @@ INSTANTIATE_TEST_SUITE_P(
         BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
                   {"file": "frame_0000.exr", "sequence": 0, "focus_D": 1, "timestamp_ns": 50, "exposure_ms": 10},
                   {"file": "frame_0001.exr", "sequence": 1, "focus_D": 1, "timestamp_ns": 10, "exposure_ms": 10}]})",
-                "frames[1].timestamp_ns"}));
+                "frames[1].timestamp_ns"},
+        // Numbers no integer holds, and a name longer than the file system allows: errors
+        // that name the field, not undefined conversions or a filesystem_error thrown.
+        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
+                  {"file": "frame_0000.exr", "sequence": 0, "focus_D": 1, "timestamp_ns": 1e300, "exposure_ms": 10}]})",
+                "frames[0].timestamp_ns"},
+        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
+                  {"file": "frame_0000.exr", "sequence": 1e300, "focus_D": 1, "timestamp_ns": 0, "exposure_ms": 10}]})",
+                "frames[0].sequence"},
+        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
+                  {"file": "frame_0000.exr", "sequence": 0, "focus_D": 1, "timestamp_ns": 0, "exposure_ms": 10}],
+                  "ground_truth": [{"file": "gt.exr", "first_frame": 0, "timestamp_ns": 1e300}]})",
+                "ground_truth[0]"},
+        BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
+                  {"file": "aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa.exr", "sequence": 0, "focus_D": 1, "timestamp_ns": 0, "exposure_ms": 10}]})",
+                "does not exist"}));
 
 TEST(Capture, FrameOfTheWrongSizeIsAnError) {
   const auto dir = test::temp_dir();
