@@ -115,7 +115,7 @@ core::Result<std::string> bench_capture(const CaptureBenchOptions& o) {
       {"requested_fps", o.fps},
       {"frames", host_ns.size()},
       {"fps", round_to(fps, 2)},
-      {"dropped", stats.dropped + uint64_t(incomplete) + stats.timed_out},
+      {"dropped", stats.lost()},
       {"incomplete", incomplete},
       {"missing_packets", stats.missing_packets},
       {"exr_frame",

@@ -74,6 +74,10 @@ struct StreamStatistics {
   uint64_t missing_packets = 0;  // GigE Vision: packets never received
   uint64_t resent_packets = 0;   // GigE Vision: packets received after a resend request
   uint64_t reconnects = 0;       // times control of the device was regained
+
+  // Frames the consumer did not get whole: skipped, without a buffer, broken or unfinished
+  // (timed-out frames are handed out incomplete: they count once, here).
+  uint64_t lost() const { return dropped + failed + timed_out; }
 };
 
 class CaptureSource {

@@ -1,12 +1,13 @@
 // The mrfs command line end to end: capture import, scene import, play.
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <stb_image.h>
 
 #include "engine/core/file_io.h"
-
 #include "engine/image/exr_io.h"
 #include "engine/image/png_io.h"
 #include "engine/scene/scene_file.h"
@@ -62,6 +63,32 @@ TEST(Cli, PlayWritesEyeImagesOverTheCapture) {
               (std::vector<std::string>{"R", "G", "B", "Z", "render.A", "render.B", "render.G",
                                         "render.R"}));
     EXPECT_EQ(exr.value().image.width, 128);
+    // _render.png has straight alpha (the EXR's render layer is premultiplied) and _depth.png
+    // holds millimetres in 16 bits (the EXR's Z is metres), as the README says.
+    const image::Image& e = exr.value().image;  // R G B Z render.A render.B render.G render.R
+    auto render = image::read_png(dir / "out" / (std::string(eye) + "_render.png"), image::PngEncoding::srgb);
+    ASSERT_TRUE(render) << render.error().message;
+    int w16 = 0, h16 = 0, c16 = 0;
+    uint16_t* depth16 = stbi_load_16((dir / "out" / (std::string(eye) + "_depth.png")).c_str(), &w16, &h16, &c16, 1);
+    ASSERT_NE(depth16, nullptr) << "_depth.png is not a 16-bit PNG";
+    ASSERT_EQ(w16, 128);
+    int see_through = 0, opaque = 0;
+    for (int y = 0; y < e.height; ++y)
+      for (int x = 0; x < e.width; ++x) {
+        const float a = e.at(x, y, 4);
+        EXPECT_NEAR(render.value().at(x, y, 3), a, 1.0 / 255 + 1e-4);
+        if (a > 0.2f && a < 0.8f) {  // straight colour = premultiplied / alpha
+          ++see_through;
+          EXPECT_NEAR(render.value().at(x, y, 0), e.at(x, y, 7) / a, 0.03) << x << "," << y;
+        }
+        if (a == 1.0f && std::isfinite(e.at(x, y, 3))) {
+          ++opaque;
+          EXPECT_NEAR(depth16[size_t(y) * 128 + x], e.at(x, y, 3) * 1000.0f, 1.0) << x << "," << y;
+        }
+      }
+    stbi_image_free(depth16);
+    EXPECT_GT(see_through, 20) << "the tinted glass is half transparent";
+    EXPECT_GT(opaque, 200);
     // Where nothing virtual is drawn the composite is the capture itself: not black.
     auto png = image::read_png(dir / "out" / (std::string(eye) + ".png"), image::PngEncoding::raw);
     ASSERT_TRUE(png);
@@ -211,7 +238,14 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
   }
   EXPECT_EQ(int(methods["five"]["views"]), 5);
   EXPECT_EQ(int(methods["stereo"]["views"]), 2);
-  EXPECT_TRUE(fs::exists(report / "report.md"));
+  // report.md holds Table 1 with the JSON's numbers.
+  auto md = core::read_text_file(report / "report.md");
+  ASSERT_TRUE(md) << md.error().message;
+  char psnr_row[160];
+  std::snprintf(psnr_row, sizeof psnr_row, "| scene_b_perforated | PSNR dB | %.2f | %.2f | %.2f |",
+                double(methods["ddc"]["psnr"]), double(methods["five"]["psnr"]),
+                double(methods["stereo"]["psnr"]));
+  EXPECT_NE(md.value().find(psnr_row), std::string::npos) << psnr_row << "\n" << md.value();
   auto crops = image::read_png(report / "scene_b_perforated_crops.png", image::PngEncoding::raw);
   ASSERT_TRUE(crops) << crops.error().message;
   EXPECT_GT(crops.value().width, 3 * 51);  // three crops of 2/5 of 128 px side by side
@@ -451,7 +485,7 @@ TEST(Cli, EvalDecomposeAndEvalDisplayWriteTheirJsonAndPlots) {
   for (const char* m : {"sart", "weighted", "weighted_then_plain"}) {
     ASSERT_EQ(doc["convergence"][m]["psnr"].size(), 3u) << m;
     EXPECT_GT(double(doc["convergence"][m]["psnr"][2]), 20.0) << m;
-    EXPECT_LE(double(doc["convergence"][m]["ssim"][2]), 1.0) << m;
+    EXPECT_GT(double(doc["convergence"][m]["ssim"][2]), 0.95) << m;  // the perceived image is close
   }
   EXPECT_GT(double(doc["convergence"]["fourier"]["ms"]), 0.0);
   ASSERT_EQ(doc["timing"].size(), 3u);

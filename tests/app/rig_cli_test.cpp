@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <thread>
 #include <map>
 
 #include <gtest/gtest.h>
@@ -212,6 +213,8 @@ TEST(RigCli, ARecordingKilledMidwayStillPlaysBack) {
   while (listed < 3 && std::chrono::steady_clock::now() < deadline) {
     auto c = rig::load_capture(out);
     if (c) listed = c.value().frames.size();
+    // Polled, not spun: the recorder needs the cores.
+    else std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   ::kill(pid, SIGKILL);
   int status = 0;

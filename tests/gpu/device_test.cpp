@@ -82,7 +82,8 @@ TEST(Device, CompositeKernelMatchesReference) {
   }));
   auto ms = timestamps.value().elapsed_ms(0, 1);
   ASSERT_TRUE(ms);
-  EXPECT_GE(ms.value(), 0.0);
+  EXPECT_GT(ms.value(), 0.0);  // the dispatch took time, and a plausible amount
+  EXPECT_LT(ms.value(), 10000.0);
   auto got = download(ctx, out.value(), VK_IMAGE_LAYOUT_GENERAL);
   ASSERT_TRUE(got);
   const image::Image expected = composite_reference(hc, hbg);

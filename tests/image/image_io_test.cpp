@@ -139,16 +139,26 @@ TEST(Exr, CorruptedBytesNeverCrash) {
                              std::istreambuf_iterator<char>());
   uint32_t state = 777;
   auto next = [&] { return state = state * 1664525u + 1013904223u; };
+  int refused = 0;
   for (int round = 0; round < 300; ++round) {
     std::string bytes = original;
     const int flips = 1 + int(next() % 6);
     for (int k = 0; k < flips; ++k) bytes[next() % bytes.size()] = char(next() >> 24);
     std::ofstream(dir / "bad.exr", std::ios::binary) << bytes;
     auto r = read_exr(dir / "bad.exr");
-    if (r) {
-      EXPECT_GT(r.value().image.width, 0);
+    // Either an error that names the file, or an image whose shape and pixels agree (flipped
+    // pixel bytes are still an image; flipped header bytes must not give a lying one).
+    if (!r) {
+      ++refused;
+      EXPECT_NE(r.error().message.find("bad.exr"), std::string::npos) << r.error().message;
+    } else {
+      const Image& img = r.value().image;
+      EXPECT_GT(img.width, 0);
+      EXPECT_GT(img.height, 0);
+      EXPECT_EQ(img.pixels.size(), size_t(img.width) * img.height * img.channels) << round;
     }
   }
+  EXPECT_GT(refused, 30) << "of 300 corrupted files, most header damage must be caught";
 }
 
 }  // namespace

@@ -52,7 +52,8 @@ TEST(OptotuneDriver, HandshakesSetsAndReadsBack) {
 
 TEST(OptotuneDriver, BadRepliesAreErrorsNotHangs) {
   OptotuneSimulator sim;
-  auto driver = OptotuneDriver::open(sim.slave_path(), std::chrono::milliseconds(150));
+  // A generous reply timeout: on a loaded machine the simulator's thread may wait its turn.
+  auto driver = OptotuneDriver::open(sim.slave_path(), std::chrono::milliseconds(1000));
   ASSERT_TRUE(driver) << driver.error().message;
   LensDriver& lens = *driver.value();
 
@@ -79,7 +80,7 @@ TEST(OptotuneDriver, BadRepliesAreErrorsNotHangs) {
   const auto start = std::chrono::steady_clock::now();
   r = lens.temperature_C();
   ASSERT_FALSE(r);
-  EXPECT_NE(r.error().message.find("no complete reply within 150 ms"), std::string::npos);
+  EXPECT_NE(r.error().message.find("no complete reply within 1000 ms"), std::string::npos);
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
 }
 
