@@ -252,8 +252,10 @@ core::Result<LensSchedule> schedule_from_json(const std::string& text, const std
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return make_error(where + ": not a JSON object");
   LensSchedule s;
+  std::string field;  // the one being read, named in a type error
   try {
     for (const auto& [key, value] : j.items()) {
+      field = key;
       if (key == "focus_D")
         s.focus_D = value.get<std::vector<double>>();
       else if (key == "order") {
@@ -276,7 +278,9 @@ core::Result<LensSchedule> schedule_from_json(const std::string& text, const std
       else if (key == "volts_offset")
         s.volts_offset = value.get<double>();
       else if (key == "lens") {
+        if (!value.is_object()) return make_error(where + ": lens: must be an object");
         for (const auto& [k, v] : value.items()) {
+          field = "lens." + k;
           if (k == "model") {
             const std::string m = v.get<std::string>();
             if (m == "delay")
@@ -304,7 +308,11 @@ core::Result<LensSchedule> schedule_from_json(const std::string& text, const std
       }
     }
   } catch (const nlohmann::json::exception& e) {
-    return make_error(where + ": wrong type: " + e.what());
+    // e.what() is "[json.exception.type_error.302] type must be number, but is string".
+    const std::string what = e.what();
+    const size_t text = what.find("] ");
+    return make_error(where + ": " + field + ": " +
+                      (text == std::string::npos ? what : what.substr(text + 2)));
   }
   if (auto v = validate(s); !v) return make_error(where + ": " + v.error().message);
   return s;

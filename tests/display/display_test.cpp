@@ -4,6 +4,7 @@
 #include <random>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "engine/image/metrics.h"
 #include "runtime/display/decomposer.h"
@@ -122,6 +123,21 @@ TEST(DisplayLayout, RejectsLayoutsTheHardwareCannotShow) {
   l = test_layout(2, 0.6);
   l.iterations = 0;
   EXPECT_NE(message(l).find("at least one iteration"), std::string::npos);
+}
+
+// Every field of a layout file, given a value of the wrong JSON type, names the file and field.
+TEST(DisplayLayout, AWrongTypeInAnyFieldNamesIt) {
+  const auto good = nlohmann::json::parse(layout_to_json(Layout{}));
+  int fields = 0;
+  for (const auto& [key, value] : good.items()) {
+    auto doc = good;
+    doc[key] = value.is_string() ? nlohmann::json(5) : nlohmann::json("five");
+    auto r = layout_from_json(doc.dump(), "l.json");
+    ASSERT_FALSE(r) << key;
+    EXPECT_NE(r.error().message.find("l.json: " + key), std::string::npos) << r.error().message;
+    ++fields;
+  }
+  EXPECT_GE(fields, 10);
 }
 
 TEST(DisplayLayout, FilesRoundTripAndBadFilesNameTheField) {

@@ -122,6 +122,23 @@ TEST(Bundle, RefusesTamperedFilesEscapingPathsLinksAndUnlistedFiles) {
   const fs::path extra = copy_of_good("extra");
   std::ofstream(extra / "run_me.sh") << "#!/bin/sh\n";
   EXPECT_NE(refusal(extra).find("run_me.sh is not in the manifest"), std::string::npos);
+  // A wrong JSON type in any field of the manifest names the field.
+  const json good_manifest = json::parse(core::read_text_file(dir / "good/manifest.json").value());
+  std::vector<std::pair<std::vector<std::string>, std::string>> fields = {
+      {{"format"}, "format"}, {{"version"}, "version"}, {{"scene"}, "scene"}, {{"files"}, "files"},
+      {{"files", "0", "path"}, "files[0]"}, {{"files", "0", "size"}, "files[0]"},
+      {{"files", "0", "sha256"}, "files[0]"}};
+  for (const auto& [at, named] : fields) {
+    const fs::path wrong = copy_of_good("wrong_" + at.back());
+    json doc = good_manifest;
+    json* v = &doc;
+    for (const std::string& k : at) v = k == "0" ? &(*v)[0] : &(*v)[k];
+    *v = v->is_string() ? json(5) : json("five");
+    ASSERT_TRUE(core::write_text_file_atomically(wrong / "manifest.json", doc.dump()));
+    const std::string why = refusal(wrong);
+    EXPECT_NE(why.find("manifest.json"), std::string::npos) << why;
+    EXPECT_NE(why.find(named), std::string::npos) << named << ": " << why;
+  }
   // Not JSON.
   const fs::path garbage = copy_of_good("garbage");
   std::ofstream(garbage / "manifest.json", std::ios::trunc) << "{\"format\": ";

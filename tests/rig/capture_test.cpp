@@ -2,6 +2,7 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "engine/core/file_io.h"
 #include "engine/image/png_io.h"
@@ -187,6 +188,38 @@ INSTANTIATE_TEST_SUITE_P(
         BadMeta{R"({"format": "mrfs.capture", "version": 1, "width": 16, "height": 8, "frames": [
                   {"file": "aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa.exr", "sequence": 0, "focus_D": 1, "timestamp_ns": 0, "exposure_ms": 10}]})",
                 "does not exist"}));
+
+// Every field of capture.json, and of a frame in it, given a value of the wrong JSON type, is
+// an error that names the file and the field.
+TEST(Capture, AWrongTypeInAnyFieldNamesIt) {
+  const auto dir = test::temp_dir();
+  ASSERT_TRUE(import_stills(make_stills(dir), dir / "cap", {2.0, 1.0, 30.0, 10.0}));
+  const auto good = nlohmann::json::parse(core::read_text_file(dir / "cap/capture.json").value());
+  auto wrong_type = [](const nlohmann::json& v) {
+    return v.is_string() || v.is_array() || v.is_object() ? nlohmann::json(5) : nlohmann::json("five");
+  };
+  int fields = 0;
+  auto expect_named = [&](const nlohmann::json& doc, const std::string& field) {
+    ASSERT_TRUE(core::write_text_file_atomically(dir / "cap/capture.json", doc.dump()));
+    auto c = load_capture(dir / "cap");
+    ASSERT_FALSE(c) << field;
+    EXPECT_NE(c.error().message.find("capture.json"), std::string::npos) << c.error().message;
+    EXPECT_NE(c.error().message.find(field), std::string::npos) << field << ": " << c.error().message;
+    ++fields;
+  };
+  for (const auto& [key, value] : good.items()) {
+    if (key == "lens_schedule" || key == "source_info") continue;  // kept as the recorder wrote them
+    auto doc = good;
+    doc[key] = wrong_type(value);
+    expect_named(doc, key);
+  }
+  for (const auto& [key, value] : good["frames"][0].items()) {
+    auto doc = good;
+    doc["frames"][0][key] = wrong_type(value);
+    expect_named(doc, "frames[0]." + key);
+  }
+  EXPECT_GE(fields, 10);
+}
 
 TEST(Capture, FrameOfTheWrongSizeIsAnError) {
   const auto dir = test::temp_dir();

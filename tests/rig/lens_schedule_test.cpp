@@ -2,6 +2,7 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "engine/core/file_io.h"
 #include "runtime/rig/lens_schedule.h"
@@ -114,6 +115,36 @@ TEST(LensSchedule, JsonRoundTripsAndRejectsUnknownFields) {
   EXPECT_NE(bad.error().message.find("s.json: exposure: unknown field"), std::string::npos);
   EXPECT_FALSE(schedule_from_json(R"({"focus_D": "x"})", "s.json"));
   EXPECT_FALSE(schedule_from_json("[1,", "s.json"));
+}
+
+// Every field of a schedule file, given a value of the wrong JSON type, is an error that names
+// the file and that field.
+TEST(LensSchedule, AWrongTypeInAnyFieldNamesIt) {
+  const auto good = nlohmann::json::parse(schedule_to_json(three_focus()));
+  auto wrong_type = [](const nlohmann::json& v) {
+    return v.is_string() || v.is_array() ? nlohmann::json(5) : nlohmann::json("five");
+  };
+  int fields = 0;
+  for (const auto& [key, value] : good.items()) {
+    if (value.is_object()) {  // lens.*
+      for (const auto& [k, v] : value.items()) {
+        auto doc = good;
+        doc[key][k] = wrong_type(v);
+        auto r = schedule_from_json(doc.dump(), "s.json");
+        ASSERT_FALSE(r) << key << "." << k;
+        EXPECT_NE(r.error().message.find("s.json: " + key + "." + k + ": "), std::string::npos)
+            << r.error().message;
+        ++fields;
+      }
+    }
+    auto doc = good;
+    doc[key] = wrong_type(value);
+    auto r = schedule_from_json(doc.dump(), "s.json");
+    ASSERT_FALSE(r) << key;
+    EXPECT_NE(r.error().message.find("s.json: " + key + ": "), std::string::npos) << r.error().message;
+    ++fields;
+  }
+  EXPECT_GE(fields, 12);
 }
 
 TEST(LensSchedule, ExportsCsvAndDacCodes) {

@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "engine/core/file_io.h"
 #include "engine/scene/scene_file.h"
@@ -28,6 +29,29 @@ Scene sample_scene() {
   r.emplace<DisplayLayout>(cam);
   r.emplace<CaptureBackground>(cam, "../captures/x", 4);
   return s;
+}
+
+// Every field of every component, given a value of the wrong JSON type, is an error that
+// names the file, the entity and Component.field (no json exception reaches the caller).
+TEST(SceneFile, AWrongTypeInAnyFieldNamesIt) {
+  Scene s;
+  const core::Entity e = s.registry.create();
+  for (const core::ComponentInfo& info : component_types().components()) info.emplace_default(s.registry, e);
+  const nlohmann::json good = nlohmann::json::parse(scene_to_json(s));
+  int fields = 0;
+  for (const core::ComponentInfo& info : component_types().components())
+    for (const core::FieldInfo& f : info.fields) {
+      nlohmann::json doc = good;
+      nlohmann::json& v = doc["entities"][0]["components"][info.name][f.name];
+      v = v.is_string() ? nlohmann::json(5) : nlohmann::json("five");
+      auto r = scene_from_json(doc.dump(), "w.mrscene", ".");
+      ASSERT_FALSE(r) << info.name << "." << f.name;
+      EXPECT_NE(r.error().message.find("w.mrscene: entities[0]." + info.name + "." + f.name + ":"),
+                std::string::npos)
+          << r.error().message;
+      ++fields;
+    }
+  EXPECT_GE(fields, 50);
 }
 
 TEST(SceneFile, SaveLoadRoundTripsExactly) {
