@@ -10,6 +10,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(MRFS_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(MRFS_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang)" OFF)
 # Third-party data (glTF models, the keyboard focal sweep) lives beside the checkout.
 set(MRFS_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of shared third-party data")
 
@@ -41,6 +42,10 @@ add_subdirectory(runtime/pipeline)
 add_subdirectory(runtime/eval)
 add_subdirectory(runtime/app)
 add_subdirectory(editor)
+
+if(MRFS_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 if(MRFS_BUILD_TESTS)
   find_package(GTest 1.12 REQUIRED)

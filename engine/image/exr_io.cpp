@@ -87,7 +87,7 @@ std::vector<std::string> ordered_channels(const Imf::ChannelList& list) {
 
 core::Result<ExrImage> read_part(const Imf::Header& header,
                                  const std::function<void(Imf::FrameBuffer&, int, int)>& read,
-                                 const fs::path& path) {
+                                 const fs::path& path, const ExrLimits& limits) {
   const Imath::Box2i dw = header.dataWindow();
   const long width = long(dw.max.x) - dw.min.x + 1;
   const long height = long(dw.max.y) - dw.min.y + 1;
@@ -96,6 +96,12 @@ core::Result<ExrImage> read_part(const Imf::Header& header,
   ExrImage out;
   out.channel_names = ordered_channels(header.channels());
   if (out.channel_names.empty()) return make_error(path.string() + ": no channels");
+  // Capped, not trusted into an allocation of many GiB (see ExrLimits).
+  if (width * height > limits.max_pixels || long(out.channel_names.size()) > limits.max_channels)
+    return make_error(path.string() + ": " + std::to_string(width) + "x" + std::to_string(height) +
+                      " with " + std::to_string(out.channel_names.size()) +
+                      " channels is over the limit of " + std::to_string(limits.max_pixels) +
+                      " pixels and " + std::to_string(limits.max_channels) + " channels");
   out.image = Image(int(width), int(height), int(out.channel_names.size()));
   for (auto it = header.begin(); it != header.end(); ++it)
     if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute()))
@@ -125,7 +131,7 @@ core::Status write_exr(const fs::path& path, const Image& image,
   });
 }
 
-core::Result<ExrImage> read_exr(const fs::path& path) {
+core::Result<ExrImage> read_exr(const fs::path& path, const ExrLimits& limits) {
   if (!core::is_file(path)) return make_error(path.string() + ": no such EXR file");
   use_all_cores();
   try {
@@ -136,7 +142,7 @@ core::Result<ExrImage> read_exr(const fs::path& path) {
           file.setFrameBuffer(fb);
           file.readPixels(y0, y1);
         },
-        path);
+        path, limits);
   } catch (const std::exception& e) {
     return make_error(path.string() + ": not a readable EXR file: " + e.what());
   }
@@ -173,7 +179,7 @@ core::Status write_exr_stack(const fs::path& path, const FocalStack& stack,
   });
 }
 
-core::Result<FocalStack> read_exr_stack(const fs::path& path) {
+core::Result<FocalStack> read_exr_stack(const fs::path& path, const ExrLimits& limits) {
   if (!core::is_file(path)) return make_error(path.string() + ": no such EXR file");
   try {
     Imf::MultiPartInputFile file(path.c_str());
@@ -190,7 +196,7 @@ core::Result<FocalStack> read_exr_stack(const fs::path& path) {
             part.setFrameBuffer(fb);
             part.readPixels(y0, y1);
           },
-          path);
+          path, limits);
       if (!img) return img.error();
       stack.images.push_back(std::move(img.value().image));
       stack.focus_D.push_back(focus->value());

@@ -29,10 +29,19 @@ core::Status write_exr(const std::filesystem::path& path, const Image& image,
 
 // Reads every channel of the file (of its first part), in the file's channel order, except that
 // R, G, B, A come first in that order when present.
-core::Result<ExrImage> read_exr(const std::filesystem::path& path);
+// What a file may make the reader allocate: a header can claim any size, and what it claims is
+// allocated before a pixel is read. The default (8192x8192 RGBA: 1 GiB of floats) holds any
+// frame a rig records; fuzzing asks for less, to stay fast.
+struct ExrLimits {
+  long max_pixels = 64l << 20;
+  int max_channels = 64;
+};
+
+core::Result<ExrImage> read_exr(const std::filesystem::path& path, const ExrLimits& limits = {});
 
 core::Status write_exr_stack(const std::filesystem::path& path, const FocalStack& stack,
                              const ExrAttributes& attributes = {});
-core::Result<FocalStack> read_exr_stack(const std::filesystem::path& path);
+core::Result<FocalStack> read_exr_stack(const std::filesystem::path& path,
+                                         const ExrLimits& limits = {});
 
 }  // namespace mrfs::image

@@ -200,7 +200,10 @@ core::Result<std::unique_ptr<RecordedGaze>> RecordedGaze::from_pupil_labs(
 
   auto trace = std::unique_ptr<RecordedGaze>(new RecordedGaze);
   TraceBuilder builder{options, source, {}};
-  for (const auto& [line, fields] : csv.rows) {
+  for (const auto& row : csv.rows) {
+    // Named, not structured bindings: the lambda below captures them (clang 14 cannot).
+    const int line = row.first;
+    const std::vector<std::string>& fields = row.second;
     ++trace->stats_.rows;
     // Reads named columns; a missing field or NaN makes the row invalid, text is an error.
     auto read = [&](const std::vector<std::string>& names, double* out) -> core::Result<bool> {
