@@ -1,5 +1,4 @@
 #include "engine/scene/gltf_loader.h"
-#include "engine/core/file_io.h"
 
 #include <cstring>
 #include <fstream>
@@ -7,6 +6,8 @@
 #include <tiny_gltf.h>
 #include <glm/gtc/type_ptr.hpp>
 #include <glm/gtx/matrix_decompose.hpp>
+
+#include "engine/core/file_io.h"
 
 namespace mrfs::scene {
 namespace fs = std::filesystem;

@@ -10,8 +10,8 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/core/file_io.h"
-#include "engine/core/numbers.h"
 #include "engine/core/log.h"
+#include "engine/core/numbers.h"
 #include "engine/image/exr_io.h"
 #include "engine/image/png_io.h"
 

@@ -116,6 +116,20 @@ TEST(Exr, TruncatedAndGarbageFilesAreErrors) {
   EXPECT_FALSE(read_exr_stack(dir / "junk.exr"));
 }
 
+// What a header claims is allocated before a pixel is read: over the limits it is refused,
+// naming the file and the limit.
+TEST(Exr, AHeaderClaimingMoreThanTheLimitsIsRefused) {
+  const auto dir = test::temp_dir();
+  ASSERT_TRUE(write_exr(dir / "big.exr", gradient(64, 64, 4)));
+  auto refused = read_exr(dir / "big.exr", ExrLimits{4000, 64});
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("big.exr: 64x64 with 4 channels is over the limit of 4000 pixels"),
+            std::string::npos)
+      << refused.error().message;
+  EXPECT_FALSE(read_exr(dir / "big.exr", ExrLimits{1 << 20, 3}));
+  EXPECT_TRUE(read_exr(dir / "big.exr"));  // the defaults hold any rig frame
+}
+
 TEST(Image, ResizeCoverKeepsAspectAndCentre) {
   Image src(40, 20, 1);
   for (int y = 0; y < 20; ++y)
