@@ -513,10 +513,23 @@ core::Result<std::string> bench_motion(gpu::Context& ctx, const MotionBenchOptio
                    " ms per stack");
     stacks.push_back(entry);
   }
+  // One flow between two frames of a stack (moved and refocused), level by level: where its
+  // time goes.
+  const auto pair = timing_frames(images, 2);
+  auto flow = kernels.value()->patchmatch(pair[0], pair[1], o.patchmatch);
+  if (!flow) return flow.error();
+  json levels = json::array();
+  for (const motion::PatchMatchLevelTiming& l : kernels.value()->last_levels())
+    levels.push_back({{"width", l.width},
+                      {"height", l.height},
+                      {"passes", l.passes},
+                      {"gpu_ms", round_to(l.gpu_ms, 2)},
+                      {"ms_per_pass", round_to(l.gpu_ms / std::max(1, l.passes), 2)},
+                      {"host_ms", round_to(l.host_ms, 2)}});
   json doc = {{"bench", "motion"},      {"device", ctx.device_name()},
               {"method", "patchmatch"}, {"patchmatch_options", patchmatch_json(o.patchmatch)},
               {"width", o.width},       {"height", o.height},
-              {"stacks", stacks}};
+              {"stacks", stacks},       {"flow_levels", levels}};
   const std::string text = doc.dump(2) + "\n";
   if (!o.json.empty())
     if (auto s = core::write_text_file_atomically(o.json, text); !s) return s.error();

@@ -229,19 +229,21 @@ core::Result<FlowField> MotionKernels::patchmatch(const image::Image& a, const i
   const auto sizes = pyramid_sizes(o, a.width, a.height);
   const auto la = luma_pyramid(a, sizes), lb = luma_pyramid(b, sizes);
   double host_ms = since(start), passes_ms = 0;
+  last_levels_.assign(sizes.size(), {});
   std::optional<FlowField> field;
   for (size_t l = sizes.size(); l-- > 0;) {
     const auto [w, h] = sizes[l];
+    const auto level_start = clock::now();
     std::optional<FlowField> init;
-    if (field) {
-      const auto t = clock::now();
-      init = upsample_offsets(*field, w, h);
-      host_ms += since(t);
-    }
+    if (field) init = upsample_offsets(*field, w, h);
     double ms = 0;
-    auto f =
-        patchmatch_level(la[l], lb[l], w, h, init ? &*init : nullptr, o, l == 0 && o.subpixel, &ms);
+    const bool subpixel = l == 0 && o.subpixel;
+    auto f = patchmatch_level(la[l], lb[l], w, h, init ? &*init : nullptr, o, subpixel, &ms);
     if (!f) return f.error();
+    const double level_ms = since(level_start);
+    last_levels_[l] = {w, h, 1 + (init ? o.refine_steps : o.jump_steps) + (subpixel ? 1 : 0), ms,
+                       std::max(0.0, level_ms - ms)};
+    host_ms += last_levels_[l].host_ms;
     passes_ms += ms;
     field = std::move(f.value());
   }

@@ -62,6 +62,14 @@ struct PatchMatchStep {
 PatchMatchStep patchmatch_step(const PatchMatchOptions& options, int width, int height,
                                bool coarsest, int step);
 
+// Where a PatchMatch flow's time goes, level by level (coarsest last, as sizes are listed).
+struct PatchMatchLevelTiming {
+  int width = 0, height = 0;
+  int passes = 0;      // the initialisation, the search steps and the subpixel refinement
+  double gpu_ms = 0;   // the level's passes (timestamp queries)
+  double host_ms = 0;  // the rest of its wall time: uploads, the read back, the upsampling
+};
+
 class MotionKernels {
  public:
   static core::Result<std::unique_ptr<MotionKernels>> create(gpu::Context& ctx);
@@ -70,6 +78,8 @@ class MotionKernels {
   // gpu_ms, when given, receives the GPU time of the call's passes.
   core::Result<FlowField> patchmatch(const image::Image& a, const image::Image& b,
                                      const PatchMatchOptions& options, double* gpu_ms = nullptr);
+  // The levels of the last patchmatch() call, finest first.
+  const std::vector<PatchMatchLevelTiming>& last_levels() const { return last_levels_; }
   core::Result<FlowField> concatenate(const FlowField& ab, const FlowField& bc,
                                       double* gpu_ms = nullptr);
   // RGB of src at p + flow(p); alpha 1 where that lies inside the image, else 0.
@@ -87,6 +97,7 @@ class MotionKernels {
                                            bool subpixel, double* gpu_ms);
 
   gpu::Context& ctx_;
+  std::vector<PatchMatchLevelTiming> last_levels_;
   gpu::ComputePipeline patchmatch_, concat_, remap_;
   gpu::TimestampQueries timestamps_;
   int width_ = 0, height_ = 0;

@@ -350,6 +350,17 @@ TEST(MotionCli, BenchMotionReportsStagesPerStack) {
     EXPECT_TRUE(doc["stacks"][1][k].is_number()) << k;
   EXPECT_GT(doc["stacks"][1]["flows"].get<int>(), doc["stacks"][0]["flows"].get<int>());
   EXPECT_EQ(doc["patchmatch_options"]["patch_size"], 13);
+  // One flow level by level, finest first: the image's size; its passes are the start, the
+  // refinement steps and the subpixel step; every level's GPU time is measured.
+  const auto& levels = doc["flow_levels"];
+  ASSERT_GE(levels.size(), 1u);
+  EXPECT_EQ(levels[0]["width"], 48);
+  EXPECT_EQ(levels[0]["height"], 28);
+  const int refine = doc["patchmatch_options"]["refine_steps"].get<int>();
+  if (levels.size() > 1) {
+    EXPECT_EQ(levels[0]["passes"].get<int>(), 1 + refine + 1);
+  }
+  for (const auto& l : levels) EXPECT_GT(l["gpu_ms"].get<double>(), 0.0) << l;
 }
 
 TEST(MotionCli, BenchMotionTakesThePaperSingleLevelSetting) {
