@@ -32,4 +32,7 @@ mrfs_fuzz_target(fuzz_gaze_csv SOURCES ${display}/gaze.cpp ${display}/layout.cpp
 mrfs_fuzz_target(fuzz_schedule SOURCES ${PROJECT_SOURCE_DIR}/runtime/rig/lens_schedule.cpp)
 mrfs_fuzz_target(fuzz_exr SOURCES ${PROJECT_SOURCE_DIR}/engine/image/exr_io.cpp
   ${PROJECT_SOURCE_DIR}/engine/image/image.cpp LIBS OpenEXR::OpenEXR)
+set(image ${PROJECT_SOURCE_DIR}/engine/image)
+mrfs_fuzz_target(fuzz_capture_json SOURCES ${PROJECT_SOURCE_DIR}/runtime/rig/capture_folder.cpp
+  ${image}/exr_io.cpp ${image}/image.cpp ${image}/png_io.cpp LIBS OpenEXR::OpenEXR PkgConfig::STB)
 add_custom_target(fuzz_targets DEPENDS ${MRFS_FUZZ_TARGETS})
