@@ -548,28 +548,22 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   f.blurs = std::move(blur_buffer.value());
   f.taps.write(taps.data(), taps.size() * sizeof(glm::vec4));
   f.blurs.write(f.blur_table.data(), f.blur_table.size() * sizeof(Blur));
+  // The sorted/naive filter's sets, and the spans filter's: the same, with the row prefix sums.
   for (int i = 0; i < 2; ++i)
-    gpu::DescriptorWriter()
-        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
-        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
-        .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle())
-        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
-        .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .update(ctx_, f.filter_sets[i]);
-  for (int i = 0; i < 2; ++i)  // the same, with the row prefix sums
-    gpu::DescriptorWriter()
-        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
-        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
-        .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle())
-        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
-        .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .image(7, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .buffer(8, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.row_ranges.handle())
-        .update(ctx_, f.spans_sets[i]);
+    for (const bool spans : {false, true}) {
+      gpu::DescriptorWriter w;
+      w.image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
+          .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
+          .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
+          .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle())
+          .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
+          .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
+          .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL);
+      if (spans)
+        w.image(7, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
+            .buffer(8, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.row_ranges.handle());
+      w.update(ctx_, spans ? f.spans_sets[i] : f.filter_sets[i]);
+    }
   // How far content spreads, in tiles: dilation over all its iterations; the filter by the
   // widest blur of each plane.
   std::vector<int32_t> dilate_reach(
