@@ -181,25 +181,91 @@ void PupilNetworkTracker::receive_loop() {
   }
 }
 
-void PupilNetworkTracker::handle(const std::string& topic, const std::string& payload) {
+namespace {
+// Whether the bytes hold one msgpack object whose every length and count fits in what is there.
+// msgpack-c allocates a container's claimed size before it reads a single element, so a few
+// bytes claiming 2^32 elements would have it allocate tens of GiB (the gaze fuzzer found it):
+// counts are checked against the bytes left (every element takes at least one) first.
+bool plausible_msgpack(std::string_view b) {
+  size_t pos = 0;
+  uint64_t pending = 1;  // objects still to read
+  auto big_endian = [&](size_t bytes, uint64_t& out) {
+    if (b.size() - pos < bytes) return false;
+    out = 0;
+    for (size_t i = 0; i < bytes; ++i) out = out << 8 | uint8_t(b[pos + i]);
+    pos += bytes;
+    return true;
+  };
+  while (pending > 0) {
+    if (pos >= b.size()) return false;
+    const uint8_t t = uint8_t(b[pos++]);
+    --pending;
+    uint64_t length = 0, items = 0;
+    bool ok = true;
+    if (t <= 0x7f || t >= 0xe0 || t == 0xc0 || t == 0xc2 || t == 0xc3) continue;  // one byte
+    if ((t & 0xf0) == 0x80) items = 2u * (t & 0x0fu);        // fixmap: keys and values
+    else if ((t & 0xf0) == 0x90) items = t & 0x0fu;          // fixarray
+    else if ((t & 0xe0) == 0xa0) length = t & 0x1fu;         // fixstr
+    else switch (t) {
+      case 0xc4: case 0xd9: ok = big_endian(1, length); break;  // bin8, str8
+      case 0xc5: case 0xda: ok = big_endian(2, length); break;
+      case 0xc6: case 0xdb: ok = big_endian(4, length); break;
+      case 0xc7: ok = big_endian(1, length); length += 1; break;  // ext: size, type, data
+      case 0xc8: ok = big_endian(2, length); length += 1; break;
+      case 0xc9: ok = big_endian(4, length); length += 1; break;
+      case 0xca: case 0xce: case 0xd2: length = 4; break;
+      case 0xcb: case 0xcf: case 0xd3: length = 8; break;
+      case 0xcc: case 0xd0: length = 1; break;
+      case 0xcd: case 0xd1: length = 2; break;
+      case 0xd4: length = 2; break;  // fixext 1, 2, 4, 8, 16: type and data
+      case 0xd5: length = 3; break;
+      case 0xd6: length = 5; break;
+      case 0xd7: length = 9; break;
+      case 0xd8: length = 17; break;
+      case 0xdc: ok = big_endian(2, items); break;  // array16, array32
+      case 0xdd: ok = big_endian(4, items); break;
+      case 0xde: ok = big_endian(2, items); items *= 2; break;  // map16, map32
+      case 0xdf: ok = big_endian(4, items); items *= 2; break;
+      default: return false;  // 0xc1: never used
+    }
+    if (!ok || length > b.size() - pos) return false;
+    pos += size_t(length);
+    if (items > b.size() - pos) return false;
+    pending += items;
+  }
+  return true;
+}
+}  // namespace
+
+PupilGazeDatum decode_pupil_gaze(std::string_view payload) {
+  // A gaze datum is a few hundred bytes; anything near a megabyte is not one.
+  if (payload.size() > (1u << 20) || !plausible_msgpack(payload)) return {};
   msgpack_unpacked datum;
   msgpack_unpacked_init(&datum);
   size_t offset = 0;
-  const bool parsed = msgpack_unpack_next(&datum, payload.data(), payload.size(), &offset) ==
-                          MSGPACK_UNPACK_SUCCESS &&
-                      datum.data.type == MSGPACK_OBJECT_MAP;
-  std::optional<double> confidence, timestamp;
-  double geometry[12];
-  bool rays = false;
-  if (parsed) {
-    if (const auto* c = find(datum.data, "confidence")) confidence = as_number(*c);
-    if (const auto* t = find(datum.data, "timestamp")) timestamp = as_number(*t);
+  PupilGazeDatum out;
+  out.map = msgpack_unpack_next(&datum, payload.data(), payload.size(), &offset) ==
+                MSGPACK_UNPACK_SUCCESS &&
+            datum.data.type == MSGPACK_OBJECT_MAP;
+  if (out.map) {
+    if (const auto* c = find(datum.data, "confidence")) out.confidence = as_number(*c);
+    if (const auto* t = find(datum.data, "timestamp")) out.timestamp_s = as_number(*t);
     const msgpack_object* centres = find(datum.data, "eye_centers_3d");
     const msgpack_object* normals = find(datum.data, "gaze_normals_3d");
-    rays = read_vector(centres, "0", geometry) && read_vector(normals, "0", geometry + 3) &&
-           read_vector(centres, "1", geometry + 6) && read_vector(normals, "1", geometry + 9);
+    std::array<double, 12> g;
+    if (read_vector(centres, "0", g.data()) && read_vector(normals, "0", g.data() + 3) &&
+        read_vector(centres, "1", g.data() + 6) && read_vector(normals, "1", g.data() + 9))
+      out.rays = g;
   }
   msgpack_unpacked_destroy(&datum);
+  return out;
+}
+
+void PupilNetworkTracker::handle(const std::string& topic, const std::string& payload) {
+  const PupilGazeDatum d = decode_pupil_gaze(payload);
+  const bool parsed = d.map;
+  const auto& confidence = d.confidence;
+  const auto& timestamp = d.timestamp_s;
   const bool binocular = topic.rfind("gaze.3d.01.", 0) == 0;
   std::lock_guard lock(mutex_);
   ++stats_.received;
@@ -211,10 +277,11 @@ void PupilNetworkTracker::handle(const std::string& topic, const std::string& pa
     ++stats_.monocular;
   } else if (*confidence < options_.filter.min_confidence) {
     ++stats_.low_confidence;
-  } else if (!rays) {
+  } else if (!d.rays) {
     ++stats_.malformed;
   } else {
-    const double vergence = vergence_from_rays_D(geometry, geometry + 3, geometry + 6, geometry + 9);
+    const double* g = d.rays->data();
+    const double vergence = vergence_from_rays_D(g, g + 3, g + 6, g + 9);
     if (latest_ && *t_ns < latest_->t_ns) return;  // out of order: older than what is shown
     latest_ = GazeSample{*t_ns, smoother_.add(*t_ns, vergence), *confidence};
     ++stats_.used;

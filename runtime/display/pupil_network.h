@@ -14,12 +14,14 @@
 // with the shortest round trip wins), so a datum's age is known when a frame asks for it.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 
 #include "engine/core/result.h"
@@ -48,6 +50,18 @@ struct PupilNetworkStats {
 
 // Parses "HOST[:PORT]" (the part after pupil: in --gaze).
 core::Result<PupilNetworkOptions> parse_pupil_address(const std::string& address);
+
+// A gaze datum's msgpack payload, decoded into what the tracker uses. Bytes from the network
+// can be anything: what is not a msgpack map, or a field of another type, is simply absent
+// (tests/fuzz feeds it arbitrary bytes).
+struct PupilGazeDatum {
+  bool map = false;  // the payload is a msgpack map
+  std::optional<double> confidence, timestamp_s;
+  // Eye centre 0, gaze normal 0, eye centre 1, gaze normal 1 (mm, scene camera), when all are
+  // there as 3 numbers.
+  std::optional<std::array<double, 12>> rays;
+};
+PupilGazeDatum decode_pupil_gaze(std::string_view payload);
 
 class PupilNetworkTracker : public EyeTracker {
  public:

@@ -189,5 +189,31 @@ TEST(PupilNetwork, NoPupilRemoteIsAClearErrorNamingTheAddress) {
   EXPECT_EQ(address.value().port, 50020);
 }
 
+// Bytes from the network decode into a datum or into nothing, quickly: a few bytes that claim
+// a container of 2^32 elements are refused before msgpack-c would allocate for them (found by
+// tests/fuzz/fuzz_pupil_gaze), and so is a truncated datum.
+TEST(PupilGaze, ImpossibleCountsAndTruncatedBytesDecodeToNothing) {
+  const std::string huge_array("\xdd\xff\xff\xff\xff\x01", 6);     // array32 of 2^32 - 1
+  const std::string huge_map = std::string("\x81\xa1", 2) + "x" + std::string("\xdf\x7f\xff\xff\xff", 5);   // {"x": map32 of 2^31}
+  const std::string huge_string("\xdb\x7f\xff\xff\xff", 5);          // str32 of 2 GiB
+  for (const std::string& bytes : {huge_array, huge_map, huge_string, std::string("\x85\xa5", 2) + "topic"}) {
+    const PupilGazeDatum d = decode_pupil_gaze(bytes);
+    EXPECT_FALSE(d.map) << testing::PrintToString(bytes);
+    EXPECT_FALSE(d.rays);
+  }
+  // A datum with everything decodes whole.
+  const std::string good = std::string("\x83\xaa", 2) + "confidence" +
+                           std::string("\xcb\x3f\xee\x66\x66\x66\x66\x66\x66\xa9", 10) +
+                           "timestamp" + std::string("\xcb\x40\x8f\x40\x00\x00\x00\x00\x00\xa5", 10) +
+                           "other" + std::string("\x90", 1);
+  const PupilGazeDatum d = decode_pupil_gaze(good);
+  EXPECT_TRUE(d.map);
+  ASSERT_TRUE(d.confidence);
+  EXPECT_DOUBLE_EQ(*d.confidence, 0.95);
+  ASSERT_TRUE(d.timestamp_s);
+  EXPECT_DOUBLE_EQ(*d.timestamp_s, 1000.0);
+  EXPECT_FALSE(d.rays);  // no eye centres in it
+}
+
 }  // namespace
 }  // namespace mrfs::display

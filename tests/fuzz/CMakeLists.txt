@@ -29,6 +29,8 @@ pkg_check_modules(FUZZ_MSGPACK REQUIRED IMPORTED_TARGET msgpack)
 set(display ${PROJECT_SOURCE_DIR}/runtime/display)
 mrfs_fuzz_target(fuzz_gaze_csv SOURCES ${display}/gaze.cpp ${display}/layout.cpp
   ${display}/pupil_network.cpp LIBS cppzmq PkgConfig::FUZZ_MSGPACK)
+mrfs_fuzz_target(fuzz_pupil_gaze SOURCES ${display}/gaze.cpp ${display}/layout.cpp
+  ${display}/pupil_network.cpp LIBS cppzmq PkgConfig::FUZZ_MSGPACK)
 mrfs_fuzz_target(fuzz_schedule SOURCES ${PROJECT_SOURCE_DIR}/runtime/rig/lens_schedule.cpp)
 mrfs_fuzz_target(fuzz_exr SOURCES ${PROJECT_SOURCE_DIR}/engine/image/exr_io.cpp
   ${PROJECT_SOURCE_DIR}/engine/image/image.cpp LIBS OpenEXR::OpenEXR)
