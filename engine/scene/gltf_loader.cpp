@@ -1,5 +1,6 @@
 #include "engine/scene/gltf_loader.h"
 
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 
@@ -317,16 +318,23 @@ core::Result<Primitive> load_primitive(const tinygltf::Model& m, const tinygltf:
     if (size_t(p.indices) >= m.accessors.size())
       return make_error(at + ": accessor index out of range");
     const tinygltf::Accessor& a = m.accessors[size_t(p.indices)];
-    if (a.type != TINYGLTF_TYPE_SCALAR || a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT)
+    if (a.type != TINYGLTF_TYPE_SCALAR ||
+        (a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
+         a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+         a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT))
       return make_error(at + ": indices must be unsigned integer scalars");
     auto raw = read_accessor(m, p.indices, at);
     if (!raw) return raw.error();
     for (size_t k = 0; k < raw.value().size(); ++k) {
       const double v = raw.value()[k];
-      if (v < 0 || v >= double(count))
-        return make_error(at + "[" + std::to_string(k) + "]: vertex index " +
-                          std::to_string(uint64_t(v)) + " out of range (" + std::to_string(count) +
-                          " vertices)");
+      // Written as the double it is: a damaged file can hold any value (the fuzzer found -16640,
+      // and converting it to an unsigned type is undefined).
+      if (!(v >= 0 && v < double(count))) {
+        char shown[32];
+        std::snprintf(shown, sizeof shown, "%.17g", v);
+        return make_error(at + "[" + std::to_string(k) + "]: vertex index " + shown +
+                          " out of range (" + std::to_string(count) + " vertices)");
+      }
       sequence.push_back(uint32_t(v));
     }
   } else {

@@ -192,6 +192,16 @@ TEST(GltfMalformed, ValidTriangleLoads) {
   EXPECT_EQ(m.value().meshes[0].primitives[0].indices, (std::vector<uint32_t>{0, 1, 2}));
 }
 
+// Signed indices (the fuzzer's -16640 became an undefined conversion) are refused by type.
+TEST(GltfMalformed, SignedIndicesAreRefused) {
+  const auto dir = test::temp_dir();
+  write(dir / "tri.bin", triangle_bytes(0xbf00));  // -16640 as a signed short
+  std::string text = triangle_gltf("tri.bin", 44);
+  text.replace(text.rfind("5123"), 4, "5122");  // SHORT
+  write(dir / "tri.gltf", text);
+  expect_refused(dir / "tri.gltf", "indices must be unsigned integer scalars");
+}
+
 TEST(GltfMalformed, OutOfRangeVertexIndex) {
   const auto dir = test::temp_dir();
   write(dir / "tri.bin", triangle_bytes(7));
