@@ -550,22 +550,26 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
   return out;
 }
 
-core::Result<image::Image> Renderer::raster_color(int width, int height) {
+core::Result<const Renderer::Targets*> Renderer::rasterized_targets(int width, int height) const {
   auto it = targets_.find({width, height});
   if (it == targets_.end())
     return make_error("no raster pass at " + std::to_string(width) + "x" + std::to_string(height) +
-                      " to read the colour of");
-  return gpu::download(ctx_, it->second.color, VK_IMAGE_LAYOUT_GENERAL);
+                      " to read back");
+  return &it->second;
+}
+
+core::Result<image::Image> Renderer::raster_color(int width, int height) {
+  auto t = rasterized_targets(width, height);
+  if (!t) return t.error();
+  return gpu::download(ctx_, t.value()->color, VK_IMAGE_LAYOUT_GENERAL);
 }
 
 core::Result<EntityIds> Renderer::entity_ids(int width, int height) {
-  auto it = targets_.find({width, height});
-  if (it == targets_.end())
-    return make_error("no raster pass at " + std::to_string(width) + "x" + std::to_string(height) +
-                      " to read entity ids from");
-  auto ids = gpu::download(ctx_, it->second.entity_id, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+  auto t = rasterized_targets(width, height);
+  if (!t) return t.error();
+  auto ids = gpu::download(ctx_, t.value()->entity_id, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
   if (!ids) return ids.error();
-  return EntityIds{std::move(ids.value()), it->second.drawn};
+  return EntityIds{std::move(ids.value()), t.value()->drawn};
 }
 
 core::Entity EntityIds::at(int x, int y) const {

@@ -121,6 +121,8 @@ class Renderer {
   core::Result<std::vector<Draw>> collect_draws(scene::Scene& scene, scene::AssetCache& assets,
                                                 const ViewCamera& camera, Draws which);
   core::Result<Targets*> targets_for(int width, int height);
+  // The targets of an earlier raster pass at this size, to read back from.
+  core::Result<const Targets*> rasterized_targets(int width, int height) const;
   void record_raster(VkCommandBuffer cmd, Targets& t, const ViewCamera& camera,
                      const std::vector<Draw>& draws);
 

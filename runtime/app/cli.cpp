@@ -273,26 +273,36 @@ const VerbSpec* find_verb(int argc, char** argv) {
 
 std::string usage_text() {
   std::string out = "mrfs: video see-through mixed reality with focus cues\n\nusage:\n";
-  for (const VerbSpec& v : verb_specs()) {
-    std::string line = "  " + verb_line(v);
-    for (const OptionSpec& o : v.options) {
-      const std::string part = " [" + o.name + (o.value.empty() ? "" : " " + o.value) + "]";
-      if (line.size() - line.rfind('\n') + part.size() > 96) line += "\n     ";
-      line += part;
+  // Words appended to `out`, wrapped before `width` columns onto lines that start `indent`.
+  auto wrapped = [](const std::vector<std::string>& words, const std::string& first,
+                    const std::string& indent, size_t width) {
+    std::string text = first;
+    size_t column = first.size();
+    for (const std::string& w : words) {
+      if (column + 1 + w.size() > width) {
+        text += "\n" + indent;
+        column = indent.size();
+      } else {
+        text += " ";
+        ++column;
+      }
+      text += w;
+      column += w.size();
     }
-    out += line + "\n";
-    // The description, wrapped at 92 columns and indented.
-    std::string para = "      ";
+    return text + "\n";
+  };
+  for (const VerbSpec& v : verb_specs()) {
+    std::vector<std::string> options;
+    for (const OptionSpec& o : v.options)
+      options.push_back("[" + o.name + (o.value.empty() ? "" : " " + o.value) + "]");
+    out += wrapped(options, "  " + verb_line(v), "      ", 96);
+    std::vector<std::string> words;
     for (size_t start = 0; start < v.description.size();) {
-      size_t end = v.description.find(' ', start);
-      if (end == std::string::npos) end = v.description.size();
-      const std::string word = v.description.substr(start, end - start);
-      if (para.size() - para.rfind('\n') + word.size() > 92) para += "\n      ";
-      else if (para.back() != ' ') para += " ";
-      para += word;
+      const size_t end = std::min(v.description.find(' ', start), v.description.size());
+      words.push_back(v.description.substr(start, end - start));
       start = end + 1;
     }
-    out += para + "\n";
+    out += wrapped(words, "     ", "      ", 92);
   }
   out += "\n`mrfs <verb> --help` lists a verb's options. mrfs --version prints the version.\n"
          "Exit codes: 0 done, 1 failed, 2 usage (an unknown verb or option, a missing value).\n"

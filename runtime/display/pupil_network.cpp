@@ -263,19 +263,16 @@ PupilGazeDatum decode_pupil_gaze(std::string_view payload) {
 
 void PupilNetworkTracker::handle(const std::string& topic, const std::string& payload) {
   const PupilGazeDatum d = decode_pupil_gaze(payload);
-  const bool parsed = d.map;
-  const auto& confidence = d.confidence;
-  const auto& timestamp = d.timestamp_s;
   const bool binocular = topic.rfind("gaze.3d.01.", 0) == 0;
   std::lock_guard lock(mutex_);
   ++stats_.received;
   const std::optional<int64_t> t_ns =
-      timestamp ? core::to_int64((*timestamp - stats_.clock_offset_s) * 1e9) : std::nullopt;
-  if (!parsed || !confidence || !timestamp || !t_ns) {
+      d.timestamp_s ? core::to_int64((*d.timestamp_s - stats_.clock_offset_s) * 1e9) : std::nullopt;
+  if (!d.map || !d.confidence || !d.timestamp_s || !t_ns) {
     ++stats_.malformed;
   } else if (!binocular) {
     ++stats_.monocular;
-  } else if (*confidence < options_.filter.min_confidence) {
+  } else if (*d.confidence < options_.filter.min_confidence) {
     ++stats_.low_confidence;
   } else if (!d.rays) {
     ++stats_.malformed;
@@ -283,7 +280,7 @@ void PupilNetworkTracker::handle(const std::string& topic, const std::string& pa
     const double* g = d.rays->data();
     const double vergence = vergence_from_rays_D(g, g + 3, g + 6, g + 9);
     if (latest_ && *t_ns < latest_->t_ns) return;  // out of order: older than what is shown
-    latest_ = GazeSample{*t_ns, smoother_.add(*t_ns, vergence), *confidence};
+    latest_ = GazeSample{*t_ns, smoother_.add(*t_ns, vergence), *d.confidence};
     ++stats_.used;
   }
 }
