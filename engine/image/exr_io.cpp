@@ -18,6 +18,7 @@
 #include <OpenEXR/ImfPartType.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfThreading.h>
+#include <Imath/half.h>
 
 #include "engine/core/file_io.h"
 
@@ -49,13 +50,31 @@ void use_all_cores() {
   });
 }
 
+Imf::PixelType pixel_type(ExrChannelType type) {
+  switch (type) {
+    case ExrChannelType::half: return Imf::HALF;
+    case ExrChannelType::uint32: return Imf::UINT;
+    default: return Imf::FLOAT;
+  }
+}
+
+ExrChannelType channel_type(Imf::PixelType type) {
+  return type == Imf::HALF ? ExrChannelType::half
+         : type == Imf::UINT ? ExrChannelType::uint32
+                             : ExrChannelType::float32;
+}
+
 Imf::Header make_header(const Image& image, const std::vector<std::string>& names,
-                        const ExrAttributes& attributes) {
+                        const ExrAttributes& attributes, const ExrStorage& storage = {}) {
   use_all_cores();
+  const std::vector<ExrChannelType>& types = storage.channel_types;
   Imf::Header header(image.width, image.height);
-  header.compression() = Imf::ZIP_COMPRESSION;
+  header.compression() =
+      storage.compression == ExrCompression::piz ? Imf::PIZ_COMPRESSION : Imf::ZIP_COMPRESSION;
   header.zipCompressionLevel() = 4;  // zlib's default of 6 costs twice the time for ~3% size
-  for (const std::string& n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));
+  for (size_t c = 0; c < names.size(); ++c)
+    header.channels().insert(
+        names[c], Imf::Channel(types.empty() ? Imf::FLOAT : pixel_type(types[c])));
   for (const auto& [key, value] : attributes) header.insert(key, Imf::StringAttribute(value));
   return header;
 }
@@ -70,6 +89,44 @@ Imf::FrameBuffer frame_buffer_for(Image& image, const std::vector<std::string>& 
     char* base = reinterpret_cast<char*>(image.pixels.data() + c) -
                  ptrdiff_t(min_x) * ptrdiff_t(x_stride) - ptrdiff_t(min_y) * ptrdiff_t(y_stride);
     fb.insert(names[c], Imf::Slice(Imf::FLOAT, base, x_stride, y_stride));
+  }
+  return fb;
+}
+
+// An output file takes each channel from a slice of its own pixel type (it does not convert
+// as reading does): half and unsigned int channels are converted into planes of their type.
+struct ConvertedPlanes {
+  std::vector<std::vector<Imath::half>> halves;
+  std::vector<std::vector<uint32_t>> uints;
+};
+
+Imf::FrameBuffer converted_frame_buffer(const Image& image, const std::vector<std::string>& names,
+                                        const std::vector<ExrChannelType>& types,
+                                        ConvertedPlanes& planes) {
+  Imf::FrameBuffer fb;
+  const size_t n = size_t(image.width) * size_t(image.height);
+  planes.halves.reserve(names.size());
+  planes.uints.reserve(names.size());
+  for (size_t c = 0; c < names.size(); ++c) {
+    const float* first = image.pixels.data() + c;
+    const size_t step = size_t(image.channels);
+    if (types[c] == ExrChannelType::half) {
+      auto& plane = planes.halves.emplace_back(n);
+      for (size_t i = 0; i < n; ++i) plane[i] = Imath::half(first[i * step]);
+      fb.insert(names[c], Imf::Slice(Imf::HALF, reinterpret_cast<char*>(plane.data()),
+                                     sizeof(Imath::half), sizeof(Imath::half) * image.width));
+    } else if (types[c] == ExrChannelType::uint32) {
+      auto& plane = planes.uints.emplace_back(n);
+      for (size_t i = 0; i < n; ++i) {
+        const float v = first[i * step];
+        plane[i] = v > 0 && v < 4294967040.0f ? uint32_t(v) : v > 0 ? UINT32_MAX : 0;
+      }
+      fb.insert(names[c], Imf::Slice(Imf::UINT, reinterpret_cast<char*>(plane.data()),
+                                     sizeof(uint32_t), sizeof(uint32_t) * image.width));
+    } else {
+      fb.insert(names[c], Imf::Slice(Imf::FLOAT, const_cast<char*>(reinterpret_cast<const char*>(first)),
+                                     sizeof(float) * step, sizeof(float) * step * image.width));
+    }
   }
   return fb;
 }
@@ -103,6 +160,8 @@ core::Result<ExrImage> read_part(const Imf::Header& header,
                       " channels is over the limit of " + std::to_string(limits.max_pixels) +
                       " pixels and " + std::to_string(limits.max_channels) + " channels");
   out.image = Image(int(width), int(height), int(out.channel_names.size()));
+  for (const std::string& n : out.channel_names)
+    out.channel_types.push_back(channel_type(header.channels().findChannel(n)->type));
   for (auto it = header.begin(); it != header.end(); ++it)
     if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute()))
       out.attributes[it.name()] = s->value();
@@ -114,15 +173,21 @@ core::Result<ExrImage> read_part(const Imf::Header& header,
 
 core::Status write_exr(const fs::path& path, const Image& image,
                        const std::vector<std::string>& channel_names,
-                       const ExrAttributes& attributes) {
+                       const ExrAttributes& attributes, const ExrStorage& storage) {
+  const std::vector<ExrChannelType>& channel_types = storage.channel_types;
   const auto names = channel_names.empty() ? default_channel_names(image.channels) : channel_names;
   if (int(names.size()) != image.channels)
     return make_error(path.string() + ": channel names do not match the image's channels");
+  if (!channel_types.empty() && channel_types.size() != names.size())
+    return make_error(path.string() + ": channel types do not match the image's channels");
   return core::write_atomically(path, [&](const fs::path& temp) -> core::Status {
     try {
-      Imf::OutputFile file(temp.c_str(), make_header(image, names, attributes));
+      Imf::OutputFile file(temp.c_str(), make_header(image, names, attributes, storage));
       Image& pixels = const_cast<Image&>(image);  // OpenEXR's Slice takes char*; only read here
-      file.setFrameBuffer(frame_buffer_for(pixels, names));
+      ConvertedPlanes planes;
+      file.setFrameBuffer(channel_types.empty() ? frame_buffer_for(pixels, names)
+                                                : converted_frame_buffer(image, names,
+                                                                         channel_types, planes));
       file.writePixels(image.height);
     } catch (const std::exception& e) {
       return make_error(path.string() + ": EXR write failed: " + e.what());

@@ -10,23 +10,32 @@
 #include <stb_image_write.h>
 
 #include "engine/core/file_io.h"
+#include "engine/image/samples.h"
 
 namespace mrfs::image {
 namespace fs = std::filesystem;
 using core::make_error;
 
-core::Result<Image> read_png(const fs::path& path, PngEncoding encoding) {
+core::Result<Image> read_png(const fs::path& path, PngEncoding encoding, int* source_bits) {
   int w = 0, h = 0, c = 0;
-  stbi_uc* data = stbi_load(path.c_str(), &w, &h, &c, 0);
+  const bool sixteen = stbi_is_16_bit(path.c_str());
+  void* data = sixteen ? static_cast<void*>(stbi_load_16(path.c_str(), &w, &h, &c, 0))
+                       : static_cast<void*>(stbi_load(path.c_str(), &w, &h, &c, 0));
   if (!data) return make_error(path.string() + ": cannot read PNG: " + stbi_failure_reason());
+  const SampleEncoding colour{sixteen ? 16 : 8,
+                              encoding == PngEncoding::srgb ? Transfer::srgb : Transfer::linear};
+  const SampleEncoding alpha{colour.bits, Transfer::linear};
+  const std::vector<float> colour_table = decode_table(colour), alpha_table = decode_table(alpha);
   Image img(w, h, c);
   const size_t n = size_t(w) * h * c;
   for (size_t i = 0; i < n; ++i) {
-    const float v = data[i] / 255.0f;
+    const uint32_t code =
+        sixteen ? static_cast<const uint16_t*>(data)[i] : static_cast<const uint8_t*>(data)[i];
     const bool is_alpha = (c == 2 || c == 4) && (i % c == size_t(c - 1));
-    img.pixels[i] = (encoding == PngEncoding::srgb && !is_alpha) ? srgb_to_linear(v) : v;
+    img.pixels[i] = is_alpha ? alpha_table[code] : colour_table[code];
   }
   stbi_image_free(data);
+  if (source_bits) *source_bits = colour.bits;
   return img;
 }
 

@@ -8,10 +8,13 @@
 
 namespace mrfs::image {
 
-// How 8-bit PNG values map to floats: `srgb` decodes to linear light, `raw` is value / 255.
+// How PNG values map to floats: `srgb` decodes to linear light, `raw` is value / max value.
 enum class PngEncoding { srgb, raw };
 
-core::Result<Image> read_png(const std::filesystem::path& path, PngEncoding encoding);
+// Reads 8- and 16-bit PNGs (and JPEGs, 8-bit), each value decoded by image::decode_sample;
+// `source_bits`, when given, receives the file's bits per sample (8 or 16).
+core::Result<Image> read_png(const std::filesystem::path& path, PngEncoding encoding,
+                             int* source_bits = nullptr);
 
 // Writes 1, 3 or 4 channels as 8-bit (alpha always raw, colour encoded as asked).
 core::Status write_png(const std::filesystem::path& path, const Image& image, PngEncoding encoding);

@@ -8,6 +8,7 @@
 #include "engine/image/exr_io.h"
 #include "engine/image/plot.h"
 #include "engine/image/png_io.h"
+#include "engine/image/samples.h"
 #include "tests/support/test_support.h"
 
 namespace mrfs::image {
@@ -56,6 +57,46 @@ TEST(Png, SixteenBitDepthMapReadsBack) {
   stbi_image_free(data);
 }
 
+// Every code of 8- and 16-bit samples, linear or sRGB, decodes and encodes back to itself;
+// out-of-range and NaN values encode to the nearest end.
+TEST(Samples, EveryCodeRoundTrips) {
+  for (int bits : {8, 16})
+    for (Transfer transfer : {Transfer::linear, Transfer::srgb}) {
+      const SampleEncoding e{bits, transfer};
+      const std::vector<float> table = decode_table(e);
+      ASSERT_EQ(table.size(), size_t(1) << bits);
+      uint32_t wrong = 0;
+      for (uint32_t c = 0; c <= e.max_code(); ++c) wrong += encode_sample(table[c], e) != c;
+      EXPECT_EQ(wrong, 0u) << describe(e);
+      EXPECT_EQ(table.front(), 0.0f);
+      EXPECT_EQ(table.back(), 1.0f);
+      EXPECT_EQ(encode_sample(-1.0f, e), 0u);
+      EXPECT_EQ(encode_sample(7.0f, e), e.max_code());
+      EXPECT_EQ(encode_sample(std::nanf(""), e), 0u);
+    }
+  EXPECT_EQ(decode_sample(77, {8, Transfer::srgb}), srgb_to_linear(77.0f / 255.0f));
+  EXPECT_TRUE(valid({32, Transfer::linear}));
+  EXPECT_FALSE(valid({32, Transfer::srgb}));
+  EXPECT_FALSE(valid({12, Transfer::linear}));
+}
+
+// A 16-bit PNG keeps its 16 bits (stb would reduce it to 8 unless asked).
+TEST(Png, SixteenBitStillsKeepTheirBits) {
+  const auto dir = test::temp_dir();
+  Image grey(40, 2, 1);
+  for (int x = 0; x < 40; ++x) grey.at(x, 0, 0) = grey.at(x, 1, 0) = float(1000 * x + 3);
+  ASSERT_TRUE(write_png16(dir / "g16.png", grey, 1.0f));
+  int bits = 0;
+  auto back = read_png(dir / "g16.png", PngEncoding::raw, &bits);
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(bits, 16);
+  for (int x = 0; x < 40; ++x)
+    EXPECT_EQ(back.value().at(x, 0, 0), decode_sample(uint32_t(1000 * x + 3), {16, Transfer::linear}));
+  ASSERT_TRUE(write_png(dir / "c8.png", Image(4, 4, 3, 0.5f), PngEncoding::raw));
+  ASSERT_TRUE(read_png(dir / "c8.png", PngEncoding::srgb, &bits));
+  EXPECT_EQ(bits, 8);
+}
+
 TEST(Png, BadFilesAreErrorsNamingTheFile) {
   const auto dir = test::temp_dir();
   std::ofstream(dir / "bad.png") << "not a png";
@@ -78,6 +119,30 @@ TEST(Exr, RoundTripsChannelsAndAttributes) {
   ASSERT_TRUE(back.value().image.same_shape(img));
   EXPECT_EQ(back.value().image.pixels, img.pixels);
   EXPECT_FALSE(std::filesystem::exists(dir / "a.exr.tmp")) << "no temporary left behind";
+}
+
+// Half and unsigned int channels hold integer codes exactly (half to 2048), and say their type.
+TEST(Exr, HalfAndUintChannelsHoldIntegerCodesExactly) {
+  const auto dir = test::temp_dir();
+  Image img(300, 3, 3);
+  for (int x = 0; x < img.width; ++x) {
+    img.at(x, 0, 0) = float(x % 256);             // 8-bit codes in half
+    img.at(x, 1, 0) = float(x % 256) + 1024.0f;  // still exact in half
+    for (int y = 0; y < 3; ++y) img.at(x, y, 1) = float(65535 - 217 * x);  // 16-bit in uint
+    for (int y = 0; y < 3; ++y) img.at(x, y, 2) = 0.1f * float(x);         // float stays float
+  }
+  for (int x = 0; x < img.width; ++x) img.at(x, 2, 0) = float(x % 7);
+  const std::vector<ExrChannelType> types = {ExrChannelType::half, ExrChannelType::uint32,
+                                             ExrChannelType::float32};
+  for (ExrCompression compression : {ExrCompression::zip, ExrCompression::piz}) {
+    ASSERT_TRUE(write_exr(dir / "codes.exr", img, {}, {}, {types, compression}));
+    auto back = read_exr(dir / "codes.exr");
+    ASSERT_TRUE(back) << back.error().message;
+    EXPECT_EQ(back.value().channel_types, types);
+    EXPECT_EQ(back.value().image.pixels, img.pixels);
+  }
+  EXPECT_FALSE(write_exr(dir / "bad.exr", img, {}, {}, {{ExrChannelType::half}}))
+      << "one type per channel";
 }
 
 TEST(Exr, FocalStackIsMultiPartWithFocusDistances) {
