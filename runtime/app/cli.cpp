@@ -227,8 +227,9 @@ std::vector<VerbSpec> make_specs() {
                {"--upload", "HOST[:PORT]", "a SCPI signal generator"}} +
            schedule_options},
       {"bench capture", "",
-       "fps and dropped frames through Aravis's fake GigE camera (1024x602, 30 Hz) and the time "
-       "to write and read one EXR frame, as JSON.",
+       "fps and dropped frames through Aravis's fake GigE camera (1024x602, 30 Hz), recorded "
+       "through the disk queue, and the write/read throughput of stored frames (float and 8-bit), "
+       "as JSON.",
        {{"--json", "FILE", "where the JSON goes"},
         {"--size", "WxH", "frame size"},
         {"--fps", "F", "frame rate"},

@@ -116,6 +116,9 @@ int cmd_record(const Args& a) {
       (unsigned long long)s.completed, (unsigned long long)s.failed,
       (unsigned long long)s.timed_out, (unsigned long long)s.dropped,
       (unsigned long long)s.missing_packets, (unsigned long long)s.reconnects);
+  std::printf("disk: %llu frames dropped writing (at most %zu of %zu queued)\n",
+              (unsigned long long)r.value().dropped_writing, r.value().deepest_queue,
+              o.queue_frames);
   return 0;
 }
 

@@ -14,6 +14,7 @@
 #include "runtime/eval/report_support.h"
 #include "runtime/rig/aravis_camera.h"
 #include "runtime/rig/fake_gige_camera.h"
+#include "runtime/rig/recorder.h"
 
 namespace mrfs::eval {
 
@@ -27,33 +28,63 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-struct ExrTimes {
-  double write_ms = 0, read_ms = 0;
-  uintmax_t bytes = 0;
+struct StorageTimes {
+  double write_fps = 0, read_fps = 0;
+  uintmax_t bytes_per_frame = 0;
 };
 
-core::Result<ExrTimes> time_exr(const image::Image& frame, int runs) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("mrfs-bench-capture-" + std::to_string(getpid()));
+// Writes `runs` copies of `frame` as a recording does (flat out, as the disk thread does) and
+// reads them back: frames per second each way, and the bytes of a frame. `as_before` stores
+// them as captures were stored before their bit depth was kept: R, G, B as 32-bit floats.
+core::Result<StorageTimes> time_storage(const rig::Frame& frame, bool as_before, int runs) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("mrfs-bench-capture-" + std::to_string(getpid()) +
+                        (as_before ? "-float" : "-codes"));
   std::error_code ec;
-  fs::create_directories(dir, ec);
-  std::vector<double> writes, reads;
-  ExrTimes t;
-  for (int i = 0; i < runs; ++i) {
-    const fs::path path = dir / "frame.exr";
-    auto t0 = Clock::now();
-    if (auto s = image::write_exr(path, frame); !s) return s.error();
-    writes.push_back(ms_since(t0));
-    t.bytes = fs::file_size(path, ec);
-    t0 = Clock::now();
-    auto back = image::read_exr(path);
-    if (!back) return back.error();
-    reads.push_back(ms_since(t0));
-  }
   fs::remove_all(dir, ec);
-  t.write_ms = median(writes);
-  t.read_ms = median(reads);
+  auto recorder = rig::CaptureRecorder::create(dir, rig::Capture{});
+  if (!recorder) return recorder.error();
+  rig::Frame f = frame;
+  auto t0 = Clock::now();
+  for (int i = 0; i < runs; ++i) {
+    f.sequence = uint64_t(i);
+    f.device_time_ns = int64_t(i) * 33'333'333;
+    const fs::path old_style = dir / ("float_" + std::to_string(i) + ".exr");
+    if (auto s = as_before ? image::write_exr(old_style, f.image) : recorder.value().append(f); !s)
+      return s.error();
+  }
+  StorageTimes t;
+  t.write_fps = runs / (ms_since(t0) * 1e-3);
+  const rig::Capture& c = recorder.value().capture();
+  t.bytes_per_frame = fs::file_size(as_before ? dir / "float_0.exr" : dir / c.frames[0].file, ec);
+  t0 = Clock::now();
+  for (int i = 0; i < runs; ++i) {
+    if (as_before) {
+      if (auto back = image::read_exr(dir / ("float_" + std::to_string(i) + ".exr")); !back)
+        return back.error();
+    } else if (auto back = rig::read_capture_frame(c, size_t(i)); !back) {
+      return back.error();
+    }
+  }
+  t.read_fps = runs / (ms_since(t0) * 1e-3);
+  fs::remove_all(dir, ec);
   return t;
+}
+
+nlohmann::ordered_json storage_json(const StorageTimes& t, double need_fps) {
+  return {{"bytes_per_frame", t.bytes_per_frame},
+          {"write_fps", round_to(t.write_fps, 1)},
+          {"read_fps", round_to(t.read_fps, 1)},
+          {"write_x_realtime", round_to(t.write_fps / need_fps, 2)}};
+}
+
+// The fake camera's picture: a moving ramp with sensor-like noise of a few codes, so that the
+// stored frames compress as a real camera's do, not as a clean ramp would.
+uint8_t noisy_ramp(uint64_t id, int x, int y) {
+  uint32_t h = uint32_t(x) * 73856093u ^ uint32_t(y) * 19349663u ^ uint32_t(id) * 83492791u;
+  h = (h ^ (h >> 13)) * 0x5bd1e995u;
+  const int noise = int((h >> 16) % 7) - 3;
+  return uint8_t(std::clamp(int((x / 4 + y / 3 + id) & 0xbf) + 32 + noise, 0, 255));
 }
 
 }  // namespace
@@ -61,7 +92,7 @@ core::Result<ExrTimes> time_exr(const image::Image& frame, int runs) {
 core::Result<std::string> bench_capture(const CaptureBenchOptions& o) {
   auto fake = rig::FakeGigECamera::start("BENCH01", [](uint64_t id, int w, int h, uint8_t* px) {
     for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) px[size_t(y) * w + x] = uint8_t((x + y + id) & 0xff);
+      for (int x = 0; x < w; ++x) px[size_t(y) * w + x] = noisy_ramp(id, x, y);
   });
   if (!fake) return fake.error();
   rig::AravisOptions ao;
@@ -78,10 +109,18 @@ core::Result<std::string> bench_capture(const CaptureBenchOptions& o) {
     return make_error("bench capture: the fake camera gave " +
                       std::to_string(camera.value()->width()) + "x" +
                       std::to_string(camera.value()->height()));
+  // The stream is recorded as mrfs record does: through the bounded queue to a disk thread.
+  const fs::path recording = fs::temp_directory_path() /
+                             ("mrfs-bench-recording-" + std::to_string(getpid()));
+  std::error_code ec;
+  fs::remove_all(recording, ec);
+  auto recorder = rig::CaptureRecorder::create(recording, rig::Capture{});
+  if (!recorder) return recorder.error();
+  rig::RecordingQueue queue(recorder.value(), o.queue_frames);
   if (auto s = camera.value()->start(); !s) return s.error();
   std::vector<int64_t> host_ns;
   int incomplete = 0;
-  image::Image last;
+  rig::Frame last;
   const auto deadline =
       Clock::now() + std::chrono::milliseconds(int64_t(1000.0 * o.frames / o.fps * 3 + 5000));
   while (int(host_ns.size()) < o.frames && Clock::now() < deadline) {
@@ -93,18 +132,26 @@ core::Result<std::string> bench_capture(const CaptureBenchOptions& o) {
       continue;
     }
     host_ns.push_back(f.value()->host_time_ns);
-    last = std::move(f.value()->image);
+    last = *f.value();
+    queue.push(std::move(*f.value()));
     if (host_ns.size() % 30 == 0)
       core::log_info("bench capture: " + std::to_string(host_ns.size()) + "/" +
                      std::to_string(o.frames) + " frames");
   }
   camera.value()->stop();
+  const core::Status recorded = queue.finish();
+  fs::remove_all(recording, ec);
+  if (!recorded) return recorded.error();
   const rig::StreamStatistics stats = camera.value()->statistics();
   if (host_ns.size() < 2) return make_error("bench capture: fewer than two frames arrived");
   const double span_s = double(host_ns.back() - host_ns.front()) * 1e-9;
   const double fps = double(host_ns.size() - 1) / span_s;
-  auto exr = time_exr(last, std::max(1, o.exr_runs));
-  if (!exr) return exr.error();
+  core::log_info("bench capture: storing frames as float and as 8-bit codes");
+  const int runs = std::max(1, o.exr_runs);
+  auto as_float = time_storage(last, true, runs);
+  if (!as_float) return as_float.error();
+  auto as_codes = time_storage(last, false, runs);
+  if (!as_codes) return as_codes.error();
   nlohmann::ordered_json doc = {
       {"bench", "capture"},
       {"camera",
@@ -118,12 +165,17 @@ core::Result<std::string> bench_capture(const CaptureBenchOptions& o) {
       {"dropped", stats.lost()},
       {"incomplete", incomplete},
       {"missing_packets", stats.missing_packets},
-      {"exr_frame",
-       {{"channels", last.channels},
-        {"bytes", exr.value().bytes},
-        {"write_ms", round_to(exr.value().write_ms, 2)},
-        {"read_ms", round_to(exr.value().read_ms, 2)},
-        {"runs", std::max(1, o.exr_runs)}}}};
+      {"recording",
+       {{"frames_written", queue.written()},
+        {"dropped_writing", queue.dropped()},
+        {"deepest_queue", queue.deepest()},
+        {"queue_frames", o.queue_frames}}},
+      {"storage",
+       {{"frames", runs},
+        {"realtime_fps", o.fps},
+        {"before_float32_rgb", storage_json(as_float.value(), o.fps)},
+        {"now_" + std::to_string(last.samples.bits) + "bit_codes",
+         storage_json(as_codes.value(), o.fps)}}}};
   const std::string text = doc.dump(2) + "\n";
   if (!o.json.empty())
     if (auto s = core::write_text_file_atomically(o.json, text); !s) return s.error();

@@ -32,20 +32,40 @@ void progress(int done, int total) {
     core::log_info("record: frame " + std::to_string(done) + "/" + std::to_string(total));
 }
 
-// Pulls frames until `frames` complete ones are recorded; incomplete ones are skipped and
-// errors (a camera away) are logged until nothing came for `give_up_after`.
-core::Status pump(rig::CaptureSource& source, rig::CaptureRecorder& recorder, int frames,
+// Writes the ground truth of the stack a synthetic frame completed (on the writer thread).
+rig::RecordingQueue::AfterWrite ground_truth_writer(rig::GroundTruth truth, int& truth_stacks) {
+  return [truth = std::move(truth), &truth_stacks](rig::CaptureRecorder& recorder) -> core::Status {
+    char name[48];
+    std::snprintf(name, sizeof name, "ground_truth/stack_%06llu.exr",
+                  (unsigned long long)truth.stack);
+    const fs::path path = recorder.capture().folder / name;
+    std::error_code ec;
+    fs::create_directories(path.parent_path(), ec);
+    if (auto s = image::write_exr_stack(path, truth.images); !s) return s;
+    if (auto s = recorder.add_ground_truth({name, truth.first_frame, truth.timestamp_ns}); !s)
+      return s;
+    ++truth_stacks;
+    return core::ok_status();
+  };
+}
+
+// Pulls frames until `frames` complete ones are queued for the disk; incomplete ones are
+// skipped and errors (a camera away) are logged until nothing came for `give_up_after`. A
+// camera's frames that the full queue has no room for are dropped (and counted); a synthetic
+// source waits for room instead, as it can.
+core::Status pump(rig::CaptureSource& source, rig::RecordingQueue& queue, int frames,
                   std::chrono::milliseconds give_up_after, rig::SyntheticCapture* synthetic,
                   int& truth_stacks) {
   auto last_progress = std::chrono::steady_clock::now();
-  int recorded = 0;
+  int queued = 0;
   std::string last_error;
-  while (recorded < frames) {
+  while (queued < frames) {
+    if (auto e = queue.error()) return *e;
     if (std::chrono::steady_clock::now() - last_progress > give_up_after)
       return make_error(source.describe() + ": no frame for " +
                         std::to_string(give_up_after.count()) + " ms" +
                         (last_error.empty() ? "" : "; last error: " + last_error) + " (" +
-                        std::to_string(recorded) + " frames recorded and kept)");
+                        std::to_string(queue.written()) + " frames recorded and kept)");
     auto f = source.next_frame(std::chrono::milliseconds(200));
     if (!f) {
       if (f.error().message != last_error) core::log_warning(f.error().message);
@@ -54,23 +74,14 @@ core::Status pump(rig::CaptureSource& source, rig::CaptureRecorder& recorder, in
       continue;
     }
     if (!f.value() || f.value()->status != rig::FrameStatus::complete) continue;
-    if (auto s = recorder.append(*f.value()); !s) return s;
-    ++recorded;
     last_progress = std::chrono::steady_clock::now();
-    progress(recorded, frames);
+    rig::RecordingQueue::AfterWrite after;
     if (synthetic)
-      if (auto truth = synthetic->take_ground_truth()) {
-        char name[48];
-        std::snprintf(name, sizeof name, "ground_truth/stack_%06llu.exr",
-                      (unsigned long long)truth->stack);
-        const fs::path path = recorder.capture().folder / name;
-        std::error_code ec;
-        fs::create_directories(path.parent_path(), ec);
-        if (auto s = image::write_exr_stack(path, truth->images); !s) return s;
-        if (auto s = recorder.add_ground_truth({name, truth->first_frame, truth->timestamp_ns}); !s)
-          return s;
-        ++truth_stacks;
-      }
+      if (auto truth = synthetic->take_ground_truth())
+        after = ground_truth_writer(std::move(*truth), truth_stacks);
+    if (!queue.push(std::move(*f.value()), std::move(after), synthetic != nullptr)) continue;
+    ++queued;
+    progress(queued, frames);
   }
   return core::ok_status();
 }
@@ -109,15 +120,24 @@ core::Result<RecordSummary> record(const RecordOptions& o) {
   if (auto s = source->start(); !s) return s.error();
   RecordSummary summary;
   summary.source = source->describe();
-  const core::Status pumped = pump(*source, recorder.value(), o.frames, o.give_up_after, synthetic,
-                                   summary.ground_truth_stacks);
+  rig::RecordingQueue queue(recorder.value(), o.queue_frames);
+  core::Status pumped = pump(*source, queue, o.frames, o.give_up_after, synthetic,
+                             summary.ground_truth_stacks);
   source->stop();
+  const core::Status written = queue.finish();
+  if (pumped && !written) pumped = written;
   summary.statistics = source->statistics();
+  summary.dropped_writing = queue.dropped();
+  summary.deepest_queue = queue.deepest();
   summary.frames = int(recorder.value().capture().frames.size());
+  if (summary.dropped_writing > 0)
+    core::log_warning("record: the disk fell behind: " + std::to_string(summary.dropped_writing) +
+                      " frames dropped (queue of " + std::to_string(o.queue_frames) + ")");
   // The stream's counters go into the metadata, also when the recording ended early.
   if (summary.frames > 0) {
     rig::Capture final_capture = recorder.value().capture();
     info["statistics"] = statistics_json(summary.statistics);
+    info["statistics"]["dropped_writing"] = summary.dropped_writing;
     final_capture.source_info_json = info.dump();
     if (auto s = rig::write_capture_metadata(final_capture); !s) return s.error();
   }

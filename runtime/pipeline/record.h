@@ -27,12 +27,15 @@ struct RecordOptions {
   int exposure_samples = 1;   // synthetic: instants averaged per exposure
   bool ground_truth = true;   // synthetic
   std::chrono::milliseconds give_up_after{15000};  // aravis: no frame for this long
+  size_t queue_frames = 16;  // frames that may wait for the disk before a camera's are dropped
 };
 
 struct RecordSummary {
   int frames = 0;
   int ground_truth_stacks = 0;
   rig::StreamStatistics statistics;
+  uint64_t dropped_writing = 0;  // frames the disk queue had no room for (also in capture.json)
+  size_t deepest_queue = 0;      // the most frames that waited for the disk at once
   std::string source;
 };
 

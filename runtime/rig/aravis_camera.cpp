@@ -94,6 +94,7 @@ core::Result<image::Image> convert_pixels(const void* data, size_t size, int wid
   const size_t n = size_t(width) * size_t(height);
   const auto* bytes = static_cast<const uint8_t*>(data);
   switch (format) {
+    // Each code as decode_sample has it (code / max, linear), so a recording reads back the same.
     case PixelFormat::mono8:
       for (size_t i = 0; i < n; ++i)
         out.pixels[3 * i] = out.pixels[3 * i + 1] = out.pixels[3 * i + 2] = bytes[i] / 255.0f;
@@ -477,6 +478,8 @@ core::Result<std::optional<Frame>> AravisCamera::next_frame(std::chrono::millise
                     : core::Result<image::Image>(make_error("unsupported pixel format"));
   if (img) {
     f.image = std::move(img.value());
+    // Camera codes are linear light (no transfer function in GenICam Mono/RGB/Bayer formats).
+    f.samples = {*format == PixelFormat::mono16 ? 16 : 8, image::Transfer::linear};
     if (frame_status == FrameStatus::complete) ++s.stats.completed;
     out = std::move(f);
   } else {

@@ -38,7 +38,9 @@ std::string metadata_text(const Capture& c) {
   json doc = {{"format", "mrfs.capture"},
               {"version", capture_format_version},
               {"width", c.width},
-              {"height", c.height}};
+              {"height", c.height},
+              {"samples",
+               {{"bits", c.samples.bits}, {"transfer", image::transfer_name(c.samples.transfer)}}}};
   if (!c.source.empty()) doc["source"] = c.source;
   if (c.stack_size > 0) doc["stack_size"] = c.stack_size;
   if (!c.schedule_json.empty()) doc["lens_schedule"] = json::parse(c.schedule_json);
@@ -92,6 +94,18 @@ core::Result<Capture> load_capture(const fs::path& folder) {
       return make_error(src + ": \"" + key + "\" missing or not a positive integer");
   c.width = doc["width"].get<int>();
   c.height = doc["height"].get<int>();
+  if (doc.contains("samples")) {  // absent in captures written before it: float samples
+    const json& j = doc["samples"];
+    if (!j.is_object() || !j.contains("bits") || !j["bits"].is_number_integer() ||
+        !j.contains("transfer") || !j["transfer"].is_string())
+      return make_error(src + ": \"samples\" must be {\"bits\": 8|16|32, \"transfer\": \"linear\"|\"srgb\"}");
+    auto transfer = image::parse_transfer(j["transfer"].get<std::string>());
+    if (!transfer) return make_error(src + ": samples." + transfer.error().message);
+    c.samples = {int(std::clamp<int64_t>(j["bits"].get<int64_t>(), 0, 64)), transfer.value()};
+    if (!image::valid(c.samples))
+      return make_error(src + ": samples: " + image::describe(c.samples) +
+                        " is not 8- or 16-bit, or 32-bit linear float");
+  }
   if (doc.contains("source") && doc["source"].is_string()) c.source = doc["source"];
   if (doc.contains("stack_size")) {
     if (!doc["stack_size"].is_number_unsigned() || doc["stack_size"].get<uint64_t>() > 1000)
@@ -157,6 +171,92 @@ core::Status write_capture_metadata(const Capture& capture) {
   return core::write_text_file_atomically(capture.folder / metadata_name, metadata_text(capture));
 }
 
+namespace {
+// How colour and alpha are stored for `samples`: integer codes in the smallest exact type.
+image::ExrChannelType stored_type(const image::SampleEncoding& samples) {
+  return !samples.integer()   ? image::ExrChannelType::float32
+         : samples.bits <= 11 ? image::ExrChannelType::half  // integers to 2048 are exact in half
+                              : image::ExrChannelType::uint32;
+}
+
+// Decodes stored codes in place; a value that is not a code of `samples` is an error naming
+// the file and the pixel (a frame written by something else, or damaged).
+// Channels 0 .. colour_channels - 1 are colour, the one after (if decoded) alpha.
+core::Status decode_codes(image::Image& img, int channels, int colour_channels,
+                          const image::SampleEncoding& colour, const fs::path& path) {
+  const image::SampleEncoding alpha{colour.bits, image::Transfer::linear};
+  const std::vector<float> colour_table = image::decode_table(colour),
+                           alpha_table = image::decode_table(alpha);
+  const float max_code = float(colour.max_code());
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      for (int c = 0; c < channels; ++c) {
+        float& v = img.at(x, y, c);
+        if (!(v >= 0 && v <= max_code) || v != std::floor(v))
+          return make_error(path.string() + ": channel " + std::to_string(c) + " at (" +
+                            std::to_string(x) + ", " + std::to_string(y) + ") is " +
+                            std::to_string(v) + ", not a code of " + image::describe(colour) +
+                            " samples");
+        v = (c >= colour_channels ? alpha_table : colour_table)[size_t(v)];
+      }
+  return core::ok_status();
+}
+}  // namespace
+
+namespace {
+// Whether every pixel has R == G == B: a mono camera's frame, stored as one channel.
+bool is_grey(const image::Image& img) {
+  for (size_t i = 0; i + 2 < img.pixels.size(); i += size_t(img.channels))
+    if (img.pixels[i] != img.pixels[i + 1] || img.pixels[i] != img.pixels[i + 2]) return false;
+  return true;
+}
+}  // namespace
+
+core::Status write_capture_frame(const Capture& capture, const CaptureFrame& frame,
+                                 const image::Image& img, const image::Image& depth_m,
+                                 const image::ExrAttributes& attributes) {
+  const fs::path path = capture.folder / frame.file;
+  if (img.channels != 3 && img.channels != 4)
+    return make_error(path.string() + ": a capture frame is RGB or RGBA");
+  const bool has_depth = !depth_m.empty();
+  if (has_depth && (depth_m.width != img.width || depth_m.height != img.height))
+    return make_error(path.string() + ": the depth map's size differs from the image's");
+  // Colour as Y (grey), Y A, R G B or R G B A; with depth, the colour without alpha, then Z.
+  const bool grey = is_grey(img);
+  const bool alpha = img.channels == 4 && !has_depth;
+  std::vector<int> sources = grey ? std::vector<int>{0} : std::vector<int>{0, 1, 2};
+  if (alpha) sources.push_back(3);
+  std::vector<std::string> names = image::default_channel_names(int(sources.size()));  // Y, Y A, ...
+  const image::SampleEncoding& samples = capture.samples;
+  const image::SampleEncoding alpha_samples{samples.bits, image::Transfer::linear};
+  const int stored_channels = int(sources.size()) + (has_depth ? 1 : 0);
+  image::Image stored(img.width, img.height, stored_channels);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      for (size_t k = 0; k < sources.size(); ++k) {
+        const float v = img.at(x, y, sources[k]);
+        const bool is_alpha = sources[k] == 3;
+        stored.at(x, y, int(k)) =
+            samples.integer() ? float(image::encode_sample(v, is_alpha ? alpha_samples : samples))
+                              : v;
+      }
+      if (has_depth) stored.at(x, y, stored_channels - 1) = depth_m.at(x, y, 0);
+    }
+  std::vector<image::ExrChannelType> types(sources.size(), stored_type(samples));
+  if (has_depth) {
+    names.push_back("Z");
+    types.push_back(image::ExrChannelType::float32);
+  }
+  image::ExrAttributes with_samples = attributes;
+  with_samples["mrfs.samples"] =
+      samples.integer() ? image::describe(samples) + " codes (decode: code / " +
+                              std::to_string(samples.max_code()) + ", then the transfer function)"
+                        : "linear float";
+  return image::write_exr(
+      path, stored, names, with_samples,
+      {types, samples.integer() ? image::ExrCompression::piz : image::ExrCompression::zip});
+}
+
 core::Result<image::Image> read_capture_frame(const Capture& capture, size_t index) {
   MRFS_ASSERT(index < capture.frames.size(), "capture frame index out of range");
   const fs::path path = capture.folder / capture.frames[index].file;
@@ -167,14 +267,22 @@ core::Result<image::Image> read_capture_frame(const Capture& capture, size_t ind
     return make_error(path.string() + ": size " + std::to_string(img.width) + "x" +
                       std::to_string(img.height) + " differs from capture.json's");
   const auto& names = exr.value().channel_names;
-  if (img.channels < 3 || names[0] != "R" || names[1] != "G" || names[2] != "B")
-    return make_error(path.string() + ": needs R, G, B channels");
+  const bool rgb = img.channels >= 3 && names[0] == "R" && names[1] == "G" && names[2] == "B";
+  const bool grey = !rgb && names[0] == "Y";  // a mono camera's frame
+  if (!rgb && !grey) return make_error(path.string() + ": needs R, G, B or Y channels");
   // Alpha only if the file has one: a depth channel (Z) is not alpha.
-  const bool has_alpha = img.channels > 3 && names[3] == "A";
+  const int colour_channels = rgb ? 3 : 1;
+  const bool has_alpha = img.channels > colour_channels && names[size_t(colour_channels)] == "A";
+  const int decoded = colour_channels + (has_alpha ? 1 : 0);
+  if (capture.samples.integer())
+    if (auto s = decode_codes(img, decoded, colour_channels, capture.samples, path); !s)
+      return s.error();
   image::Image rgba(img.width, img.height, 4, 1.0f);
   for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x)
-      for (int c = 0; c < (has_alpha ? 4 : 3); ++c) rgba.at(x, y, c) = img.at(x, y, c);
+    for (int x = 0; x < img.width; ++x) {
+      for (int c = 0; c < 3; ++c) rgba.at(x, y, c) = img.at(x, y, rgb ? c : 0);
+      if (has_alpha) rgba.at(x, y, 3) = img.at(x, y, colour_channels);
+    }
   return rgba;
 }
 
@@ -265,6 +373,17 @@ core::Result<std::vector<fs::path>> import_order(const fs::path& stills, std::ve
   }
   return listed;
 }
+// A still as a frame: grey replicated to RGB, alpha kept.
+image::Image frame_colour(const image::Image& still) {
+  if (still.channels >= 3) return still;
+  image::Image out(still.width, still.height, still.channels == 2 ? 4 : 3, 1.0f);
+  for (int y = 0; y < still.height; ++y)
+    for (int x = 0; x < still.width; ++x) {
+      for (int c = 0; c < 3; ++c) out.at(x, y, c) = still.at(x, y, 0);
+      if (still.channels == 2) out.at(x, y, 3) = still.at(x, y, 1);
+    }
+  return out;
+}
 }  // namespace
 
 core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
@@ -312,15 +431,21 @@ core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
     return e;
   };
   Capture c;
-  c.folder = out;
+  c.folder = staging;  // the frames are written there; the result names `out`
   for (size_t i = 0; i < files.size(); ++i) {
-    auto img = image::read_png(files[i], image::PngEncoding::srgb);
+    int bits = 8;
+    auto img = image::read_png(files[i], image::PngEncoding::srgb, &bits);
     if (!img) return fail(img.error());
     if (i == 0) {
       c.width = img.value().width;
       c.height = img.value().height;
+      c.samples = {bits, image::Transfer::srgb};  // stills are sRGB encoded
+      core::log_info("capture import: " + image::describe(c.samples) + " samples, stored as such");
     } else if (img.value().width != c.width || img.value().height != c.height) {
       return fail(make_error(files[i].string() + ": size differs from " + files[0].string()));
+    } else if (bits != c.samples.bits) {
+      return fail(make_error(files[i].string() + ": " + std::to_string(bits) + "-bit, " +
+                             files[0].string() + " " + std::to_string(c.samples.bits) + "-bit"));
     }
     CaptureFrame f;
     char name[32];
@@ -334,7 +459,7 @@ core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
     f.source_file = files[i].filename().string();
     const image::ExrAttributes attributes = {{"mrfs.source", files[i].filename().string()},
                                              {"mrfs.focus_D", std::to_string(f.focus_D)}};
-    if (auto s = image::write_exr(staging / f.file, img.value(), {}, attributes); !s)
+    if (auto s = write_capture_frame(c, f, frame_colour(img.value()), {}, attributes); !s)
       return fail(s.error());
     c.frames.push_back(f);
     core::log_info("capture import: frame " + std::to_string(i + 1) + "/" +
@@ -343,6 +468,7 @@ core::Result<Capture> import_stills(const fs::path& stills, const fs::path& out,
   }
   if (auto s = core::write_text_file_atomically(staging / metadata_name, metadata_text(c)); !s)
     return fail(s.error());
+  c.folder = out;
   // Swap the finished folder in; the previous capture is removed only after the rename.
   fs::path previous = out;
   previous += ".previous-" + std::to_string(::getpid());

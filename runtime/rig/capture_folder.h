@@ -1,7 +1,12 @@
 // Recorded captures on disk: a folder with capture.json (per frame: file, focus distance,
-// timestamp, exposure, sequence number; and the resolution) and the frames as EXR (linear RGB).
+// timestamp, exposure, sequence number; the resolution; the samples' bit depth and transfer
+// function) and the frames as EXR. Frames of an 8- or 16-bit source hold its integer codes
+// (8-bit in half channels, 16-bit in unsigned int ones, ZIP compressed: lossless, and half or
+// less the size of float); frames of a float source (a synthetic capture) hold linear floats.
+// Captures written before "samples" existed are float and read as before.
 //
 //   {"format": "mrfs.capture", "version": 1, "width": 1024, "height": 576,
+//    "samples": {"bits": 8, "transfer": "srgb"},
 //    "frames": [{"file": "frame_0000.exr", "sequence": 0, "focus_D": 4.0,
 //                "timestamp_ns": 0, "exposure_ms": 10.0}, ...]}
 #pragma once
@@ -13,6 +18,8 @@
 
 #include "engine/core/result.h"
 #include "engine/image/image.h"
+#include "engine/image/exr_io.h"
+#include "engine/image/samples.h"
 
 namespace mrfs::rig {
 
@@ -39,6 +46,7 @@ struct Capture {
   std::filesystem::path folder;
   int width = 0;
   int height = 0;
+  image::SampleEncoding samples;  // what the source delivered; how the frames are stored
   std::vector<CaptureFrame> frames;
   // Optional (written by mrfs record): where the frames came from, focal images per stack,
   // the lens schedule as JSON text, free-form source details as a JSON object text, and the
@@ -56,6 +64,13 @@ core::Status write_capture_metadata(const Capture& capture);
 
 // Reads and validates capture.json (every frame file must exist inside the folder).
 core::Result<Capture> load_capture(const std::filesystem::path& folder);
+
+// Writes the file of `frame` into the capture folder (atomically): the image's R, G, B (and A)
+// at capture.samples, and `depth_m` (may be empty) as a float Z channel. Integer samples are
+// stored as the codes they decode from, so reading gives back the same floats.
+core::Status write_capture_frame(const Capture& capture, const CaptureFrame& frame,
+                                 const image::Image& image, const image::Image& depth_m,
+                                 const image::ExrAttributes& attributes);
 
 // Reads frame i as linear RGBA, checking its size against the metadata.
 core::Result<image::Image> read_capture_frame(const Capture& capture, size_t index);

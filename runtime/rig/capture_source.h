@@ -15,6 +15,7 @@
 
 #include "engine/core/result.h"
 #include "engine/image/image.h"
+#include "engine/image/samples.h"
 
 namespace mrfs::rig {
 
@@ -60,6 +61,7 @@ struct Frame {
   double exposure_ms = 0;
   FrameStatus status = FrameStatus::complete;
   image::Image image;  // linear RGB (mono replicated), values in [0, 1] for integer formats
+  image::SampleEncoding samples;  // what the image was decoded from (a recording keeps that)
   // Optional: the real world's depth at the frame, metres along the view axis (+inf where
   // nothing), from a depth sensor or a synthetic capture's scene; empty if the source has none.
   image::Image depth_m;

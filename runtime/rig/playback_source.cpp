@@ -119,6 +119,7 @@ core::Result<std::optional<Frame>> PlaybackSource::next_frame(std::chrono::milli
   f.focus_D = meta.focus_D;
   f.exposure_ms = meta.exposure_ms;
   f.image = image::to_rgb(img.value());
+  f.samples = capture_.samples;
   ++stats_.completed;
   ++next_;
   return std::optional<Frame>(std::move(f));

@@ -6,19 +6,6 @@
 #include "engine/image/exr_io.h"
 
 namespace mrfs::rig {
-namespace {
-// The frame's colour (its first three channels) and depth as R, G, B, Z.
-image::Image with_depth(const image::Image& rgb, const image::Image& depth_m) {
-  image::Image out(rgb.width, rgb.height, 4);
-  for (int y = 0; y < rgb.height; ++y)
-    for (int x = 0; x < rgb.width; ++x) {
-      for (int c = 0; c < 3; ++c) out.at(x, y, c) = rgb.at(x, y, std::min(c, rgb.channels - 1));
-      out.at(x, y, 3) = depth_m.at(x, y, 0);
-    }
-  return out;
-}
-}  // namespace
-
 
 namespace fs = std::filesystem;
 using core::make_error;
@@ -38,9 +25,17 @@ core::Result<CaptureRecorder> CaptureRecorder::create(const fs::path& folder, Ca
 core::Status CaptureRecorder::append(const Frame& frame) {
   const image::Image& img = frame.image;
   if (img.empty() || img.channels < 3) return make_error("recorder: frame without an RGB image");
+  if (!image::valid(frame.samples))
+    return make_error("recorder: frame " + std::to_string(frame.sequence) + " has " +
+                      image::describe(frame.samples) + " samples");
   if (capture_.frames.empty()) {
     capture_.width = img.width;
     capture_.height = img.height;
+    capture_.samples = frame.samples;  // stored at the depth the source delivered
+  } else if (frame.samples != capture_.samples) {
+    return make_error("recorder: frame " + std::to_string(frame.sequence) + " has " +
+                      image::describe(frame.samples) + " samples, the recording " +
+                      image::describe(capture_.samples));
   } else if (img.width != capture_.width || img.height != capture_.height) {
     return make_error("recorder: frame " + std::to_string(frame.sequence) + " is " +
                       std::to_string(img.width) + "x" + std::to_string(img.height) +
@@ -60,15 +55,7 @@ core::Status CaptureRecorder::append(const Frame& frame) {
                       " has a timestamp before the previous frame's");
   const image::ExrAttributes attributes = {{"mrfs.focus_D", std::to_string(f.focus_D)},
                                            {"mrfs.sequence", std::to_string(f.sequence)}};
-  const bool has_depth = !frame.depth_m.empty();
-  if (has_depth && (frame.depth_m.width != img.width || frame.depth_m.height != img.height))
-    return make_error("recorder: frame " + std::to_string(frame.sequence) +
-                      " has a depth map of another size than its image");
-  if (auto s = has_depth ? image::write_exr(capture_.folder / f.file, with_depth(img, frame.depth_m),
-                                            {"R", "G", "B", "Z"}, attributes)
-                         : image::write_exr(capture_.folder / f.file, img, {}, attributes);
-      !s)
-    return s;
+  if (auto s = write_capture_frame(capture_, f, img, frame.depth_m, attributes); !s) return s;
   capture_.frames.push_back(f);
   if (auto s = write_capture_metadata(capture_); !s) {
     capture_.frames.pop_back();
@@ -81,6 +68,94 @@ core::Status CaptureRecorder::add_ground_truth(const GroundTruthStack& stack) {
   capture_.ground_truth.push_back(stack);
   if (capture_.frames.empty()) return core::ok_status();  // listed with the first frame
   return write_capture_metadata(capture_);
+}
+
+RecordingQueue::RecordingQueue(CaptureRecorder& recorder, size_t capacity)
+    : recorder_(recorder), capacity_(std::max<size_t>(1, capacity)) {
+  writer_ = std::thread([this] { write_loop(); });
+}
+
+RecordingQueue::~RecordingQueue() { (void)finish(); }
+
+bool RecordingQueue::push(Frame frame, AfterWrite after, bool wait_if_full) {
+  std::unique_lock lock(mutex_);
+  if (wait_if_full)
+    changed_.wait(lock, [&] { return items_.size() < capacity_ || error_ || stopping_; });
+  if (error_ || stopping_) return false;
+  if (items_.size() >= capacity_) {
+    ++dropped_;
+    return false;
+  }
+  items_.push_back({std::move(frame), std::move(after)});
+  deepest_ = std::max(deepest_, items_.size());
+  changed_.notify_all();
+  return true;
+}
+
+void RecordingQueue::write_loop() {
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    changed_.wait(lock, [&] { return (!items_.empty() && !held_) || (stopping_ && items_.empty()); });
+    if (items_.empty()) return;  // stopping, and everything is written
+    Item item = std::move(items_.front());
+    items_.pop_front();
+    changed_.notify_all();  // room for a waiting push
+    lock.unlock();
+    core::Status s = recorder_.append(item.frame);
+    if (s && item.after) s = item.after(recorder_);
+    lock.lock();
+    if (s) {
+      ++written_;
+    } else if (!error_) {
+      error_ = s.error();
+      items_.clear();  // not written: the capture ends at its last whole frame
+    }
+    changed_.notify_all();
+  }
+}
+
+core::Status RecordingQueue::finish() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+    held_ = false;
+    changed_.notify_all();
+  }
+  if (writer_.joinable()) writer_.join();
+  std::lock_guard lock(mutex_);
+  if (error_) return *error_;
+  return core::ok_status();
+}
+
+std::optional<core::Error> RecordingQueue::error() const {
+  std::lock_guard lock(mutex_);
+  return error_;
+}
+
+uint64_t RecordingQueue::written() const {
+  std::lock_guard lock(mutex_);
+  return written_;
+}
+
+uint64_t RecordingQueue::dropped() const {
+  std::lock_guard lock(mutex_);
+  return dropped_;
+}
+
+size_t RecordingQueue::deepest() const {
+  std::lock_guard lock(mutex_);
+  return deepest_;
+}
+
+void RecordingQueue::hold() {
+  std::lock_guard lock(mutex_);
+  held_ = true;
+}
+
+void RecordingQueue::release() {
+  std::lock_guard lock(mutex_);
+  held_ = false;
+  changed_.notify_all();
 }
 
 }  // namespace mrfs::rig

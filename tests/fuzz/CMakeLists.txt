@@ -36,11 +36,12 @@ mrfs_fuzz_target(fuzz_exr SOURCES ${PROJECT_SOURCE_DIR}/engine/image/exr_io.cpp
   ${PROJECT_SOURCE_DIR}/engine/image/image.cpp LIBS OpenEXR::OpenEXR)
 set(image ${PROJECT_SOURCE_DIR}/engine/image)
 mrfs_fuzz_target(fuzz_capture_json SOURCES ${PROJECT_SOURCE_DIR}/runtime/rig/capture_folder.cpp
-  ${image}/exr_io.cpp ${image}/image.cpp ${image}/png_io.cpp LIBS OpenEXR::OpenEXR PkgConfig::STB)
+  ${image}/exr_io.cpp ${image}/image.cpp ${image}/png_io.cpp ${image}/samples.cpp
+  LIBS OpenEXR::OpenEXR PkgConfig::STB)
 find_package(OpenSSL REQUIRED)
 mrfs_fuzz_target(fuzz_manifest SOURCES ${PROJECT_SOURCE_DIR}/runtime/pipeline/bundle.cpp
   ${PROJECT_SOURCE_DIR}/runtime/rig/capture_folder.cpp ${image}/exr_io.cpp ${image}/image.cpp
-  ${image}/png_io.cpp ${scene}/scene_file.cpp ${scene}/scene.cpp ${scene}/components.cpp
+  ${image}/png_io.cpp ${image}/samples.cpp ${scene}/scene_file.cpp ${scene}/scene.cpp ${scene}/components.cpp
   ${scene}/gltf_loader.cpp ${scene}/mesh_data.cpp
   LIBS OpenSSL::Crypto OpenEXR::OpenEXR TinyGLTF::TinyGLTF PkgConfig::STB)
 add_custom_target(fuzz_targets DEPENDS ${MRFS_FUZZ_TARGETS})

@@ -317,6 +317,8 @@ TEST(AravisCli, RecordsFromTheCameraWithFocusTags) {
   ASSERT_TRUE(c) << c.error().message;
   ASSERT_EQ(c.value().frames.size(), 6u);
   EXPECT_EQ(c.value().width, 128);
+  // Mono8: stored as the camera's 8-bit linear codes (half channels), not as float.
+  EXPECT_EQ(c.value().samples, (image::SampleEncoding{8, image::Transfer::linear}));
   const uint64_t first = c.value().frames[0].sequence;
   LensSchedule schedule;
   schedule.focus_D = {3, 1};
@@ -324,7 +326,7 @@ TEST(AravisCli, RecordsFromTheCameraWithFocusTags) {
     const CaptureFrame& f = c.value().frames[i];
     EXPECT_DOUBLE_EQ(f.focus_D, frame_focus_D(schedule, f.sequence - first));
     const image::Image img = read_capture_frame(c.value(), i).value();
-    EXPECT_NEAR(img.at(9, 4, 1), pattern_value(f.sequence, 9, 4) / 255.0f, 1e-6);
+    EXPECT_EQ(img.at(9, 4, 1), pattern_value(f.sequence, 9, 4) / 255.0f);
   }
   const auto info = nlohmann::json::parse(c.value().source_info_json);
   EXPECT_EQ(info["statistics"]["completed"].get<int>(), 6);
@@ -358,8 +360,18 @@ TEST(AravisCli, BenchCaptureReportsRateAndDrops) {
   EXPECT_GT(doc["fps"].get<double>(), 0.0);  // a rate, measured (not asserted: no timed tests)
   // Every frame that arrived incomplete is among the dropped ones.
   EXPECT_GE(doc["dropped"].get<int>(), doc["incomplete"].get<int>());
-  EXPECT_GT(doc["exr_frame"]["write_ms"].get<double>(), 0.0);
-  EXPECT_GT(doc["exr_frame"]["read_ms"].get<double>(), 0.0);
+  // Every frame that came whole was recorded through the disk queue, or counted as dropped.
+  EXPECT_EQ(doc["recording"]["frames_written"].get<int>() +
+                doc["recording"]["dropped_writing"].get<int>(),
+            20);
+  for (const char* format : {"before_float32_rgb", "now_8bit_codes"}) {
+    const auto& f = doc["storage"][format];
+    EXPECT_GT(f["write_fps"].get<double>(), 0.0) << format;
+    EXPECT_GT(f["read_fps"].get<double>(), 0.0) << format;
+  }
+  // Mono8 frames stored as one channel of 8-bit codes: well under half the float frame's bytes.
+  EXPECT_LT(doc["storage"]["now_8bit_codes"]["bytes_per_frame"].get<double>(),
+            0.5 * doc["storage"]["before_float32_rgb"]["bytes_per_frame"].get<double>());
 }
 
 }  // namespace

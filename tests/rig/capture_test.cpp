@@ -41,9 +41,41 @@ TEST(Capture, ImportsStillsWithEvenlySpacedFocusAndReadsThemBack) {
   EXPECT_DOUBLE_EQ(cap.frames[2].exposure_ms, 10.0);
   auto frame = read_capture_frame(cap, 2);
   ASSERT_TRUE(frame) << frame.error().message;
-  // sRGB 0.3 (77/255) decoded to linear light.
-  EXPECT_NEAR(frame.value().at(5, 5, 0), image::srgb_to_linear(77.0f / 255.0f), 1e-4);
+  // sRGB 0.3 (77/255) decoded to linear light, exactly as the still decodes.
+  EXPECT_EQ(frame.value().at(5, 5, 0), image::srgb_to_linear(77.0f / 255.0f));
   EXPECT_FLOAT_EQ(frame.value().at(5, 5, 3), 1.0f);
+}
+
+// Stills keep their bit depth (8-bit colour, 16-bit grey here) and read back as exactly the
+// floats the still decodes to; grey is replicated to RGB.
+TEST(Capture, ImportedStillsKeepTheirBitDepthExactly) {
+  const auto dir = test::temp_dir();
+  for (int bits : {8, 16}) {
+    const fs::path stills = dir / ("stills" + std::to_string(bits));
+    fs::create_directories(stills);
+    for (int i = 0; i < 2; ++i) {
+      image::Image img(20, 6, bits == 8 ? 3 : 1);
+      for (size_t k = 0; k < img.pixels.size(); ++k)
+        img.pixels[k] = bits == 8 ? float((k * 37 + size_t(i)) % 256) / 255.0f
+                                  : float((k * 2711 + size_t(i)) % 65536);
+      const fs::path path = stills / ("s" + std::to_string(i) + ".png");
+      ASSERT_TRUE(bits == 8 ? image::write_png(path, img, image::PngEncoding::raw)
+                            : image::write_png16(path, img, 1.0f));
+    }
+    const fs::path out = dir / ("cap" + std::to_string(bits));
+    ASSERT_TRUE(import_stills(stills, out, {2.0, 1.0, 30.0, 10.0}));
+    auto c = load_capture(out);
+    ASSERT_TRUE(c) << c.error().message;
+    EXPECT_EQ(c.value().samples, (image::SampleEncoding{bits, image::Transfer::srgb}));
+    for (int i = 0; i < 2; ++i) {
+      auto still = image::read_png(stills / ("s" + std::to_string(i) + ".png"),
+                                   image::PngEncoding::srgb);
+      auto frame = read_capture_frame(c.value(), size_t(i));
+      ASSERT_TRUE(still && frame) << (frame ? "" : frame.error().message);
+      EXPECT_EQ(image::to_rgb(frame.value()).pixels, image::to_rgb(still.value()).pixels)
+          << bits << "-bit still " << i;
+    }
+  }
 }
 
 TEST(Capture, NaturalOrderComparesNumbersAsNumbers) {

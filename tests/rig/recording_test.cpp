@@ -1,6 +1,9 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "engine/core/file_io.h"
 
 #include "engine/image/exr_io.h"
 #include "runtime/rig/playback_source.h"
@@ -70,6 +73,183 @@ TEST(Recorder, RejectsFramesThatDoNotFit) {
   EXPECT_FALSE(rec.value().append(other));
   EXPECT_FALSE(rec.value().append(make_frame(2, 1, 50)));  // time going backwards
   EXPECT_EQ(load_capture(rec.value().capture().folder).value().frames.size(), 1u);
+}
+
+// A frame as an integer-format camera delivers it: codes decoded by decode_sample.
+Frame coded_frame(uint64_t sequence, image::SampleEncoding samples, int w = 64, int h = 48) {
+  Frame f = make_frame(sequence, 2.0, int64_t(sequence) * 10'000'000);
+  f.samples = samples;
+  f.image = image::Image(w, h, 3);
+  uint32_t code = uint32_t(sequence * 7919);
+  for (float& v : f.image.pixels) {
+    code = code * 1103515245u + 12345u;  // every code range covered, noise-like (a worst case)
+    v = samples.integer() ? image::decode_sample((code >> 8) & samples.max_code(), samples)
+                          : float(code >> 8) / 16777216.0f;
+  }
+  return f;
+}
+
+// 8- and 16-bit frames are stored as their codes (half and unsigned int channels) and read
+// back as exactly the floats the camera delivered; capture.json says how they are stored.
+TEST(Recorder, StoresFramesAtTheSourcesBitDepthAndReadsThemBackExactly) {
+  for (const image::SampleEncoding samples :
+       {image::SampleEncoding{8, image::Transfer::linear}, {8, image::Transfer::srgb},
+        {16, image::Transfer::linear}, {32, image::Transfer::linear}}) {
+    const fs::path dir = fresh("recorder_bits_" + std::to_string(samples.bits) +
+                               image::transfer_name(samples.transfer));
+    auto rec = CaptureRecorder::create(dir, Capture{});
+    ASSERT_TRUE(rec);
+    std::vector<Frame> frames;
+    for (uint64_t i = 0; i < 3; ++i) {
+      frames.push_back(coded_frame(i, samples));
+      ASSERT_TRUE(rec.value().append(frames.back()));
+    }
+    auto c = load_capture(dir);
+    ASSERT_TRUE(c) << c.error().message;
+    EXPECT_EQ(c.value().samples, samples) << image::describe(samples);
+    for (size_t i = 0; i < 3; ++i) {
+      auto img = read_capture_frame(c.value(), i);
+      ASSERT_TRUE(img) << img.error().message;
+      EXPECT_EQ(image::to_rgb(img.value()).pixels, frames[i].image.pixels)
+          << image::describe(samples) << " frame " << i;
+    }
+    auto stored = image::read_exr(dir / c.value().frames[0].file);
+    ASSERT_TRUE(stored);
+    const auto expected_type = samples.bits == 8    ? image::ExrChannelType::half
+                               : samples.bits == 16 ? image::ExrChannelType::uint32
+                                                    : image::ExrChannelType::float32;
+    EXPECT_EQ(stored.value().channel_types[0], expected_type) << image::describe(samples);
+    // Playback hands the frames on with their encoding, so a re-recording keeps it too.
+    auto playback = PlaybackSource::open(dir, {.realtime = false});
+    ASSERT_TRUE(playback) << playback.error().message;
+    ASSERT_TRUE(playback.value()->start());
+    auto f = playback.value()->next_frame(100ms);
+    ASSERT_TRUE(f && f.value());
+    EXPECT_EQ(f.value()->samples, samples);
+  }
+}
+
+// The same noisy 8-bit frame takes about half the bytes stored as codes as it took as floats.
+TEST(Recorder, EightBitFramesTakeHalfTheBytesOfFloat) {
+  const Frame frame = coded_frame(1, {8, image::Transfer::linear}, 256, 150);
+  Frame as_float = frame;
+  as_float.samples = {};
+  uintmax_t bytes[2] = {};
+  for (int i = 0; i < 2; ++i) {
+    const fs::path dir = fresh(i == 0 ? "recorder_size_codes" : "recorder_size_float");
+    auto rec = CaptureRecorder::create(dir, Capture{});
+    ASSERT_TRUE(rec.value().append(i == 0 ? frame : as_float));
+    bytes[i] = fs::file_size(dir / rec.value().capture().frames[0].file);
+  }
+  EXPECT_LT(double(bytes[0]), 0.6 * double(bytes[1])) << bytes[0] << " vs " << bytes[1];
+}
+
+TEST(Recorder, RefusesFramesOfAnotherBitDepth) {
+  auto rec = CaptureRecorder::create(fresh("recorder_mixed_bits"), Capture{});
+  ASSERT_TRUE(rec.value().append(coded_frame(0, {8, image::Transfer::linear})));
+  auto other = rec.value().append(coded_frame(1, {16, image::Transfer::linear}));
+  ASSERT_FALSE(other);
+  EXPECT_NE(other.error().message.find("16-bit linear samples, the recording 8-bit linear"),
+            std::string::npos)
+      << other.error().message;
+  Frame odd = coded_frame(2, {8, image::Transfer::linear});
+  odd.samples.bits = 12;
+  EXPECT_FALSE(rec.value().append(odd));
+}
+
+// A capture written before samples were recorded (float frames, no "samples") reads as before;
+// a frame of an integer capture holding a value that is no code is an error naming the pixel.
+TEST(Recorder, OldFloatCapturesReadAsBeforeAndStrayValuesAreErrors) {
+  const fs::path dir = fresh("recorder_old_format");
+  record_five(dir);
+  auto text = core::read_text_file(dir / "capture.json");
+  ASSERT_TRUE(text);
+  auto doc = nlohmann::json::parse(text.value());
+  ASSERT_TRUE(doc.contains("samples"));
+  doc.erase("samples");
+  ASSERT_TRUE(core::write_text_file_atomically(dir / "capture.json", doc.dump()));
+  auto old = load_capture(dir);
+  ASSERT_TRUE(old) << old.error().message;
+  EXPECT_FALSE(old.value().samples.integer());
+  auto img = read_capture_frame(old.value(), 4);
+  ASSERT_TRUE(img);
+  EXPECT_FLOAT_EQ(img.value().at(0, 0, 0), 4.0f);
+  EXPECT_FLOAT_EQ(img.value().at(1, 0, 0), 0.5f);
+
+  // The same float frames claimed to be 8-bit codes: 0.5 is not a code.
+  doc["samples"] = {{"bits", 8}, {"transfer", "linear"}};
+  ASSERT_TRUE(core::write_text_file_atomically(dir / "capture.json", doc.dump()));
+  auto claimed = load_capture(dir);
+  ASSERT_TRUE(claimed);
+  auto stray = read_capture_frame(claimed.value(), 4);
+  ASSERT_FALSE(stray);
+  EXPECT_NE(stray.error().message.find("frame_000004.exr: channel 1 at (0, 0) is 0.5"),
+            std::string::npos)
+      << stray.error().message;
+  for (const char* bad : {R"({"bits": 12, "transfer": "linear"})", R"({"bits": 8, "transfer": "log"})",
+                          R"({"bits": "8", "transfer": "linear"})", R"(8)"}) {
+    doc["samples"] = nlohmann::json::parse(bad);
+    ASSERT_TRUE(core::write_text_file_atomically(dir / "capture.json", doc.dump()));
+    auto refused = load_capture(dir);
+    ASSERT_FALSE(refused) << bad;
+    EXPECT_NE(refused.error().message.find("samples"), std::string::npos) << refused.error().message;
+  }
+}
+
+// When the disk falls behind, frames that find the queue full are dropped and counted; the
+// queued ones are all written, in order.
+TEST(RecordingQueue, DropsAndCountsWhatTheFullQueueHasNoRoomFor) {
+  const fs::path dir = fresh("queue_drops");
+  auto rec = CaptureRecorder::create(dir, Capture{});
+  ASSERT_TRUE(rec);
+  RecordingQueue queue(rec.value(), 2);
+  queue.hold();  // the disk "stalls"
+  int accepted = 0;
+  for (uint64_t i = 0; i < 5; ++i) accepted += queue.push(make_frame(i, 1, int64_t(i) * 1000));
+  EXPECT_EQ(accepted, 2);
+  EXPECT_EQ(queue.dropped(), 3u);
+  queue.release();
+  for (uint64_t i = 5; i < 7; ++i)  // a source that can wait loses nothing
+    EXPECT_TRUE(queue.push(make_frame(i, 1, int64_t(i) * 1000), {}, true));
+  ASSERT_TRUE(queue.finish());
+  EXPECT_EQ(queue.written(), 4u);
+  EXPECT_EQ(queue.deepest(), 2u);
+  auto c = load_capture(dir);
+  ASSERT_TRUE(c);
+  std::vector<uint64_t> sequences;
+  for (const auto& f : c.value().frames) sequences.push_back(f.sequence);
+  EXPECT_EQ(sequences, (std::vector<uint64_t>{0, 1, 5, 6}));
+}
+
+// A small file system that fills up mid-recording: the error says disk full, every listed frame
+// is whole and plays back, and no temporary file is left (needs root to mount; CI is root).
+TEST(RecordingQueue, ADiskFullRecordingKeepsEveryWholeFrameAndSaysDiskFull) {
+  const fs::path mount = fresh("disk_full_mount");
+  fs::create_directories(mount);
+  const std::string target = mount.string();
+  if (std::system(("mount -t tmpfs -o size=400k tmpfs " + target + " 2>/dev/null").c_str()) != 0)
+    GTEST_SKIP() << "cannot mount a small tmpfs here (not root)";
+  struct Unmount {
+    std::string at;
+    ~Unmount() { (void)std::system(("umount " + at).c_str()); }
+  } unmount{target};
+  auto rec = CaptureRecorder::create(mount / "cap", Capture{});
+  ASSERT_TRUE(rec);
+  RecordingQueue queue(rec.value(), 4);
+  int pushed = 0;
+  while (pushed < 200 && queue.push(coded_frame(uint64_t(pushed), {8, image::Transfer::linear}, 128, 76), {}, true))
+    ++pushed;
+  const core::Status done = queue.finish();
+  ASSERT_FALSE(done) << "400 KiB cannot hold 200 frames";
+  EXPECT_NE(done.error().message.find("disk full"), std::string::npos) << done.error().message;
+  auto c = load_capture(mount / "cap");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_GT(c.value().frames.size(), 2u);
+  EXPECT_EQ(c.value().frames.size(), queue.written());
+  for (size_t i = 0; i < c.value().frames.size(); ++i)
+    EXPECT_TRUE(read_capture_frame(c.value(), i)) << "frame " << i;
+  for (const auto& e : fs::directory_iterator(mount / "cap"))
+    EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
 }
 
 TEST(Recorder, ACutOffRecordingPlaysBackUpToItsLastWholeFrame) {
