@@ -38,7 +38,8 @@ mrfs_test(rig_tests rig/capture_test.cpp rig/lens_schedule_test.cpp rig/scpi_pee
   rig/calibration_test.cpp rig/synthetic_test.cpp)
 # Aravis's fake GigE cameras all listen on 127.0.0.1:3956: one test at a time.
 mrfs_test(aravis_tests rig/aravis_test.cpp PROPERTIES RESOURCE_LOCK gige_port)
-mrfs_test(app_tests app/cli_test.cpp app/rig_cli_test.cpp app/run_cli_test.cpp LIBS PkgConfig::STB)
+mrfs_test(app_tests app/cli_test.cpp app/rig_cli_test.cpp app/run_cli_test.cpp app/resource_caps_test.cpp
+  LIBS PkgConfig::STB)
 mrfs_test(motion_tests motion/motion_test.cpp motion/motion_reference.cpp LIBS mrfs_motion)
 # The fake Pupil Capture peer speaks ZeroMQ and msgpack itself.
 find_package(cppzmq 4.9 CONFIG REQUIRED)

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <fstream>
 
+#include <stb_image.h>
 #include <tiny_gltf.h>
 #include <glm/gtc/type_ptr.hpp>
 #include <glm/gtx/matrix_decompose.hpp>
@@ -20,6 +21,7 @@ namespace {
 
 struct Sandbox {
   fs::path root;  // canonical folder of the model
+  GltfLimits limits;
 };
 
 bool inside(const Sandbox& box, const std::string& path) {
@@ -46,6 +48,15 @@ bool sandbox_read(std::vector<unsigned char>* out, std::string* err, const std::
     if (err) *err = "refused: " + path + " is outside the model's folder";
     return false;
   }
+  std::error_code ec;
+  const uintmax_t bytes = fs::file_size(path, ec);
+  const uintmax_t limit = static_cast<Sandbox*>(user)->limits.max_file_bytes;
+  if (!ec && bytes > limit) {
+    if (err)
+      *err = path + ": " + std::to_string(bytes) + " bytes, over the limit of " +
+             std::to_string(limit) + " bytes for a model's file";
+    return false;
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     if (err) *err = "cannot open " + path;
@@ -53,6 +64,23 @@ bool sandbox_read(std::vector<unsigned char>* out, std::string* err, const std::
   }
   out->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   return true;
+}
+
+// Reads an image's size from its header and refuses one over the limit before stb decodes it
+// (and allocates what the header claims); then decodes it as tinygltf does.
+bool load_image_within_limits(tinygltf::Image* image, const int index, std::string* err,
+                              std::string* warn, int req_width, int req_height,
+                              const unsigned char* bytes, int size, void* user) {
+  int w = 0, h = 0, comp = 0;
+  const long limit = static_cast<Sandbox*>(user)->limits.max_image_pixels;
+  if (stbi_info_from_memory(bytes, size, &w, &h, &comp) && long(w) * long(h) > limit) {
+    if (err)
+      *err += "images[" + std::to_string(index) + "]: " + std::to_string(w) + "x" +
+              std::to_string(h) + " pixels, over the limit of " + std::to_string(limit) + "\n";
+    return false;
+  }
+  return tinygltf::LoadImageData(image, index, err, warn, req_width, req_height, bytes, size,
+                                 nullptr);
 }
 
 bool sandbox_write(std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
@@ -449,13 +477,14 @@ ModelNode convert_node(const tinygltf::Node& node, size_t index) {
 
 }  // namespace
 
-core::Result<Model> load_gltf(const fs::path& path) {
+core::Result<Model> load_gltf(const fs::path& path, const GltfLimits& limits) {
   const std::string file = path.string();
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) return make_error(file + ": no such file");
-  Sandbox box{fs::weakly_canonical(fs::absolute(path).parent_path(), ec)};
+  Sandbox box{fs::weakly_canonical(fs::absolute(path).parent_path(), ec), limits};
   tinygltf::TinyGLTF loader;
   loader.SetFsCallbacks({&sandbox_exists, &sandbox_expand, &sandbox_read, &sandbox_write, &box});
+  loader.SetImageLoader(&load_image_within_limits, &box);
   tinygltf::Model m;
   std::string err, warn;
   const bool binary = path.extension() == ".glb" || path.extension() == ".GLB";
