@@ -100,6 +100,22 @@ OptotuneDriver::~OptotuneDriver() {
   if (fd_ >= 0) ::close(fd_);
 }
 
+core::Result<std::vector<uint8_t>> check_optotune_reply(std::span<const uint8_t> r,
+                                                        const std::string& header,
+                                                        size_t payload, const std::string& what) {
+  const std::vector<uint8_t> bytes(r.begin(), r.end());
+  if (bytes == bytes_of("N\r\n"))
+    return make_error(what + ": the driver rejected the command (CRC)");
+  const size_t expected = header.size() + payload + 4;
+  if (r.size() != expected || !std::equal(header.begin(), header.end(), r.begin()) ||
+      r[expected - 2] != '\r' || r[expected - 1] != '\n')
+    return make_error(what + ": unexpected bytes " + hex(bytes));
+  const std::span<const uint8_t> data = r.first(header.size() + payload);
+  const uint16_t crc = uint16_t(r[data.size()] | r[data.size() + 1] << 8);
+  if (crc != crc16_arc(data)) return make_error(what + ": CRC mismatch in " + hex(bytes));
+  return std::vector<uint8_t>(data.begin() + long(header.size()), data.end());
+}
+
 core::Status OptotuneDriver::write_bytes(const std::vector<uint8_t>& bytes) {
   size_t done = 0;
   const auto deadline = std::chrono::steady_clock::now() + timeout_;
@@ -152,15 +168,8 @@ core::Result<std::vector<uint8_t>> OptotuneDriver::query(const std::vector<uint8
   const size_t expected = header.size() + payload + 4;
   auto reply = read_reply(expected);
   if (!reply) return reply.error();
-  const std::vector<uint8_t>& r = reply.value();
-  const std::string what = port_ + ": reply to " + command_name(command);
-  if (r == bytes_of("N\r\n")) return make_error(what + ": the driver rejected the command (CRC)");
-  if (r.size() != expected || !std::equal(header.begin(), header.end(), r.begin()))
-    return make_error(what + ": unexpected bytes " + hex(r));
-  const std::span<const uint8_t> data(r.data(), header.size() + payload);
-  const uint16_t crc = uint16_t(r[data.size()] | r[data.size() + 1] << 8);
-  if (crc != crc16_arc(data)) return make_error(what + ": CRC mismatch in " + hex(r));
-  return std::vector<uint8_t>(r.begin() + long(header.size()), r.begin() + long(data.size()));
+  return check_optotune_reply(reply.value(), header, payload,
+                              port_ + ": reply to " + command_name(command));
 }
 
 core::Status OptotuneDriver::set_mode(char mode) {

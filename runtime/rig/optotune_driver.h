@@ -35,6 +35,13 @@ std::vector<uint8_t> with_crc(std::vector<uint8_t> bytes);
 
 inline constexpr double optotune_max_current_mA = 292.84;
 
+// Checks a reply line as the driver sent it (up to and including "\r\n") to a query answered by
+// `header`, `payload` data bytes, the CRC and "\r\n": the data bytes, or an error that starts
+// with `what` and shows the bytes ("N" is the driver refusing the command's CRC).
+core::Result<std::vector<uint8_t>> check_optotune_reply(std::span<const uint8_t> reply,
+                                                        const std::string& header,
+                                                        size_t payload, const std::string& what);
+
 class OptotuneDriver final : public LensDriver {
  public:
   // Opens the port (a tty or pseudo-terminal), sets 115200 8N1 raw, and does the handshake.

@@ -104,17 +104,26 @@ core::Status ScpiConnection::send_block(const std::string& prefix, const std::ve
   return write_all("\n", 1);
 }
 
+std::optional<std::string> take_reply_line(std::string& pending) {
+  const size_t end = pending.find('\n');
+  if (end == std::string::npos) return std::nullopt;
+  std::string line = pending.substr(0, end);
+  pending.erase(0, end + 1);
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  return line;
+}
+
+core::Status check_error_reply(const std::string& r, const std::string& where) {
+  if (r.rfind("+0,", 0) == 0 || r.rfind("0,", 0) == 0) return core::ok_status();
+  return make_error(where + ": the instrument reported: " + r);
+}
+
 core::Result<std::string> ScpiConnection::query(const std::string& command) {
   if (auto s = send(command); !s) return s.error();
   const auto deadline = std::chrono::steady_clock::now() + target_.timeout;
   constexpr size_t max_reply = 1 << 16;
   for (;;) {
-    if (const size_t end = pending_.find('\n'); end != std::string::npos) {
-      std::string line = pending_.substr(0, end);
-      pending_.erase(0, end + 1);
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      return line;
-    }
+    if (auto line = take_reply_line(pending_)) return *line;
     if (pending_.size() > max_reply)
       return make_error(where() + ": reply to " + command + " has no end of line");
     pollfd p{fd_, POLLIN, 0};
@@ -146,9 +155,7 @@ std::vector<char> little_endian_bytes(const std::vector<int16_t>& codes) {
 core::Status check_errors(ScpiConnection& scpi, const std::string& where) {
   auto reply = scpi.query("SYST:ERR?");
   if (!reply) return reply.error();
-  const std::string& r = reply.value();
-  if (r.rfind("+0,", 0) == 0 || r.rfind("0,", 0) == 0) return core::ok_status();
-  return make_error(where + ": the instrument reported: " + r);
+  return check_error_reply(reply.value(), where);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <chrono>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,13 @@ class ScpiConnection {
   ScpiTarget target_;
   std::string pending_;  // bytes received after the last reply line
 };
+
+// The first reply line in `pending` (bytes received so far), without its "\n" or "\r\n", taken
+// out of it; nothing while no line is complete.
+std::optional<std::string> take_reply_line(std::string& pending);
+// A SYST:ERR? reply: ok for "+0,..." or "0,..." (the queue is empty), else an error starting
+// with `where` that quotes the instrument.
+core::Status check_error_reply(const std::string& reply, const std::string& where);
 
 struct UploadReport {
   std::string instrument;  // the *IDN? reply

@@ -38,6 +38,8 @@ set(image ${PROJECT_SOURCE_DIR}/engine/image)
 mrfs_fuzz_target(fuzz_capture_json SOURCES ${PROJECT_SOURCE_DIR}/runtime/rig/capture_folder.cpp
   ${image}/exr_io.cpp ${image}/image.cpp ${image}/png_io.cpp ${image}/samples.cpp
   LIBS OpenEXR::OpenEXR PkgConfig::STB)
+mrfs_fuzz_target(fuzz_lens_replies SOURCES ${PROJECT_SOURCE_DIR}/runtime/rig/optotune_driver.cpp
+  ${PROJECT_SOURCE_DIR}/runtime/rig/scpi.cpp ${PROJECT_SOURCE_DIR}/runtime/rig/lens_schedule.cpp)
 find_package(OpenSSL REQUIRED)
 mrfs_fuzz_target(fuzz_manifest SOURCES ${PROJECT_SOURCE_DIR}/runtime/pipeline/bundle.cpp
   ${PROJECT_SOURCE_DIR}/runtime/rig/capture_folder.cpp ${image}/exr_io.cpp ${image}/image.cpp
