@@ -202,8 +202,17 @@ core::Result<std::unique_ptr<Context>> Context::create(const ContextOptions& opt
 }
 
 Context::~Context() {
+  if (device_ && lost_ &&
+      (!unfinished_ || vkWaitForFences(device_, 1, &unfinished_, VK_TRUE,
+                                       uint64_t(submit_timeout_.count())) != VK_SUCCESS)) {
+    // Destroying a device with work in flight is undefined, and waiting may never end: the
+    // device is left to the process's exit.
+    core::log_warning(device_name_ + ": the lost device still has unfinished work; not destroyed");
+    return;
+  }
   if (device_) {
     vkDeviceWaitIdle(device_);
+    if (unfinished_) vkDestroyFence(device_, unfinished_, nullptr);
     if (command_pool_) vkDestroyCommandPool(device_, command_pool_, nullptr);
     vkDestroyDevice(device_, nullptr);
   }
@@ -215,7 +224,23 @@ Context::~Context() {
   if (instance_) vkDestroyInstance(instance_, nullptr);
 }
 
+core::Status Context::wait_for_fence(VkFence fence, const char* what) {
+  const VkResult r = vkWaitForFences(device_, 1, &fence, VK_TRUE, uint64_t(submit_timeout_.count()));
+  if (r == VK_SUCCESS) return core::ok_status();
+  lost_ = true;
+  const double ms = std::chrono::duration<double, std::milli>(submit_timeout_).count();
+  if (r == VK_TIMEOUT)
+    return make_error(device_name_ + ": " + what + ": the GPU did not finish within " +
+                      std::to_string(ms) + " ms; the device is treated as lost, nothing more is " +
+                      "submitted to it");
+  if (r == VK_ERROR_DEVICE_LOST)
+    return make_error(device_name_ + ": " + what + ": the device was lost (driver reset or crash)");
+  return check(r, what);
+}
+
 core::Status Context::submit_and_wait(const std::function<void(VkCommandBuffer)>& record) {
+  if (lost_)
+    return make_error(device_name_ + ": the device was lost earlier; nothing can be submitted");
   VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
   alloc.commandPool = command_pool_;
   alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
@@ -240,10 +265,16 @@ core::Status Context::submit_and_wait(const std::function<void(VkCommandBuffer)>
     submit.pCommandBuffers = &cmd;
     status = check(vkQueueSubmit(queue_, 1, &submit, fence), "vkQueueSubmit");
   }
+  bool submitted = false;
   if (status) {
+    submitted = true;
     // A bounded wait: a hung device is reported instead of hanging the program.
-    constexpr uint64_t timeout_ns = 120ull * 1000 * 1000 * 1000;
-    status = check(vkWaitForFences(device_, 1, &fence, VK_TRUE, timeout_ns), "vkWaitForFences");
+    status = wait_for_fence(fence, "submit_and_wait");
+  }
+  if (submitted && !status) {
+    // Still in flight (or lost): its fence and command buffer must outlive it.
+    unfinished_ = fence;
+    return status;
   }
   if (fence) vkDestroyFence(device_, fence, nullptr);
   vkFreeCommandBuffers(device_, command_pool_, 1, &cmd);

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -48,8 +49,19 @@ class Context {
   uint32_t validation_error_count() const { return validation_errors_.load(); }
   std::vector<std::string> validation_messages() const;
 
-  // Records commands into a fresh command buffer, submits it and waits on a fence.
+  // Records commands into a fresh command buffer, submits it and waits on a fence, at most
+  // submit_timeout(): work that has not finished by then is an error (a hung or lost device),
+  // and the context is lost() from then on.
   core::Status submit_and_wait(const std::function<void(VkCommandBuffer)>& record);
+  // Waits for `fence` at most submit_timeout(); a timeout or a lost device is an error naming
+  // `what`, after which the context is lost().
+  core::Status wait_for_fence(VkFence fence, const char* what);
+  // Whether the device stopped finishing work (or reported itself lost): nothing more is
+  // submitted, every submit_and_wait fails at once, and the destructor does not wait on it
+  // forever.
+  bool lost() const { return lost_; }
+  std::chrono::nanoseconds submit_timeout() const { return submit_timeout_; }
+  void set_submit_timeout(std::chrono::nanoseconds timeout) { submit_timeout_ = timeout; }
 
   // Index of a memory type allowed by type_bits with all of the properties, or UINT32_MAX.
   uint32_t find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags properties) const;
@@ -67,6 +79,9 @@ class Context {
   VkQueue queue_ = VK_NULL_HANDLE;
   uint32_t queue_family_ = 0;
   VkCommandPool command_pool_ = VK_NULL_HANDLE;
+  std::chrono::nanoseconds submit_timeout_ = std::chrono::seconds(120);
+  std::atomic<bool> lost_ = false;
+  VkFence unfinished_ = VK_NULL_HANDLE;  // the submission that timed out (kept until it ends)
   VkPhysicalDeviceMemoryProperties memory_properties_{};
   std::string device_name_;
   double timestamp_period_ns_ = 1.0;

@@ -388,7 +388,7 @@ core::Status Window::present(const Target& target,
   present.pImageIndices = &target.index;
   const VkResult presented = vkQueuePresentKHR(ctx_.queue(), &present);
   // One image in flight: the staging buffer and the acquire semaphore are free again after it.
-  vkWaitForFences(device, 1, &copied_, VK_TRUE, UINT64_MAX);
+  if (auto s = ctx_.wait_for_fence(copied_, "present"); !s) return s;
   if (presented == VK_SUCCESS || presented == VK_SUBOPTIMAL_KHR) ++counters_.presented;
   if (presented == VK_ERROR_OUT_OF_DATE_KHR || presented == VK_SUBOPTIMAL_KHR) {
     rebuild_ = true;

@@ -109,5 +109,40 @@ TEST(Device, ValidationErrorsAreCounted) {
   EXPECT_GE(ctx.value()->validation_error_count(), 1u);
 }
 
+// A submission the GPU never finishes (it waits on an event that only the host sets) ends in a
+// clear error after the submit timeout instead of a hang; the context is lost from then on, and
+// once the work is let go it is destroyed cleanly, without validation errors.
+TEST(Device, AHungSubmissionIsAnErrorNotAHang) {
+  ContextOptions options;
+  options.validation = true;
+  auto made = Context::create(options);
+  ASSERT_TRUE(made) << made.error().message;
+  Context& ctx = *made.value();
+  ctx.set_submit_timeout(std::chrono::milliseconds(200));
+  VkEventCreateInfo event_info{VK_STRUCTURE_TYPE_EVENT_CREATE_INFO};
+  VkEvent event = VK_NULL_HANDLE;
+  ASSERT_EQ(vkCreateEvent(ctx.device(), &event_info, nullptr, &event), VK_SUCCESS);
+  const auto start = std::chrono::steady_clock::now();
+  const core::Status hung = ctx.submit_and_wait([&](VkCommandBuffer cmd) {
+    vkCmdWaitEvents(cmd, 1, &event, VK_PIPELINE_STAGE_HOST_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT,
+                    0, nullptr, 0, nullptr, 0, nullptr);
+  });
+  const auto waited = std::chrono::steady_clock::now() - start;
+  ASSERT_FALSE(hung);
+  EXPECT_NE(hung.error().message.find("the GPU did not finish within 200"), std::string::npos)
+      << hung.error().message;
+  EXPECT_LT(waited, std::chrono::seconds(30)) << "bounded by the timeout (generous margin)";
+  EXPECT_TRUE(ctx.lost());
+  const core::Status after = ctx.submit_and_wait([](VkCommandBuffer) {});
+  ASSERT_FALSE(after);
+  EXPECT_NE(after.error().message.find("lost earlier"), std::string::npos) << after.error().message;
+  vkSetEvent(ctx.device(), event);  // lets the hung work end, so the context can be destroyed
+  vkDeviceWaitIdle(ctx.device());
+  vkDestroyEvent(ctx.device(), event, nullptr);
+  EXPECT_EQ(ctx.validation_error_count(), 0u) << (ctx.validation_messages().empty()
+                                                      ? ""
+                                                      : ctx.validation_messages().front());
+}
+
 }  // namespace
 }  // namespace mrfs::gpu
