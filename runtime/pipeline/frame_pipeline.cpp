@@ -117,6 +117,31 @@ core::Result<motion::CompensatedStack> FramePipeline::compensate(Eye& stages,
   return std::move(*result);
 }
 
+void FramePipeline::place_volume(display::DisplayState& display) {
+  // The display's FTL places the volume: commanded only when the centre moves.
+  const core::Status s = display_lens_->set_focal_power(display.layout.center_D);
+  if (s) {
+    lens_center_D_ = display.layout.center_D;
+    ++lens_commands_;
+    last_lens_error_.clear();
+    return;
+  }
+  // A display being looked through does not stop for its lens: the panels are decomposed for
+  // the volume where the lens still is (if it was ever placed), and the lens is tried again
+  // next frame. Each new error is logged once.
+  ++lens_errors_;
+  if (s.error().message != last_lens_error_)
+    core::log_warning("display lens: " + s.error().message +
+                      (lens_center_D_ ? "; the volume stays at " + std::to_string(*lens_center_D_) + " D"
+                                      : std::string("; the lens was never placed")) +
+                      ", retried every frame");
+  last_lens_error_ = s.error().message;
+  if (!lens_center_D_) return;
+  display.layout.center_D = *lens_center_D_;
+  display.panel_D = display::panel_positions_D(display.layout);
+  display.stack_focus_D = display::stack_focus_D(display.layout);
+}
+
 display::DisplayState FramePipeline::gaze(int64_t now_ns) {
   if (!tracker_) {  // no tracker: the layout's own volume, as a fallback would place it
     display::DisplayState s;
@@ -165,15 +190,9 @@ core::Result<EyeFrame> FramePipeline::process_compensated(scene::Eye eye,
   const auto [far_D, near_D] =
       std::minmax_element(out.captured.focus_D.begin(), out.captured.focus_D.end());
   out.display = display::keep_within(out.display, *far_D, *near_D);
+  if (display_lens_ && lens_center_D_ != out.display.layout.center_D) place_volume(out.display);
   display::Decomposer& decomposer = *stages.value()->decomposer;
   decomposer.set_center(out.display.layout.center_D);
-  if (display_lens_ && lens_center_D_ != out.display.layout.center_D) {
-    // The display's FTL places the volume: commanded only when the centre moves.
-    if (auto s = display_lens_->set_focal_power(out.display.layout.center_D); !s)
-      return make_error("display lens: " + s.error().message);
-    lens_center_D_ = out.display.layout.center_D;
-    ++lens_commands_;
-  }
 
   auto start = std::chrono::steady_clock::now();
   auto mixed = mix_(renderers_.passes(), scene_, *assets_, eye, out.captured,

@@ -107,8 +107,10 @@ class FramePipeline {
   const scene::Scene& scene() const { return scene_; }
   display::EyeTracker* tracker() const { return tracker_.get(); }
   display::DisplaySink* sink() const { return sink_.get(); }
-  // Times the display's lens was commanded (the volume centre moved).
+  // Times the display's lens was commanded (the volume centre moved), and commands that failed
+  // (the frame was then shown with the volume where the lens still was).
   int lens_commands() const { return lens_commands_; }
+  int lens_errors() const { return lens_errors_; }
 
  private:
   struct Eye {
@@ -122,6 +124,9 @@ class FramePipeline {
   core::Result<motion::CompensatedStack> compensate(Eye& stages, const rig::AssembledStack& stack,
                                                     StageTime& time);
   display::DisplayState gaze(int64_t now_ns);
+  // Moves the display lens to the state's volume; if it fails, moves the volume back to where
+  // the lens is.
+  void place_volume(display::DisplayState& display);
 
   gpu::Context& ctx_;
   scene::Scene scene_;
@@ -136,6 +141,8 @@ class FramePipeline {
   rig::LensDriver* display_lens_ = nullptr;
   std::optional<double> lens_center_D_;
   int lens_commands_ = 0;
+  int lens_errors_ = 0;
+  std::string last_lens_error_;
   MixFunction mix_;
   Eye eyes_[2];
 };

@@ -450,6 +450,7 @@ core::Result<RunResult> run(gpu::Context& ctx, const RunOptions& given) {
               {"scene_swaps", r.scene_swaps},
               {"display_lens", display_lens ? display_lens->describe() : "none"},
               {"display_lens_commands", p.lens_commands()},
+              {"display_lens_errors", p.lens_errors()},
               {"rss", rss}};
   if (file_sink) doc["files_written"] = file_sink->written().size();
   r.stats_json = doc.dump(2) + "\n";

@@ -56,6 +56,7 @@ TEST(RunCli, RunsTheLoopIntoAFilesSinkAndWritesCompleteStats) {
   EXPECT_EQ(run["display_lens"], "simulated lens");
   EXPECT_EQ(run["volume_clamped_eye_frames"], 0);  // 1.2 D is inside the capture's 0.5-3 D
   EXPECT_EQ(run["display_lens_commands"], 1);  // the gaze stays at 1.2 D: one move
+  EXPECT_EQ(run["display_lens_errors"], 0);
   // Both eyes' panels and perceived views for every frame, indexed.
   const json frames = read_json(dir / "shown/frames.json")["frames"];
   EXPECT_EQ(frames.size(), 10u);

@@ -253,6 +253,60 @@ TEST(FramePipeline, AGazeBeyondTheCapturedRangeKeepsTheVolumeInsideIt) {
   test::expect_no_validation_errors();
 }
 
+// A display lens that answers garbage (here: fails) when told to; otherwise the simulated one.
+class FlakyLens : public rig::LensDriver {
+ public:
+  bool failing = false;
+  std::string describe() const override { return "flaky lens"; }
+  core::Status set_focal_power(double d) override {
+    if (failing) return core::make_error("flaky lens: unexpected bytes 4e 4e");
+    return lens_.set_focal_power(d);
+  }
+  core::Result<double> focal_power() override { return lens_.focal_power(); }
+  core::Status set_current(double mA) override { return lens_.set_current(mA); }
+  core::Result<double> current() override { return lens_.current(); }
+  core::Result<double> temperature_C() override { return lens_.temperature_C(); }
+
+ private:
+  rig::SimulatedLens lens_{{}, [] { return 0.0; }};
+};
+
+// A display lens that fails mid-run does not stop the display: the frame is decomposed for the
+// volume where the lens still is, the failure is counted, and the lens is tried again (and
+// follows the gaze again) once it answers.
+TEST(FramePipeline, ADisplayLensFailingMidRunKeepsTheVolumeWhereTheLensIs) {
+  auto sc = scene::load_scene(test::source_dir() / "content/demo/desk.mrscene");
+  ASSERT_TRUE(sc) << sc.error().message;
+  pipeline::FramePipelineSettings settings;
+  settings.width_px = 32;
+  settings.height_px = 19;
+  settings.motion = motion::FlowMethod::none;
+  auto made = pipeline::FramePipeline::create(test::gpu_context(), std::move(sc.value()), settings);
+  ASSERT_TRUE(made) << made.error().message;
+  pipeline::FramePipeline& p = *made.value();
+  FlakyLens lens;
+  p.set_display_lens(&lens);
+  const rig::AssembledStack stack = gradient_stack(40, 24);
+  p.set_tracker(std::make_unique<display::FixedGaze>(2.0));
+  ASSERT_TRUE(p.process(scene::Eye::left, stack, 0));
+  lens.failing = true;
+  p.set_tracker(std::make_unique<display::FixedGaze>(1.2));
+  for (int i = 1; i <= 2; ++i) {
+    auto held = p.process(scene::Eye::left, stack, i);
+    ASSERT_TRUE(held) << held.error().message;
+    EXPECT_DOUBLE_EQ(held.value().display.layout.center_D, 2.0) << "where the lens still is";
+    EXPECT_EQ(held.value().mixed.stack.focus_D, display::stack_focus_D(held.value().display.layout));
+  }
+  EXPECT_EQ(p.lens_errors(), 2);
+  EXPECT_EQ(p.lens_commands(), 1);
+  lens.failing = false;
+  auto back = p.process(scene::Eye::left, stack, 3);
+  ASSERT_TRUE(back);
+  EXPECT_DOUBLE_EQ(back.value().display.layout.center_D, 1.2);
+  EXPECT_EQ(p.lens_commands(), 2);
+  test::expect_no_validation_errors();
+}
+
 TEST(FramePipeline, RefusesASceneSwapThatChangesThePanelCount) {
   gpu::Context& ctx = test::gpu_context();
   auto sc = scene::load_scene(test::source_dir() / "content/demo/desk.mrscene");
