@@ -144,6 +144,32 @@ struct AravisCamera::State {
       ++id_wraps;
     return raw + id_wraps * 0xffff;
   }
+  // A camera that was restarted (reconnected) counts its frames and time from zero again; what
+  // it hands out continues from where the last stream stopped, so that sequence numbers and
+  // device times never go back within a start() (a recording depends on it).
+  std::optional<uint64_t> sequence_base;  // sequence of the stream's first frame
+  std::optional<uint64_t> last_sequence;
+  std::optional<int64_t> last_device_ns;
+  int64_t last_delivered_host_ns = 0;
+  int64_t device_time_offset_ns = 0;
+  bool rebase_time = false;  // set by a reconnect: the next frame's time may have restarted
+
+  uint64_t sequence_of(uint64_t frame_id) {
+    if (!sequence_base) sequence_base = frame_id;  // the first stream: the device's own counter
+    // (a late buffer from before the stream's first frame counts as its first)
+    last_sequence = *sequence_base + (frame_id > *first_frame_id ? frame_id - *first_frame_id : 0);
+    return *last_sequence;
+  }
+
+  int64_t device_time_of(int64_t raw_ns) {
+    if (rebase_time && last_device_ns && raw_ns + device_time_offset_ns <= *last_device_ns)
+      device_time_offset_ns = *last_device_ns + (now() - last_delivered_host_ns) - raw_ns;
+    rebase_time = false;
+    last_device_ns = raw_ns + device_time_offset_ns;
+    last_delivered_host_ns = now();
+    return *last_device_ns;
+  }
+
   int64_t last_frame_ns = 0;
   int64_t next_attempt_ns = 0;
   std::chrono::milliseconds backoff{0};
@@ -330,6 +356,8 @@ struct AravisCamera::State {
     first_frame_id.reset();
     last_frame_id.reset();
     id_wraps = 0;
+    if (last_sequence) sequence_base = *last_sequence + 1;
+    rebase_time = true;
     return true;
   }
 
@@ -408,6 +436,10 @@ core::Status AravisCamera::start() {
   s.first_frame_id.reset();
   s.last_frame_id.reset();
   s.id_wraps = 0;
+  s.sequence_base.reset();
+  s.last_sequence.reset();
+  s.last_device_ns.reset();
+  s.device_time_offset_ns = 0;
   s.acquiring_wanted = true;
   return s.start_stream();
 }
@@ -454,9 +486,9 @@ core::Result<std::optional<Frame>> AravisCamera::next_frame(std::chrono::millise
     return out;
   }
   Frame f;
-  f.sequence = frame_id;
+  f.sequence = s.sequence_of(frame_id);
   f.status = frame_status;
-  f.device_time_ns = int64_t(arv_buffer_get_timestamp(buffer));
+  f.device_time_ns = s.device_time_of(int64_t(arv_buffer_get_timestamp(buffer)));
   f.host_time_ns = s.last_frame_ns;
   f.exposure_ms = s.config ? s.config->exposure_ms : 0;
   const uint64_t index = frame_id - *s.first_frame_id;

@@ -9,10 +9,13 @@
 #include <cmath>
 #include <thread>
 
+#include <future>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "engine/core/file_io.h"
+#include "runtime/pipeline/record.h"
 #include "runtime/rig/aravis_camera.h"
 #include "runtime/rig/capture_folder.h"
 #include "runtime/rig/fake_gige_camera.h"
@@ -330,6 +333,79 @@ TEST(AravisCli, RecordsFromTheCameraWithFocusTags) {
   }
   const auto info = nlohmann::json::parse(c.value().source_info_json);
   EXPECT_EQ(info["statistics"]["completed"].get<int>(), 6);
+}
+
+// `mrfs record`'s path with the camera process killed and restarted mid-recording: every
+// complete frame is kept, in order, and the reconnection is in capture.json's statistics.
+TEST(AravisRecording, KeepsEveryFrameThroughACameraKilledAndRestarted) {
+  FakeCameraProcess process;
+  ASSERT_TRUE(open_when_up({.device_id = "Aravis-Fake-GV01"}));
+  pipeline::RecordOptions o;
+  o.source = "aravis:Aravis-Fake-GV01";
+  o.frames = 12;
+  o.out = test::temp_dir() / "restarted";
+  o.schedule.focus_D = {3, 1};
+  o.schedule.frame_rate_hz = 30;
+  o.schedule.exposure_ms = 5;
+  o.camera = small_config(30);
+  auto recording = std::async(std::launch::async, [&] { return pipeline::record(o); });
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto c = load_capture(o.out);
+    if (c && c.value().frames.size() >= 4) break;
+    std::this_thread::sleep_for(20ms);
+  }
+  process.kill();
+  std::this_thread::sleep_for(500ms);
+  process.start();
+  auto r = recording.get();
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r.value().frames, 12);
+  EXPECT_GE(r.value().statistics.reconnects, 1u);
+  auto c = load_capture(o.out);
+  ASSERT_TRUE(c) << c.error().message;
+  ASSERT_EQ(c.value().frames.size(), 12u);
+  for (size_t i = 0; i < 12; ++i) {
+    EXPECT_TRUE(read_capture_frame(c.value(), i)) << "frame " << i;
+    if (i > 0) {
+      EXPECT_GT(c.value().frames[i].sequence, c.value().frames[i - 1].sequence);
+    }
+  }
+  const auto info = nlohmann::json::parse(c.value().source_info_json);
+  EXPECT_GE(info["statistics"]["reconnects"].get<int>(), 1);
+}
+
+// A camera that stops answering ends the recording after give_up_after with an error that says
+// so; the frames recorded before stay listed and play back.
+TEST(AravisRecording, ACameraThatStopsAnsweringEndsItWithTheFramesKept) {
+  FakeCameraProcess process;
+  ASSERT_TRUE(open_when_up({.device_id = "Aravis-Fake-GV01"}));
+  pipeline::RecordOptions o;
+  o.source = "aravis:Aravis-Fake-GV01";
+  o.frames = 1000;
+  o.out = test::temp_dir() / "silent";
+  o.schedule.focus_D = {3, 1};
+  o.schedule.frame_rate_hz = 30;
+  o.schedule.exposure_ms = 5;
+  o.camera = small_config(30);
+  o.give_up_after = 2s;
+  auto recording = std::async(std::launch::async, [&] { return pipeline::record(o); });
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto c = load_capture(o.out);
+    if (c && c.value().frames.size() >= 3) break;
+    std::this_thread::sleep_for(20ms);
+  }
+  process.kill();
+  auto r = recording.get();
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("no frame for 2000 ms"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("frames recorded and kept"), std::string::npos);
+  auto c = load_capture(o.out);
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_GE(c.value().frames.size(), 3u);
+  for (size_t i = 0; i < c.value().frames.size(); ++i)
+    EXPECT_TRUE(read_capture_frame(c.value(), i)) << "frame " << i;
 }
 
 // A frame that timed out is handed out incomplete and counted once among the lost ones (the
