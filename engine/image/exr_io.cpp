@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <fstream>
 #include <mutex>
 #include <thread>
 
@@ -196,8 +197,54 @@ core::Status write_exr(const fs::path& path, const Image& image,
   });
 }
 
+namespace {
+// OpenEXR allocates what a header attribute claims before reading it: a 1 KB file could claim
+// a 4 GiB string (the fuzzer found one). So the headers are walked here first, and an attribute
+// that claims more bytes than the file has left is refused before OpenEXR sees the file.
+core::Status check_header_sizes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::error_code ec;
+  const uintmax_t file_bytes = fs::file_size(path, ec);
+  uint8_t start[8] = {};
+  if (!in.read(reinterpret_cast<char*>(start), 8) || ec)
+    return make_error(path.string() + ": not an EXR file (shorter than its magic number)");
+  const bool multipart = start[5] & 0x10;  // version flags, bit 12
+  const size_t max_name = (start[5] & 0x04) ? 255 : 31;  // long names, bit 10
+  auto read_name = [&](std::string& out) {
+    out.clear();
+    for (char c; in.get(c);) {
+      if (c == '\0') return true;
+      if (out.size() == max_name) return false;
+      out += c;
+    }
+    return false;
+  };
+  for (int part = 0;; ++part) {
+    std::string name, type;
+    int attributes = 0;
+    for (;; ++attributes) {
+      if (!read_name(name)) return make_error(path.string() + ": header " + std::to_string(part) +
+                                              ": an attribute name is unterminated or too long");
+      if (name.empty()) break;  // the end of this header
+      uint8_t size_bytes[4] = {};
+      if (!read_name(type) || !in.read(reinterpret_cast<char*>(size_bytes), 4))
+        return make_error(path.string() + ": header attribute \"" + name + "\" is cut off");
+      const uint32_t size = uint32_t(size_bytes[0]) | uint32_t(size_bytes[1]) << 8 |
+                            uint32_t(size_bytes[2]) << 16 | uint32_t(size_bytes[3]) << 24;
+      const uintmax_t at = uintmax_t(in.tellg());
+      if (size > file_bytes - std::min(at, file_bytes))
+        return make_error(path.string() + ": header attribute \"" + name + "\" claims " +
+                          std::to_string(size) + " bytes, more than the file has left");
+      in.seekg(std::streamoff(size), std::ios::cur);
+    }
+    if (!multipart || attributes == 0) return core::ok_status();  // one header, or the list's end
+  }
+}
+}  // namespace
+
 core::Result<ExrImage> read_exr(const fs::path& path, const ExrLimits& limits) {
   if (!core::is_file(path)) return make_error(path.string() + ": no such EXR file");
+  if (auto s = check_header_sizes(path); !s) return s.error();
   use_all_cores();
   try {
     Imf::InputFile file(path.c_str());
@@ -247,6 +294,7 @@ core::Status write_exr_stack(const fs::path& path, const FocalStack& stack,
 core::Result<FocalStack> read_exr_stack(const fs::path& path, const ExrLimits& limits) {
   if (!core::is_file(path)) return make_error(path.string() + ": no such EXR file");
   try {
+    if (auto s = check_header_sizes(path); !s) return s.error();
     Imf::MultiPartInputFile file(path.c_str());
     FocalStack stack;
     for (int p = 0; p < file.parts(); ++p) {

@@ -195,6 +195,30 @@ TEST(Exr, AHeaderClaimingMoreThanTheLimitsIsRefused) {
   EXPECT_TRUE(read_exr(dir / "big.exr"));  // the defaults hold any rig frame
 }
 
+// A header attribute claiming 4 GiB in a file of a few hundred bytes (OpenEXR would allocate it
+// before noticing: the fuzzer found a 790-byte file that did) is refused from the header.
+TEST(Exr, AnAttributeClaimingMoreThanTheFileHoldsIsRefused) {
+  const auto dir = test::temp_dir();
+  ASSERT_TRUE(write_exr(dir / "a.exr", gradient(4, 4, 3), {}, {{"mrfs.note", "hello"}}));
+  std::ifstream in(dir / "a.exr", std::ios::binary);
+  std::string b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string key = std::string("mrfs.note\0string\0", 17);
+  const size_t at = b.find(key);
+  ASSERT_NE(at, std::string::npos);
+  for (int i = 0; i < 4; ++i) b[at + key.size() + size_t(i)] = '\xff';
+  std::ofstream(dir / "claims.exr", std::ios::binary) << b;
+  for (bool stack : {false, true}) {
+    auto single = read_exr(dir / "claims.exr");
+    auto parts = read_exr_stack(dir / "claims.exr");
+    ASSERT_FALSE(stack ? bool(parts) : bool(single));
+    const std::string r = stack ? parts.error().message : single.error().message;
+    EXPECT_NE(r.find("claims.exr: header attribute \"mrfs.note\" claims 4294967295 bytes"),
+              std::string::npos)
+        << r;
+  }
+  EXPECT_TRUE(read_exr(dir / "a.exr")) << "an intact file still reads";
+}
+
 TEST(Image, ResizeCoverKeepsAspectAndCentre) {
   Image src(40, 20, 1);
   for (int y = 0; y < 20; ++y)
