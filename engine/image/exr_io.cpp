@@ -145,7 +145,7 @@ std::vector<std::string> ordered_channels(const Imf::ChannelList& list) {
 
 core::Result<ExrImage> read_part(const Imf::Header& header,
                                  const std::function<void(Imf::FrameBuffer&, int, int)>& read,
-                                 const fs::path& path, const ExrLimits& limits) {
+                                 const fs::path& path) {
   const Imath::Box2i dw = header.dataWindow();
   const long width = long(dw.max.x) - dw.min.x + 1;
   const long height = long(dw.max.y) - dw.min.y + 1;
@@ -154,12 +154,6 @@ core::Result<ExrImage> read_part(const Imf::Header& header,
   ExrImage out;
   out.channel_names = ordered_channels(header.channels());
   if (out.channel_names.empty()) return make_error(path.string() + ": no channels");
-  // Capped, not trusted into an allocation of many GiB (see ExrLimits).
-  if (width * height > limits.max_pixels || long(out.channel_names.size()) > limits.max_channels)
-    return make_error(path.string() + ": " + std::to_string(width) + "x" + std::to_string(height) +
-                      " with " + std::to_string(out.channel_names.size()) +
-                      " channels is over the limit of " + std::to_string(limits.max_pixels) +
-                      " pixels and " + std::to_string(limits.max_channels) + " channels");
   out.image = Image(int(width), int(height), int(out.channel_names.size()));
   for (const std::string& n : out.channel_names)
     out.channel_types.push_back(channel_type(header.channels().findChannel(n)->type));
@@ -198,10 +192,11 @@ core::Status write_exr(const fs::path& path, const Image& image,
 }
 
 namespace {
-// OpenEXR allocates what a header attribute claims before reading it: a 1 KB file could claim
-// a 4 GiB string (the fuzzer found one). So the headers are walked here first, and an attribute
-// that claims more bytes than the file has left is refused before OpenEXR sees the file.
-core::Status check_header_sizes(const fs::path& path) {
+// OpenEXR allocates what a header claims before it reads a pixel: a 1 KB file could claim a
+// 4 GiB string attribute, or a data window whose offset table and line buffers take GiBs (the
+// fuzzer found both). So the headers are walked here first: an attribute that claims more bytes
+// than the file has left, and a part over the limits, are refused before OpenEXR sees the file.
+core::Status check_header(const fs::path& path, const ExrLimits& limits) {
   std::ifstream in(path, std::ios::binary);
   std::error_code ec;
   const uintmax_t file_bytes = fs::file_size(path, ec);
@@ -219,32 +214,59 @@ core::Status check_header_sizes(const fs::path& path) {
     }
     return false;
   };
+  auto int32_at = [](const std::string& b, size_t i) {
+    return int32_t(uint32_t(uint8_t(b[i])) | uint32_t(uint8_t(b[i + 1])) << 8 |
+                   uint32_t(uint8_t(b[i + 2])) << 16 | uint32_t(uint8_t(b[i + 3])) << 24);
+  };
   for (int part = 0;; ++part) {
     std::string name, type;
     int attributes = 0;
+    long width = 0, height = 0, channels = 0;
     for (;; ++attributes) {
       if (!read_name(name)) return make_error(path.string() + ": header " + std::to_string(part) +
                                               ": an attribute name is unterminated or too long");
       if (name.empty()) break;  // the end of this header
-      uint8_t size_bytes[4] = {};
-      if (!read_name(type) || !in.read(reinterpret_cast<char*>(size_bytes), 4))
+      std::string size_bytes(4, '\0');
+      if (!read_name(type) || !in.read(size_bytes.data(), 4))
         return make_error(path.string() + ": header attribute \"" + name + "\" is cut off");
-      const uint32_t size = uint32_t(size_bytes[0]) | uint32_t(size_bytes[1]) << 8 |
-                            uint32_t(size_bytes[2]) << 16 | uint32_t(size_bytes[3]) << 24;
+      const uint32_t size = uint32_t(int32_at(size_bytes, 0));
       const uintmax_t at = uintmax_t(in.tellg());
       if (size > file_bytes - std::min(at, file_bytes))
         return make_error(path.string() + ": header attribute \"" + name + "\" claims " +
                           std::to_string(size) + " bytes, more than the file has left");
-      in.seekg(std::streamoff(size), std::ios::cur);
+      if ((name == "dataWindow" && type == "box2i" && size == 16) ||
+          (name == "channels" && type == "chlist")) {
+        std::string value(size, '\0');
+        if (!in.read(value.data(), std::streamsize(size)))
+          return make_error(path.string() + ": header attribute \"" + name + "\" is cut off");
+        if (name == "dataWindow") {
+          width = long(int32_at(value, 8)) - int32_at(value, 0) + 1;
+          height = long(int32_at(value, 12)) - int32_at(value, 4) + 1;
+        } else {  // entries of name, \0 and 16 bytes, up to an empty name
+          for (size_t i = 0; i < value.size() && value[i] != '\0'; ++channels)
+            i = value.find('\0', i) + 17;
+        }
+      } else {
+        in.seekg(std::streamoff(size), std::ios::cur);
+      }
     }
-    if (!multipart || attributes == 0) return core::ok_status();  // one header, or the list's end
+    if (multipart && attributes == 0) return core::ok_status();  // the end of the headers
+    if (width <= 0 || height <= 0 || width > 65536 || height > 65536)
+      return make_error(path.string() + ": header " + std::to_string(part) +
+                        ": dataWindow missing or of an unusable size");
+    if (width * height > limits.max_pixels || channels > limits.max_channels)
+      return make_error(path.string() + ": " + std::to_string(width) + "x" +
+                        std::to_string(height) + " with " + std::to_string(channels) +
+                        " channels is over the limit of " + std::to_string(limits.max_pixels) +
+                        " pixels and " + std::to_string(limits.max_channels) + " channels");
+    if (!multipart) return core::ok_status();
   }
 }
 }  // namespace
 
 core::Result<ExrImage> read_exr(const fs::path& path, const ExrLimits& limits) {
   if (!core::is_file(path)) return make_error(path.string() + ": no such EXR file");
-  if (auto s = check_header_sizes(path); !s) return s.error();
+  if (auto s = check_header(path, limits); !s) return s.error();
   use_all_cores();
   try {
     Imf::InputFile file(path.c_str());
@@ -254,7 +276,7 @@ core::Result<ExrImage> read_exr(const fs::path& path, const ExrLimits& limits) {
           file.setFrameBuffer(fb);
           file.readPixels(y0, y1);
         },
-        path, limits);
+        path);
   } catch (const std::exception& e) {
     return make_error(path.string() + ": not a readable EXR file: " + e.what());
   }
@@ -294,7 +316,7 @@ core::Status write_exr_stack(const fs::path& path, const FocalStack& stack,
 core::Result<FocalStack> read_exr_stack(const fs::path& path, const ExrLimits& limits) {
   if (!core::is_file(path)) return make_error(path.string() + ": no such EXR file");
   try {
-    if (auto s = check_header_sizes(path); !s) return s.error();
+    if (auto s = check_header(path, limits); !s) return s.error();
     Imf::MultiPartInputFile file(path.c_str());
     FocalStack stack;
     for (int p = 0; p < file.parts(); ++p) {
@@ -309,7 +331,7 @@ core::Result<FocalStack> read_exr_stack(const fs::path& path, const ExrLimits& l
             part.setFrameBuffer(fb);
             part.readPixels(y0, y1);
           },
-          path, limits);
+          path);
       if (!img) return img.error();
       stack.images.push_back(std::move(img.value().image));
       stack.focus_D.push_back(focus->value());

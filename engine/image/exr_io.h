@@ -46,7 +46,9 @@ core::Status write_exr(const std::filesystem::path& path, const Image& image,
 // Reads every channel of the file (of its first part), in the file's channel order, except that
 // R, G, B, A come first in that order when present.
 // What a file may make the reader allocate: a header can claim any size, and what it claims is
-// allocated before a pixel is read. The default (8192x8192 RGBA: 1 GiB of floats) holds any
+// allocated before a pixel is read (by OpenEXR itself: its offset tables and line buffers), so
+// the headers are checked against these limits, and every attribute against the file's size,
+// before OpenEXR opens the file. The default (8192x8192 RGBA: 1 GiB of floats) holds any
 // frame a rig records; fuzzing asks for less, to stay fast.
 struct ExrLimits {
   long max_pixels = 64l << 20;

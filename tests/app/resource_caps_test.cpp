@@ -79,9 +79,9 @@ TEST(ResourceCaps, AModelFileOverTheSizeLimitIsNotRead) {
       << log;
 }
 
-// An EXR stack whose header claims 60000x60000 pixels (40 GiB of RGB floats): a real 16x16
-// file with its data window patched, padded so that its chunk offset table (3750 entries) can
-// be read: 32 KB in all.
+// An EXR stack whose header claims 60000x60000 pixels (40 GiB of RGB floats, and an offset
+// table and line buffers OpenEXR would allocate on opening it): a real 16x16 file of a few
+// hundred bytes with its data window patched.
 TEST(ResourceCaps, AnExrHeaderClaimingGigabytesIsRefusedBeforeReading) {
   const fs::path dir = test::temp_dir();
   image::FocalStack stack;
@@ -96,7 +96,6 @@ TEST(ResourceCaps, AnExrHeaderClaimingGigabytesIsRefusedBeforeReading) {
   ASSERT_NE(at, std::string::npos);
   const int32_t window[4] = {0, 0, 59999, 59999};
   std::memcpy(b.data() + at + key.size() + 4, window, sizeof window);  // after the size field
-  b += std::string(32 << 10, '\0');
   write_bytes(dir / "huge.exr", b);
   std::string log;
   EXPECT_EQ(run_limited("display " + (dir / "huge.exr").string() + " --vergence 1 --frames 1 --out " +
