@@ -16,7 +16,13 @@ namespace mrfs {
 namespace {
 namespace fs = std::filesystem;
 
-constexpr const char* address_space_limit = "prlimit --as=2147483648 ";  // 2 GiB
+// 2 GiB; not under AddressSanitizer, which reserves terabytes of address space for its shadow
+// memory (and reports any allocation of gigabytes itself).
+#if defined(__SANITIZE_ADDRESS__)
+constexpr const char* address_space_limit = "";
+#else
+constexpr const char* address_space_limit = "prlimit --as=2147483648 ";
+#endif
 
 // Runs `mrfs <arguments>` under the address-space limit; its exit code, output in `log`.
 int run_limited(const std::string& arguments, std::string& log) {

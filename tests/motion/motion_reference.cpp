@@ -205,7 +205,7 @@ image::Image reference_remap(const image::Image& src, const FlowField& flow) {
 image::Image textured(int width, int height, float dx, float dy, uint32_t seed) {
   // Noise on a coarse lattice, interpolated smoothly: features a few pixels across.
   auto lattice = [&](int x, int y, int c) {
-    return float(hash(uint32_t(x * 73856093) ^ uint32_t(y * 19349663) ^ uint32_t(c * 83492791) ^
+    return float(hash(uint32_t(x) * 73856093u ^ uint32_t(y) * 19349663u ^ uint32_t(c) * 83492791u ^
                       seed) &
                  0xffffu) /
            65535.0f;
