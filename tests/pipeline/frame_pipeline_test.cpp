@@ -223,14 +223,19 @@ TEST(FramePipeline, RunsEveryStageAtTheGazeVolumeAndMatchesTheStagesCalledOneByO
 
 // Looking nearer (or farther) than the capture covers keeps the display running: the volume
 // stays inside the captured stack's 0.5-3 D, and the frame says it was moved.
-TEST(FramePipeline, AGazeBeyondTheCapturedRangeKeepsTheVolumeInsideIt) {
+// The demo scene's pipeline at 32x19, without motion compensation.
+core::Result<std::unique_ptr<pipeline::FramePipeline>> small_demo_pipeline() {
   auto sc = scene::load_scene(test::source_dir() / "content/demo/desk.mrscene");
-  ASSERT_TRUE(sc) << sc.error().message;
+  if (!sc) return sc.error();
   pipeline::FramePipelineSettings settings;
   settings.width_px = 32;
   settings.height_px = 19;
   settings.motion = motion::FlowMethod::none;
-  auto made = pipeline::FramePipeline::create(test::gpu_context(), std::move(sc.value()), settings);
+  return pipeline::FramePipeline::create(test::gpu_context(), std::move(sc.value()), settings);
+}
+
+TEST(FramePipeline, AGazeBeyondTheCapturedRangeKeepsTheVolumeInsideIt) {
+  auto made = small_demo_pipeline();
   ASSERT_TRUE(made) << made.error().message;
   pipeline::FramePipeline& p = *made.value();
   std::vector<display::DisplayFrame> shown;
@@ -275,13 +280,7 @@ class FlakyLens : public rig::LensDriver {
 // volume where the lens still is, the failure is counted, and the lens is tried again (and
 // follows the gaze again) once it answers.
 TEST(FramePipeline, ADisplayLensFailingMidRunKeepsTheVolumeWhereTheLensIs) {
-  auto sc = scene::load_scene(test::source_dir() / "content/demo/desk.mrscene");
-  ASSERT_TRUE(sc) << sc.error().message;
-  pipeline::FramePipelineSettings settings;
-  settings.width_px = 32;
-  settings.height_px = 19;
-  settings.motion = motion::FlowMethod::none;
-  auto made = pipeline::FramePipeline::create(test::gpu_context(), std::move(sc.value()), settings);
+  auto made = small_demo_pipeline();
   ASSERT_TRUE(made) << made.error().message;
   pipeline::FramePipeline& p = *made.value();
   FlakyLens lens;

@@ -335,26 +335,37 @@ TEST(AravisCli, RecordsFromTheCameraWithFocusTags) {
   EXPECT_EQ(info["statistics"]["completed"].get<int>(), 6);
 }
 
+// A recording of `frames` frames from the fake camera into a fresh folder `name`.
+pipeline::RecordOptions fake_camera_recording(int frames, const std::string& name) {
+  pipeline::RecordOptions o;
+  o.source = "aravis:Aravis-Fake-GV01";
+  o.frames = frames;
+  o.out = test::temp_dir() / name;
+  o.schedule.focus_D = {3, 1};
+  o.schedule.frame_rate_hz = 30;
+  o.schedule.exposure_ms = 5;
+  o.camera = small_config(30);
+  return o;
+}
+
+// Waits (at most 20 s) until the recording in `folder` lists `frames` frames.
+void wait_until_listed(const std::filesystem::path& folder, size_t frames) {
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto c = load_capture(folder);
+    if (c && c.value().frames.size() >= frames) return;
+    std::this_thread::sleep_for(20ms);
+  }
+}
+
 // `mrfs record`'s path with the camera process killed and restarted mid-recording: every
 // complete frame is kept, in order, and the reconnection is in capture.json's statistics.
 TEST(AravisRecording, KeepsEveryFrameThroughACameraKilledAndRestarted) {
   FakeCameraProcess process;
   ASSERT_TRUE(open_when_up({.device_id = "Aravis-Fake-GV01"}));
-  pipeline::RecordOptions o;
-  o.source = "aravis:Aravis-Fake-GV01";
-  o.frames = 12;
-  o.out = test::temp_dir() / "restarted";
-  o.schedule.focus_D = {3, 1};
-  o.schedule.frame_rate_hz = 30;
-  o.schedule.exposure_ms = 5;
-  o.camera = small_config(30);
+  const pipeline::RecordOptions o = fake_camera_recording(12, "restarted");
   auto recording = std::async(std::launch::async, [&] { return pipeline::record(o); });
-  const auto deadline = std::chrono::steady_clock::now() + 20s;
-  while (std::chrono::steady_clock::now() < deadline) {
-    auto c = load_capture(o.out);
-    if (c && c.value().frames.size() >= 4) break;
-    std::this_thread::sleep_for(20ms);
-  }
+  wait_until_listed(o.out, 4);
   process.kill();
   std::this_thread::sleep_for(500ms);
   process.start();
@@ -380,22 +391,10 @@ TEST(AravisRecording, KeepsEveryFrameThroughACameraKilledAndRestarted) {
 TEST(AravisRecording, ACameraThatStopsAnsweringEndsItWithTheFramesKept) {
   FakeCameraProcess process;
   ASSERT_TRUE(open_when_up({.device_id = "Aravis-Fake-GV01"}));
-  pipeline::RecordOptions o;
-  o.source = "aravis:Aravis-Fake-GV01";
-  o.frames = 1000;
-  o.out = test::temp_dir() / "silent";
-  o.schedule.focus_D = {3, 1};
-  o.schedule.frame_rate_hz = 30;
-  o.schedule.exposure_ms = 5;
-  o.camera = small_config(30);
+  pipeline::RecordOptions o = fake_camera_recording(1000, "silent");
   o.give_up_after = 2s;
   auto recording = std::async(std::launch::async, [&] { return pipeline::record(o); });
-  const auto deadline = std::chrono::steady_clock::now() + 20s;
-  while (std::chrono::steady_clock::now() < deadline) {
-    auto c = load_capture(o.out);
-    if (c && c.value().frames.size() >= 3) break;
-    std::this_thread::sleep_for(20ms);
-  }
+  wait_until_listed(o.out, 3);
   process.kill();
   auto r = recording.get();
   ASSERT_FALSE(r);
