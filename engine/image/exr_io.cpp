@@ -243,8 +243,11 @@ core::Status check_header(const fs::path& path, const ExrLimits& limits) {
           width = long(int32_at(value, 8)) - int32_at(value, 0) + 1;
           height = long(int32_at(value, 12)) - int32_at(value, 4) + 1;
         } else {  // entries of name, \0 and 16 bytes, up to an empty name
-          for (size_t i = 0; i < value.size() && value[i] != '\0'; ++channels)
-            i = value.find('\0', i) + 17;
+          for (size_t i = 0; i < value.size() && value[i] != '\0'; ++channels) {
+            const size_t end = value.find('\0', i);
+            if (end == std::string::npos) break;  // a cut-off entry: OpenEXR refuses it
+            i = end + 17;
+          }
         }
       } else {
         in.seekg(std::streamoff(size), std::ios::cur);
