@@ -196,6 +196,14 @@ namespace {
 // 4 GiB string attribute, or a data window whose offset table and line buffers take GiBs (the
 // fuzzer found both). So the headers are walked here first: an attribute that claims more bytes
 // than the file has left, and a part over the limits, are refused before OpenEXR sees the file.
+// The sizes of OpenEXR's attribute types whose values it reads without their size field.
+const std::map<std::string, uint32_t> fixed_sizes = {
+    {"box2i", 16},      {"box2f", 16},   {"compression", 1}, {"lineOrder", 1}, {"envmap", 1},
+    {"deepImageState", 1}, {"float", 4}, {"double", 8},      {"int", 4},       {"rational", 8},
+    {"v2i", 8},         {"v2f", 8},      {"v2d", 16},        {"v3i", 12},      {"v3f", 12},
+    {"v3d", 24},        {"m33f", 36},    {"m33d", 72},       {"m44f", 64},     {"m44d", 128},
+    {"chromaticities", 32}, {"keycode", 28}, {"timecode", 8}, {"tiledesc", 9}};
+
 core::Status check_header(const fs::path& path, const ExrLimits& limits) {
   std::ifstream in(path, std::ios::binary);
   std::error_code ec;
@@ -234,20 +242,36 @@ core::Status check_header(const fs::path& path, const ExrLimits& limits) {
       if (size > file_bytes - std::min(at, file_bytes))
         return make_error(path.string() + ": header attribute \"" + name + "\" claims " +
                           std::to_string(size) + " bytes, more than the file has left");
-      if ((name == "dataWindow" && type == "box2i" && size == 16) ||
-          (name == "channels" && type == "chlist")) {
+      // OpenEXR reads a value of a fixed-size type by its type, not by the size the file
+      // gives: a size that differs would make it read the following bytes as other attributes
+      // than this walk sees (the fuzzer found a lineOrder of 37 bytes hiding a 2 GiB string).
+      if (const auto fixed = fixed_sizes.find(type); fixed != fixed_sizes.end() && size != fixed->second)
+        return make_error(path.string() + ": header attribute \"" + name + "\" of type " + type +
+                          " has " + std::to_string(size) + " bytes, not " +
+                          std::to_string(fixed->second));
+      if (type == "preview" || (name == "dataWindow" && type == "box2i") || type == "chlist") {
         std::string value(size, '\0');
         if (!in.read(value.data(), std::streamsize(size)))
           return make_error(path.string() + ": header attribute \"" + name + "\" is cut off");
-        if (name == "dataWindow") {
+        if (type == "preview") {  // width, height, then RGBA bytes: read by the former
+          const uint64_t pixels = value.size() < 8 ? 0 : uint64_t(uint32_t(int32_at(value, 0))) *
+                                                             uint32_t(int32_at(value, 4));
+          if (value.size() < 8 || pixels * 4 + 8 != value.size())
+            return make_error(path.string() + ": the preview image's size does not match its bytes");
+        } else if (name == "dataWindow") {
           width = long(int32_at(value, 8)) - int32_at(value, 0) + 1;
           height = long(int32_at(value, 12)) - int32_at(value, 4) + 1;
-        } else {  // entries of name, \0 and 16 bytes, up to an empty name
-          for (size_t i = 0; i < value.size() && value[i] != '\0'; ++channels) {
+        } else {  // entries of name, \0 and 16 bytes, up to an empty name: read up to that
+          size_t i = 0;
+          while (i < value.size() && value[i] != '\0') {
             const size_t end = value.find('\0', i);
-            if (end == std::string::npos) break;  // a cut-off entry: OpenEXR refuses it
+            if (end == std::string::npos) break;
             i = end + 17;
+            if (name == "channels") ++channels;
           }
+          if (i + 1 != value.size() || value[i] != '\0')
+            return make_error(path.string() + ": header attribute \"" + name +
+                              "\": the channel list does not end where its size says");
         }
       } else {
         in.seekg(std::streamoff(size), std::ios::cur);
