@@ -1,8 +1,9 @@
 // Recorded captures on disk: a folder with capture.json (per frame: file, focus distance,
 // timestamp, exposure, sequence number; the resolution; the samples' bit depth and transfer
 // function) and the frames as EXR. Frames of an 8- or 16-bit source hold its integer codes
-// (8-bit in half channels, 16-bit in unsigned int ones, ZIP compressed: lossless, and half or
-// less the size of float); frames of a float source (a synthetic capture) hold linear floats.
+// (8-bit in half channels, 16-bit in unsigned int ones, grey as one Y channel, PIZ compressed:
+// lossless, and a quarter of the float frame's bytes for the keyboard sweep); frames of a float
+// source (a synthetic capture) hold linear floats.
 // Captures written before "samples" existed are float and read as before.
 //
 //   {"format": "mrfs.capture", "version": 1, "width": 1024, "height": 576,
