@@ -192,10 +192,6 @@ core::Status write_exr(const fs::path& path, const Image& image,
 }
 
 namespace {
-// OpenEXR allocates what a header claims before it reads a pixel: a 1 KB file could claim a
-// 4 GiB string attribute, or a data window whose offset table and line buffers take GiBs (the
-// fuzzer found both). So the headers are walked here first: an attribute that claims more bytes
-// than the file has left, and a part over the limits, are refused before OpenEXR sees the file.
 // The sizes of OpenEXR's attribute types whose values it reads without their size field.
 const std::map<std::string, uint32_t> fixed_sizes = {
     {"box2i", 16},      {"box2f", 16},   {"compression", 1}, {"lineOrder", 1}, {"envmap", 1},
@@ -204,6 +200,47 @@ const std::map<std::string, uint32_t> fixed_sizes = {
     {"v3d", 24},        {"m33f", 36},    {"m33d", 72},       {"m44f", 64},     {"m44d", 128},
     {"chromaticities", 32}, {"keycode", 28}, {"timecode", 8}, {"tiledesc", 9}};
 
+int32_t int32_at(const std::string& bytes, size_t i) {  // little endian
+  return int32_t(uint32_t(uint8_t(bytes[i])) | uint32_t(uint8_t(bytes[i + 1])) << 8 |
+                 uint32_t(uint8_t(bytes[i + 2])) << 16 | uint32_t(uint8_t(bytes[i + 3])) << 24);
+}
+
+// What a part's header says of its size.
+struct PartShape {
+  long width = 0, height = 0, channels = 0;
+};
+
+// Whether the value of an attribute whose reading OpenEXR does not bound by its size is
+// consistent with that size (preview, channel list), and the part's shape from it.
+core::Status check_value(const std::string& name, const std::string& type,
+                         const std::string& value, PartShape& shape, const fs::path& path) {
+  if (type == "preview") {  // width, height, then RGBA bytes: OpenEXR reads by the former
+    const uint64_t pixels =
+        value.size() < 8 ? 0 : uint64_t(uint32_t(int32_at(value, 0))) * uint32_t(int32_at(value, 4));
+    if (value.size() < 8 || pixels * 4 + 8 != value.size())
+      return make_error(path.string() + ": the preview image's size does not match its bytes");
+  } else if (name == "dataWindow") {
+    shape.width = long(int32_at(value, 8)) - int32_at(value, 0) + 1;
+    shape.height = long(int32_at(value, 12)) - int32_at(value, 4) + 1;
+  } else {  // a channel list: entries of name, \0 and 16 bytes, up to an empty name
+    size_t i = 0;
+    while (i < value.size() && value[i] != '\0') {
+      const size_t end = value.find('\0', i);
+      if (end == std::string::npos) break;
+      i = end + 17;
+      if (name == "channels") ++shape.channels;
+    }
+    if (i + 1 != value.size() || value[i] != '\0')
+      return make_error(path.string() + ": header attribute \"" + name +
+                        "\": the channel list does not end where its size says");
+  }
+  return core::ok_status();
+}
+
+// OpenEXR allocates what a header claims before it reads a pixel: a 1 KB file could claim a
+// 4 GiB string attribute, or a data window whose offset table and line buffers take GiBs (the
+// fuzzer found both). So the headers are walked here first: an attribute that claims more bytes
+// than the file has left, and a part over the limits, are refused before OpenEXR sees the file.
 core::Status check_header(const fs::path& path, const ExrLimits& limits) {
   std::ifstream in(path, std::ios::binary);
   std::error_code ec;
@@ -222,14 +259,10 @@ core::Status check_header(const fs::path& path, const ExrLimits& limits) {
     }
     return false;
   };
-  auto int32_at = [](const std::string& b, size_t i) {
-    return int32_t(uint32_t(uint8_t(b[i])) | uint32_t(uint8_t(b[i + 1])) << 8 |
-                   uint32_t(uint8_t(b[i + 2])) << 16 | uint32_t(uint8_t(b[i + 3])) << 24);
-  };
   for (int part = 0;; ++part) {
     std::string name, type;
     int attributes = 0;
-    long width = 0, height = 0, channels = 0;
+    PartShape shape;
     for (;; ++attributes) {
       if (!read_name(name)) return make_error(path.string() + ": header " + std::to_string(part) +
                                               ": an attribute name is unterminated or too long");
@@ -245,7 +278,8 @@ core::Status check_header(const fs::path& path, const ExrLimits& limits) {
       // OpenEXR reads a value of a fixed-size type by its type, not by the size the file
       // gives: a size that differs would make it read the following bytes as other attributes
       // than this walk sees (the fuzzer found a lineOrder of 37 bytes hiding a 2 GiB string).
-      if (const auto fixed = fixed_sizes.find(type); fixed != fixed_sizes.end() && size != fixed->second)
+      const auto fixed = fixed_sizes.find(type);
+      if (fixed != fixed_sizes.end() && size != fixed->second)
         return make_error(path.string() + ": header attribute \"" + name + "\" of type " + type +
                           " has " + std::to_string(size) + " bytes, not " +
                           std::to_string(fixed->second));
@@ -253,31 +287,13 @@ core::Status check_header(const fs::path& path, const ExrLimits& limits) {
         std::string value(size, '\0');
         if (!in.read(value.data(), std::streamsize(size)))
           return make_error(path.string() + ": header attribute \"" + name + "\" is cut off");
-        if (type == "preview") {  // width, height, then RGBA bytes: read by the former
-          const uint64_t pixels = value.size() < 8 ? 0 : uint64_t(uint32_t(int32_at(value, 0))) *
-                                                             uint32_t(int32_at(value, 4));
-          if (value.size() < 8 || pixels * 4 + 8 != value.size())
-            return make_error(path.string() + ": the preview image's size does not match its bytes");
-        } else if (name == "dataWindow") {
-          width = long(int32_at(value, 8)) - int32_at(value, 0) + 1;
-          height = long(int32_at(value, 12)) - int32_at(value, 4) + 1;
-        } else {  // entries of name, \0 and 16 bytes, up to an empty name: read up to that
-          size_t i = 0;
-          while (i < value.size() && value[i] != '\0') {
-            const size_t end = value.find('\0', i);
-            if (end == std::string::npos) break;
-            i = end + 17;
-            if (name == "channels") ++channels;
-          }
-          if (i + 1 != value.size() || value[i] != '\0')
-            return make_error(path.string() + ": header attribute \"" + name +
-                              "\": the channel list does not end where its size says");
-        }
+        if (auto st = check_value(name, type, value, shape, path); !st) return st;
       } else {
         in.seekg(std::streamoff(size), std::ios::cur);
       }
     }
     if (multipart && attributes == 0) return core::ok_status();  // the end of the headers
+    const auto [width, height, channels] = shape;
     if (width <= 0 || height <= 0 || width > 65536 || height > 65536)
       return make_error(path.string() + ": header " + std::to_string(part) +
                         ": dataWindow missing or of an unusable size");

@@ -355,6 +355,12 @@ const char* gaze_state_name(GazeState state) {
 GazeController::GazeController(Layout layout, GazeControllerSettings settings)
     : layout_(std::move(layout)), settings_(settings) {}
 
+void set_layout(DisplayState& state, const Layout& layout) {
+  state.layout = layout;
+  state.panel_D = panel_positions_D(layout);
+  state.stack_focus_D = stack_focus_D(layout);
+}
+
 DisplayState keep_within(const DisplayState& state, double far_D, double near_D) {
   const double half = 0.5 * state.layout.volume_D;
   const double lo = far_D + half, hi = near_D - half;
@@ -362,9 +368,9 @@ DisplayState keep_within(const DisplayState& state, double far_D, double near_D)
   const double to = lo > hi ? 0.5 * (far_D + near_D) : std::clamp(c, lo, hi);
   if (std::abs(to - c) < 1e-9) return state;
   DisplayState out = state;
-  out.layout.center_D = to;
-  out.panel_D = panel_positions_D(out.layout);
-  out.stack_focus_D = stack_focus_D(out.layout);
+  Layout moved = state.layout;
+  moved.center_D = to;
+  set_layout(out, moved);
   out.clamped = true;
   return out;
 }
@@ -386,9 +392,7 @@ DisplayState GazeController::update(EyeTracker& tracker, int64_t t_ns) {
     out.state = GazeState::fallback;
     out.measured_vergence_D = settings_.default_vergence_D;
   }
-  out.layout = centred_at(layout_, out.measured_vergence_D);
-  out.panel_D = panel_positions_D(out.layout);
-  out.stack_focus_D = stack_focus_D(out.layout);
+  set_layout(out, centred_at(layout_, out.measured_vergence_D));
   return out;
 }
 

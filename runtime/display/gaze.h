@@ -146,6 +146,9 @@ struct DisplayState {
   bool clamped = false;  // the volume was moved to stay inside what the captured stack covers
 };
 
+// Gives the state its layout, and the panel positions and focal-stack distances that follow.
+void set_layout(DisplayState& state, const Layout& layout);
+
 // The state with its volume moved as little as needed to lie within [far_D, near_D], the focus
 // range a captured stack covers (a display being looked through must not stop because of where
 // the user looks); a volume wider than the range is centred on it. Sets `clamped` when moved.

@@ -137,18 +137,16 @@ void FramePipeline::place_volume(display::DisplayState& display) {
                       ", retried every frame");
   last_lens_error_ = s.error().message;
   if (!lens_center_D_) return;
-  display.layout.center_D = *lens_center_D_;
-  display.panel_D = display::panel_positions_D(display.layout);
-  display.stack_focus_D = display::stack_focus_D(display.layout);
+  display::Layout at_lens = display.layout;
+  at_lens.center_D = *lens_center_D_;
+  display::set_layout(display, at_lens);
 }
 
 display::DisplayState FramePipeline::gaze(int64_t now_ns) {
   if (!tracker_) {  // no tracker: the layout's own volume, as a fallback would place it
     display::DisplayState s;
     s.measured_vergence_D = layout_.center_D;
-    s.layout = layout_;
-    s.panel_D = display::panel_positions_D(layout_);
-    s.stack_focus_D = display::stack_focus_D(layout_);
+    display::set_layout(s, layout_);
     return s;
   }
   return controller_.update(*tracker_, now_ns);

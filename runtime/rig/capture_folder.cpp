@@ -201,9 +201,7 @@ core::Status decode_codes(image::Image& img, int channels, int colour_channels,
       }
   return core::ok_status();
 }
-}  // namespace
 
-namespace {
 // Whether every pixel has R == G == B: a mono camera's frame, stored as one channel.
 bool is_grey(const image::Image& img) {
   for (size_t i = 0; i + 2 < img.pixels.size(); i += size_t(img.channels))
@@ -375,14 +373,8 @@ core::Result<std::vector<fs::path>> import_order(const fs::path& stills, std::ve
 }
 // A still as a frame: grey replicated to RGB, alpha kept.
 image::Image frame_colour(const image::Image& still) {
-  if (still.channels >= 3) return still;
-  image::Image out(still.width, still.height, still.channels == 2 ? 4 : 3, 1.0f);
-  for (int y = 0; y < still.height; ++y)
-    for (int x = 0; x < still.width; ++x) {
-      for (int c = 0; c < 3; ++c) out.at(x, y, c) = still.at(x, y, 0);
-      if (still.channels == 2) out.at(x, y, 3) = still.at(x, y, 1);
-    }
-  return out;
+  if (still.channels == 1) return image::to_rgb(still);
+  return still.channels == 2 ? image::to_rgba(still) : still;
 }
 }  // namespace
 
