@@ -1,11 +1,14 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// CoC filtering of one MPI plane into its focal images, composited "over" what the planes
-// behind it left there, as coc_filter.comp does, with the same disk weights, but in O(r) per
-// pixel: the whole rings of a disk (every tap with squared distance <= d2) are, row by row,
-// spans |dx| <= floor(sqrt(d2 - dy^2)), each summed from the plane's row prefix sums
+// CoC filtering of one MPI plane into its focal images with coc_filter.comp's disk weights, but
+// in O(r) per pixel: the whole rings of a disk (every tap with squared distance <= d2) are, row
+// by row, spans |dx| <= floor(sqrt(d2 - dy^2)), each summed from the plane's row prefix sums
 // (mpi_row_prefix.comp) with two reads; the straddling ring's taps, a handful at one distance,
 // are read one by one with their fractional weight.
+//
+// Planes come front to back, each composited "under" what the nearer planes left (the same
+// result as "over" back to front), so that a pixel they have made opaque skips the disk sums of
+// every plane behind.
 //
 // Real-world occlusion and the alpha-weighted diopters are as in coc_filter.comp.
 #include "mpi_common.glsl"
@@ -44,6 +47,10 @@ vec4 tap(ivec2 p) {
   return inside(p, pc.size) ? imageLoad(mpi, pc.plane_origin + p) : vec4(0.0);
 }
 
+// A pixel that lets less than this through shows nothing of the planes behind (2^-16: below
+// what any display or 16-bit image resolves).
+const float opaque_below = 1.0 / 65536.0;
+
 // floor(sqrt(v)) for v >= 0, exactly.
 int isqrt(int v) {
   int a = int(sqrt(float(v)));
@@ -72,6 +79,11 @@ void main() {
   if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
   for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b) {
     Blur blur = blurs[b];
+    // Planes come front to back: what the nearer ones left lets this much through.
+    ivec2 q = blur.focal_origin + p;
+    vec4 front = imageLoad(focal, q);
+    float transmitted = 1.0 - front.a;
+    if (transmitted < opaque_below) continue;
     // The whole rings: every tap out to the last one before full_end (taps are by distance).
     float reach = taps[blur.full_end - 1].z;
     int d2 = int(round(reach * reach));
@@ -85,9 +97,8 @@ void main() {
     for (int k = blur.full_end; k < blur.ring_end; ++k) ring += tap(p + ivec2(taps[k].xy));
     vec4 layer = (whole + blur.ring_weight * ring) * blur.inv_area;
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
-    ivec2 q = blur.focal_origin + p;
-    imageStore(focal, q, layer + (1.0 - layer.a) * imageLoad(focal, q));
-    float behind = imageLoad(focal_depth, q).r;
-    imageStore(focal_depth, q, vec4(layer.a * pc.plane_D + (1.0 - layer.a) * behind));
+    imageStore(focal, q, front + transmitted * layer);
+    float depth = imageLoad(focal_depth, q).r;
+    imageStore(focal_depth, q, vec4(depth + transmitted * layer.a * pc.plane_D));
   }
 }

@@ -801,6 +801,9 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
       for (int p = 0; p < s.mpi_planes; ++p)
         for (int j = 0; j < n; ++j)
           if (f.blur_table[size_t(p * n + j)].focal_image == image_index) add(p, p * n + j, 1);
+  } else if (s.filter == scene::CocFilter::spans) {
+    // Front to back ("under"), so that pixels made opaque by nearer planes skip the rest.
+    for (int p = s.mpi_planes - 1; p >= 0; --p) add(p, p * n, n);
   } else {
     for (int p = 0; p < s.mpi_planes; ++p) add(p, p * n, n);
   }
