@@ -1,13 +1,14 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // One PatchMatch step with jump-flooding propagation (paper section 4.2): for every pixel of A,
-// the integer offset into B whose patch (SSD over (2r+1)^2 luma samples, edges clamped) is
-// closest, chosen among the pixel's current offset, the offsets of its four neighbours `jump`
-// pixels away, and one random candidate within `search` pixels of the best. Offsets are clamped
-// so that p + offset stays inside B. mode 1 (init): every offset starts at zero; mode 3 (init
-// from a coarser level): at the integer offsets in flow_in. mode 2 (subpixel): the integer
-// offset is refined by one Lucas-Kanade step over the patch (at most one pixel; none where the
-// patch has no texture to lock onto).
+// the integer offset into B whose patch (SSD over (2r+1)^2 luma samples, or over every
+// stride-th row and column of them, edges clamped) is closest, chosen among the pixel's current
+// offset, the offsets of its four neighbours `jump` pixels away, and one random candidate
+// within `search` pixels of the best. Offsets are clamped so that p + offset stays inside B.
+// mode 1 (init): every offset starts at zero; mode 3 (init from a coarser level): at the
+// integer offsets in flow_in. mode 2 (subpixel): the integer offset is refined by one
+// Lucas-Kanade step over every sample of the patch (at most one pixel; none where the patch has
+// no texture to lock onto).
 #include "motion_common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
@@ -20,6 +21,7 @@ layout(std430, set = 0, binding = 5) writeonly buffer CostOut { float cost_out[]
 layout(push_constant) uniform Params {
   ivec2 size;
   int radius;
+  int stride;  // of the search's patch samples: rows and columns -radius, -radius + stride, ...
   int jump;
   int search;
   int step;
@@ -29,8 +31,8 @@ layout(push_constant) uniform Params {
 
 float patch_cost(ivec2 p, ivec2 offset) {
   float sum = 0.0;
-  for (int dy = -pc.radius; dy <= pc.radius; ++dy)
-    for (int dx = -pc.radius; dx <= pc.radius; ++dx) {
+  for (int dy = -pc.radius; dy <= pc.radius; dy += pc.stride)
+    for (int dx = -pc.radius; dx <= pc.radius; dx += pc.stride) {
       ivec2 a = clamp_pixel(p + ivec2(dx, dy), pc.size);
       ivec2 b = clamp_pixel(p + offset + ivec2(dx, dy), pc.size);
       float d = luma_a[a.y * pc.size.x + a.x] - luma_b[b.y * pc.size.x + b.x];

@@ -278,6 +278,8 @@ core::Result<motion::MotionTimings> time_stack(motion::MotionKernels& kernels, F
 
 json patchmatch_json(const motion::PatchMatchOptions& p) {
   return {{"patch_size", p.patch_size},
+          {"patch_stride", p.patch_stride},
+          {"sparse_min_width", p.sparse_min_width},
           {"jump_steps", p.jump_steps},
           {"search_radius", p.search_radius},
           {"max_levels", p.max_levels},

@@ -21,6 +21,7 @@ namespace {
 struct PatchParams {
   int32_t width, height;
   int32_t radius;
+  int32_t stride;  // of the patch's samples
   int32_t jump;
   int32_t search;
   int32_t step;
@@ -60,6 +61,9 @@ core::Status check_flow(const FlowField& f, int w, int h, const std::string& wha
 core::Status validate(const PatchMatchOptions& o) {
   if (o.patch_size < 1 || o.patch_size > 31 || o.patch_size % 2 == 0)
     return make_error("patchmatch: patch_size must be odd, 1..31");
+  if (o.patch_stride < 1 || o.patch_stride > 16)
+    return make_error("patchmatch: patch_stride must be 1..16");
+  if (o.sparse_min_width < 1) return make_error("patchmatch: sparse_min_width must be positive");
   if (o.jump_steps < 1 || o.jump_steps > 64)
     return make_error("patchmatch: jump_steps must be 1..64");
   if (o.search_radius < 0 || o.search_radius > 4096)
@@ -71,6 +75,10 @@ core::Status validate(const PatchMatchOptions& o) {
   if (o.refine_radius < 0 || o.refine_radius > 4096)
     return make_error("patchmatch: refine_radius must be 0..4096");
   return core::ok_status();
+}
+
+int patch_stride_at(const PatchMatchOptions& o, int width) {
+  return width >= o.sparse_min_width ? o.patch_stride : 1;
 }
 
 std::vector<std::pair<int, int>> pyramid_sizes(const PatchMatchOptions& o, int w, int h) {
@@ -278,6 +286,7 @@ core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>
     const PatchParams p{w,
                         h,
                         o.patch_size / 2,
+                        patch_stride_at(o, w),
                         search ? s.jump : 0,
                         search ? s.search : 0,
                         std::max(step, 0),

@@ -1,9 +1,9 @@
 // The GPU kernels of motion compensation (shaders/patchmatch.comp, flow_concat.comp,
 // flow_remap.comp), each checked against a plain C++ reference in tests/motion:
 // - PatchMatch: an integer nearest-neighbour field from A to B, SSD over patch_size^2 luma
-//   samples, propagation by jump flooding (four neighbours `jump` pixels away) and one random
-//   candidate per step; coarse to fine over a luma pyramid, then (subpixel) one Lucas-Kanade
-//   step at full size;
+//   samples (on wide levels every patch_stride-th row and column of them), propagation by jump
+//   flooding (four neighbours `jump` pixels away) and one random candidate per step; coarse to
+//   fine over a luma pyramid, then (subpixel) one Lucas-Kanade step at full size;
 // - concatenation of two flows (A -> B, B -> C gives A -> C);
 // - remapping an image along a flow, bilinear, keeping the blur it was captured with.
 #pragma once
@@ -32,6 +32,14 @@ namespace mrfs::motion {
 // difference shrinks below a pixel, and the fine levels only refine that field locally.
 struct PatchMatchOptions {
   int patch_size = 13;  // odd; 9 fits moving objects better but follows blur differences more
+  // On levels at least sparse_min_width wide, every patch_stride-th row and column of the patch
+  // window is compared (1: all of them), for the search only (the subpixel step reads the whole
+  // patch): the patch keeps its reach at a fraction of the samples. Only wide levels, because
+  // there a 13x13 window spans fewer details, so neighbouring samples tell less that is new.
+  // Chosen by eval motion at 1024x602 (every condition of its subset within 0.2 dB of dense
+  // patches, 2.5x faster); at 256 px the stride lost up to 0.9 dB, hence the width.
+  int patch_stride = 2;
+  int sparse_min_width = 512;
   int jump_steps = 16;
   int search_radius = 16;  // pixels, at the coarsest level's first step
   int max_levels = 8;      // 1: a single level, as in the paper
@@ -53,6 +61,9 @@ std::vector<std::vector<float>> luma_pyramid(const image::Image& img,
 // The integer offsets of a coarser level as the start of a width x height level: each pixel
 // takes its coarse pixel's offset, doubled.
 FlowField upsample_offsets(const FlowField& coarse, int width, int height);
+
+// The patch stride of the search on a level `width` pixels wide.
+int patch_stride_at(const PatchMatchOptions& options, int width);
 
 // The jump length and search radius of `step` on a level of width x height (what the kernels
 // and the references both use).

@@ -379,5 +379,24 @@ TEST(MotionCli, BenchMotionTakesThePaperSingleLevelSetting) {
   EXPECT_NE(log.find("patch_size must be odd"), std::string::npos) << log;
 }
 
+TEST(MotionCli, BenchMotionTakesASparsePatchAndFewerRefinementSteps) {
+  const fs::path json = test::temp_dir() / "b.json";
+  std::string log;
+  ASSERT_EQ(test::run_command(mrfs("bench motion --size 160x90 --focal-images 2 --patch-stride 3 "
+                                   "--sparse-min-width 100 --refine-steps 2 --json " +
+                                   json.string()),
+                              log),
+            0)
+      << log;
+  const auto doc = nlohmann::json::parse(core::read_text_file(json).value());
+  EXPECT_EQ(doc["patchmatch_options"]["patch_stride"], 3);
+  EXPECT_EQ(doc["patchmatch_options"]["sparse_min_width"], 100);
+  EXPECT_EQ(doc["patchmatch_options"]["refine_steps"], 2);
+  ASSERT_GE(doc["flow_levels"].size(), 2u);
+  EXPECT_EQ(doc["flow_levels"][0]["passes"], 1 + 2 + 1);
+  EXPECT_NE(test::run_command(mrfs("bench motion --size 48x28 --patch-stride 17"), log), 0);
+  EXPECT_NE(log.find("patch_stride must be"), std::string::npos) << log;
+}
+
 }  // namespace
 }  // namespace mrfs

@@ -35,11 +35,11 @@ namespace {
 FlowField reference_level(const std::vector<float>& la, const std::vector<float>& lb, int w, int h,
                           const FlowField* init, const motion::PatchMatchOptions& o,
                           bool subpixel) {
-  const int r = o.patch_size / 2;
+  const int r = o.patch_size / 2, stride = motion::patch_stride_at(o, w);
   auto cost = [&](int x, int y, int ox, int oy) {
     float sum = 0;
-    for (int dy = -r; dy <= r; ++dy)
-      for (int dx = -r; dx <= r; ++dx) {
+    for (int dy = -r; dy <= r; dy += stride)
+      for (int dx = -r; dx <= r; dx += stride) {
         const int ax = clampi(x + dx, 0, w - 1), ay = clampi(y + dy, 0, h - 1);
         const int bx = clampi(x + ox + dx, 0, w - 1), by = clampi(y + oy + dy, 0, h - 1);
         const float d = la[size_t(ay) * w + ax] - lb[size_t(by) * w + bx];

@@ -65,6 +65,46 @@ TEST(PatchMatch, GpuMatchesTheCpuReferenceAndFindsTheShift) {
   test::expect_no_validation_errors();
 }
 
+// A sparse patch (every second row and column of a 9x9 window, on the 64 px level only): the
+// GPU compares the samples the reference does, and the shift is still found.
+TEST(PatchMatch, SparsePatchMatchesTheCpuReferenceAndFindsTheShift) {
+  const image::Image a = test::textured(64, 40);
+  const image::Image b = test::textured(64, 40, -2, 3);
+  PatchMatchOptions o;
+  o.patch_size = 9;
+  o.patch_stride = 2;
+  o.sparse_min_width = 64;  // this level, not the coarser ones
+  o.jump_steps = 10;
+  o.search_radius = 8;
+  auto gpu = kernels().patchmatch(a, b, o);
+  ASSERT_TRUE(gpu) << gpu.error().message;
+  const FlowField cpu = test::reference_patchmatch(a, b, o);
+  size_t same = 0;
+  for (size_t i = 0; i < cpu.pixels.size(); i += 2)
+    same += std::abs(gpu.value().pixels[i] - cpu.pixels[i]) < 1e-3f &&
+            std::abs(gpu.value().pixels[i + 1] - cpu.pixels[i + 1]) < 1e-3f;
+  EXPECT_GE(double(same) / double(cpu.pixels.size() / 2), 0.99);
+  EXPECT_GE(fraction_at(gpu.value(), -2, 3, 4, 0.05f), 0.9);
+  // Dense and sparse differ: the stride reaches the kernel, on wide enough levels only.
+  EXPECT_EQ(patch_stride_at(o, 64), 2);
+  EXPECT_EQ(patch_stride_at(o, 32), 1);
+  o.patch_stride = 1;
+  EXPECT_NE(test::reference_patchmatch(a, b, o).pixels, cpu.pixels);
+  test::expect_no_validation_errors();
+}
+
+TEST(PatchMatch, PatchStrideIsChecked) {
+  PatchMatchOptions o;
+  for (int stride : {0, 17}) {
+    o.patch_stride = stride;
+    auto s = validate(o);
+    ASSERT_FALSE(s) << stride;
+    EXPECT_NE(s.error().message.find("patch_stride"), std::string::npos);
+  }
+  o.patch_stride = 16;
+  EXPECT_TRUE(validate(o));
+}
+
 TEST(PatchMatch, PyramidLevelsHalveTheLumaAndDoubleTheOffsets) {
   PatchMatchOptions o;
   const auto sizes = pyramid_sizes(o, 256, 150);
