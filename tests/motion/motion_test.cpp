@@ -31,6 +31,15 @@ double fraction_at(const FlowField& f, float dx, float dy, int margin, float tol
   return double(hit) / double(n);
 }
 
+// Fraction of pixels whose vectors in two fields agree within 1e-3.
+double fraction_alike(const FlowField& f, const FlowField& g) {
+  size_t same = 0;
+  for (size_t i = 0; i < f.pixels.size(); i += 2)
+    same += std::abs(f.pixels[i] - g.pixels[i]) < 1e-3f &&
+            std::abs(f.pixels[i + 1] - g.pixels[i + 1]) < 1e-3f;
+  return double(same) / double(f.pixels.size() / 2);
+}
+
 TEST(PatchMatch, GpuMatchesTheCpuReferenceAndFindsTheShift) {
   const image::Image a = test::textured(64, 40);
   const image::Image b = test::textured(64, 40, 3, -2);  // content moved by (3, -2)
@@ -42,11 +51,7 @@ TEST(PatchMatch, GpuMatchesTheCpuReferenceAndFindsTheShift) {
   ASSERT_TRUE(gpu) << gpu.error().message;
   const FlowField cpu = test::reference_patchmatch(a, b, o);
   // The same field, but for a few near-ties that float rounding may decide either way.
-  size_t same = 0;
-  for (size_t i = 0; i < cpu.pixels.size(); i += 2)
-    same += std::abs(gpu.value().pixels[i] - cpu.pixels[i]) < 1e-3f &&
-            std::abs(gpu.value().pixels[i + 1] - cpu.pixels[i + 1]) < 1e-3f;
-  EXPECT_GE(double(same) / double(cpu.pixels.size() / 2), 0.99);
+  EXPECT_GE(fraction_alike(gpu.value(), cpu), 0.99);
   EXPECT_GE(fraction_at(gpu.value(), 3, -2, 4, 0.05f), 0.97);
   // A half-pixel shift: the subpixel step finds it; without it the field stays integer.
   const image::Image half = test::textured(64, 40, 1.5f, 0.5f);
@@ -58,7 +63,7 @@ TEST(PatchMatch, GpuMatchesTheCpuReferenceAndFindsTheShift) {
   ASSERT_TRUE(integer);
   for (float v : integer.value().pixels) ASSERT_EQ(v, std::round(v));
   const FlowField cpu_integer = test::reference_patchmatch(a, half, o);
-  same = 0;
+  size_t same = 0;
   for (size_t i = 0; i < cpu_integer.pixels.size(); ++i)
     same += integer.value().pixels[i] == cpu_integer.pixels[i];
   EXPECT_GE(double(same) / double(cpu_integer.pixels.size()), 0.99);
@@ -79,11 +84,7 @@ TEST(PatchMatch, SparsePatchMatchesTheCpuReferenceAndFindsTheShift) {
   auto gpu = kernels().patchmatch(a, b, o);
   ASSERT_TRUE(gpu) << gpu.error().message;
   const FlowField cpu = test::reference_patchmatch(a, b, o);
-  size_t same = 0;
-  for (size_t i = 0; i < cpu.pixels.size(); i += 2)
-    same += std::abs(gpu.value().pixels[i] - cpu.pixels[i]) < 1e-3f &&
-            std::abs(gpu.value().pixels[i + 1] - cpu.pixels[i + 1]) < 1e-3f;
-  EXPECT_GE(double(same) / double(cpu.pixels.size() / 2), 0.99);
+  EXPECT_GE(fraction_alike(gpu.value(), cpu), 0.99);
   EXPECT_GE(fraction_at(gpu.value(), -2, 3, 4, 0.05f), 0.9);
   // Dense and sparse differ: the stride reaches the kernel, on wide enough levels only.
   EXPECT_EQ(patch_stride_at(o, 64), 2);
