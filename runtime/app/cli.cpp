@@ -28,6 +28,15 @@ const Options schedule_options = {
     {"--schedule", "FILE", "a schedule.json instead of the options above"},
 };
 
+// PatchMatch's settings (main.cpp: parse_patchmatch), for the motion eval and bench.
+const Options patchmatch_options = {
+    {"--patch-size", "N", "PatchMatch patch (default 13)"},
+    {"--patch-stride", "N", "compare every N-th row and column of a patch (default 2)"},
+    {"--sparse-min-width", "W", "the stride applies on levels at least W px wide (default 512)"},
+    {"--refine-steps", "N", "PatchMatch steps on each finer level (default 6)"},
+    {"--pyramid-levels", "N", "PatchMatch pyramid levels (default 8)"},
+};
+
 const Options run_options = {
     {"--source", "S", "aravis:ID[,ID2] | playback:DIR | synthetic:SCENE (default: the scene's CaptureBackground)"},
     {"--gaze", "G", "fixed:D | sim:D[,BIAS,NOISE] | trace:FILE | pupil:HOST[:PORT]"},
@@ -155,32 +164,24 @@ std::vector<VerbSpec> make_specs() {
        "Fig. 8: synthetic focal stack videos per number of focal images and interval; PSNR/SSIM "
        "of every method's compensated images against the ground truth; the keyboard sweep "
        "shaken per frame; time per stack. 256x150 default.",
-       {{"--json", "FILE", "where the JSON goes"},
-        {"--report", "DIR", "report and plots"},
-        {"--size", "WxH", "stack size"},
-        {"--focal-images", "2,3,5,7", "focal images per stack"},
-        {"--intervals", "0.1,...", "sweep intervals, diopters"},
-        {"--stacks", "N", "stacks per condition"},
-        {"--accum-grid", "N", "ground truth views per side"},
-        {"--methods", "M,...", "none,patchmatch,dis,farneback"},
-        {"--keyboard", "DIR", "the keyboard sweep"},
-        {"--timing-sizes", "WxH,...", "sizes timed"},
-        {"--patch-size", "N", "PatchMatch patch (default 13)"},
-        {"--patch-stride", "N", "PatchMatch compares every N-th row and column of a patch (default 2)"},
-        {"--sparse-min-width", "W", "the patch stride applies on levels at least W px wide (default 512)"},
-        {"--refine-steps", "N", "PatchMatch steps on each finer level (default 6)"},
-        {"--pyramid-levels", "N", "PatchMatch pyramid levels (default 8)"}}},
+       Options{{"--json", "FILE", "where the JSON goes"},
+               {"--report", "DIR", "report and plots"},
+               {"--size", "WxH", "stack size"},
+               {"--focal-images", "2,3,5,7", "focal images per stack"},
+               {"--intervals", "0.1,...", "sweep intervals, diopters"},
+               {"--stacks", "N", "stacks per condition"},
+               {"--accum-grid", "N", "ground truth views per side"},
+               {"--methods", "M,...", "none,patchmatch,dis,farneback"},
+               {"--keyboard", "DIR", "the keyboard sweep"},
+               {"--timing-sizes", "WxH,...", "sizes timed"}} +
+           patchmatch_options},
       {"bench motion", "",
        "PatchMatch compensation's GPU time per stack (flow, concatenation, remap), 1024x602.",
-       {{"--json", "FILE", "where the JSON goes"},
-        {"--size", "WxH", "stack size"},
-        {"--focal-images", "2,3,5,7", "focal images per stack"},
-        {"--keyboard", "DIR", "the keyboard sweep"},
-        {"--patch-size", "N", "PatchMatch patch (default 13)"},
-        {"--patch-stride", "N", "PatchMatch compares every N-th row and column of a patch (default 2)"},
-        {"--sparse-min-width", "W", "the patch stride applies on levels at least W px wide (default 512)"},
-        {"--refine-steps", "N", "PatchMatch steps on each finer level (default 6)"},
-        {"--pyramid-levels", "N", "PatchMatch pyramid levels (default 8)"}}},
+       Options{{"--json", "FILE", "where the JSON goes"},
+               {"--size", "WxH", "stack size"},
+               {"--focal-images", "2,3,5,7", "focal images per stack"},
+               {"--keyboard", "DIR", "the keyboard sweep"}} +
+           patchmatch_options},
       {"eval mix", "[<mix_scene.mrscene>...]",
        "Paper section 5.2: each mixing method against the accumulation ground truth of real and "
        "virtual content together, PSNR/SSIM over the image and the interaction region, and the "

@@ -313,8 +313,11 @@ bool parse_counts(const std::string& s, std::vector<int>& out) {
   return true;
 }
 
-// --patch-size N, --patch-stride N, --sparse-min-width N, --refine-steps N and --pyramid-levels N (1: a single level,
-// as in the paper).
+// --patch-size N, --patch-stride N, --sparse-min-width N, --refine-steps N and
+// --pyramid-levels N (1: a single level, as in the paper).
+const char* const patchmatch_usage =
+    "--patch-size, --patch-stride, --sparse-min-width, --refine-steps, --pyramid-levels: "
+    "expected a count";
 bool parse_patchmatch(const Args& a, motion::PatchMatchOptions& o) {
   if (!parse_count(a, "--patch-size", o.patch_size)) return false;
   if (!parse_count(a, "--patch-stride", o.patch_stride)) return false;
@@ -338,7 +341,7 @@ int cmd_eval_motion(const Args& a) {
   if (!parse_count(a, "--accum-grid", o.accum_grid)) return fail("--accum-grid: expected a count");
   if (!parse_count(a, "--stacks", o.stacks)) return fail("--stacks: expected a count");
   if (!parse_patchmatch(a, o.patchmatch))
-    return fail("--patch-size, --patch-stride, --sparse-min-width, --refine-steps, --pyramid-levels: expected a count");
+    return fail(patchmatch_usage);
   if (a.has("--focal-images") && !parse_counts(a.options.at("--focal-images"), o.focal_images))
     return fail("--focal-images: expected counts, e.g. 2,3,5,7");
   if (a.has("--intervals")) {
@@ -404,7 +407,7 @@ int cmd_bench_motion(const Args& a) {
   if (a.has("--focal-images") && !parse_counts(a.options.at("--focal-images"), o.focal_images))
     return fail("--focal-images: expected counts, e.g. 2,3,5,7");
   if (!parse_patchmatch(a, o.patchmatch))
-    return fail("--patch-size, --patch-stride, --sparse-min-width, --refine-steps, --pyramid-levels: expected a count");
+    return fail(patchmatch_usage);
   return run_with_context([&](gpu::Context& ctx) { return eval::bench_motion(ctx, o); });
 }
 

@@ -31,6 +31,15 @@ double fraction_at(const FlowField& f, float dx, float dy, int margin, float tol
   return double(hit) / double(n);
 }
 
+// A search sized for the 64x40 test images.
+PatchMatchOptions short_search(int patch_size) {
+  PatchMatchOptions o;
+  o.patch_size = patch_size;
+  o.jump_steps = 10;
+  o.search_radius = 8;
+  return o;
+}
+
 // Fraction of pixels whose vectors in two fields agree within 1e-3.
 double fraction_alike(const FlowField& f, const FlowField& g) {
   size_t same = 0;
@@ -43,10 +52,7 @@ double fraction_alike(const FlowField& f, const FlowField& g) {
 TEST(PatchMatch, GpuMatchesTheCpuReferenceAndFindsTheShift) {
   const image::Image a = test::textured(64, 40);
   const image::Image b = test::textured(64, 40, 3, -2);  // content moved by (3, -2)
-  PatchMatchOptions o;
-  o.patch_size = 7;
-  o.jump_steps = 10;
-  o.search_radius = 8;
+  PatchMatchOptions o = short_search(7);
   auto gpu = kernels().patchmatch(a, b, o);
   ASSERT_TRUE(gpu) << gpu.error().message;
   const FlowField cpu = test::reference_patchmatch(a, b, o);
@@ -75,12 +81,9 @@ TEST(PatchMatch, GpuMatchesTheCpuReferenceAndFindsTheShift) {
 TEST(PatchMatch, SparsePatchMatchesTheCpuReferenceAndFindsTheShift) {
   const image::Image a = test::textured(64, 40);
   const image::Image b = test::textured(64, 40, -2, 3);
-  PatchMatchOptions o;
-  o.patch_size = 9;
+  PatchMatchOptions o = short_search(9);
   o.patch_stride = 2;
   o.sparse_min_width = 64;  // this level, not the coarser ones
-  o.jump_steps = 10;
-  o.search_radius = 8;
   auto gpu = kernels().patchmatch(a, b, o);
   ASSERT_TRUE(gpu) << gpu.error().message;
   const FlowField cpu = test::reference_patchmatch(a, b, o);
