@@ -12,8 +12,10 @@
 #include "motion_common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(std430, set = 0, binding = 0) readonly buffer LumaA { float luma_a[]; };
-layout(std430, set = 0, binding = 1) readonly buffer LumaB { float luma_b[]; };
+// Luma in storage images, not buffers: llvmpipe loads a buffer element lane by lane in a loop
+// with a branch per lane, an image texel with one gather (1.5x faster per flow on lavapipe).
+layout(set = 0, binding = 0, r32f) uniform readonly image2D luma_a;
+layout(set = 0, binding = 1, r32f) uniform readonly image2D luma_b;
 layout(std430, set = 0, binding = 2) readonly buffer FlowIn { vec2 flow_in[]; };
 layout(std430, set = 0, binding = 3) readonly buffer CostIn { float cost_in[]; };
 layout(std430, set = 0, binding = 4) writeonly buffer FlowOut { vec2 flow_out[]; };
@@ -35,7 +37,7 @@ float patch_cost(ivec2 p, ivec2 offset) {
     for (int dx = -pc.radius; dx <= pc.radius; dx += pc.stride) {
       ivec2 a = clamp_pixel(p + ivec2(dx, dy), pc.size);
       ivec2 b = clamp_pixel(p + offset + ivec2(dx, dy), pc.size);
-      float d = luma_a[a.y * pc.size.x + a.x] - luma_b[b.y * pc.size.x + b.x];
+      float d = imageLoad(luma_a, a).x - imageLoad(luma_b, b).x;
       sum += d * d;
     }
   return sum;
@@ -68,9 +70,9 @@ void main() {
         ivec2 c = clamp_pixel(q, pc.size);
         ivec2 l = clamp_pixel(q - ivec2(1, 0), pc.size), r = clamp_pixel(q + ivec2(1, 0), pc.size);
         ivec2 u = clamp_pixel(q - ivec2(0, 1), pc.size), d = clamp_pixel(q + ivec2(0, 1), pc.size);
-        float gx = 0.5 * (luma_b[r.y * pc.size.x + r.x] - luma_b[l.y * pc.size.x + l.x]);
-        float gy = 0.5 * (luma_b[d.y * pc.size.x + d.x] - luma_b[u.y * pc.size.x + u.x]);
-        float e = luma_b[c.y * pc.size.x + c.x] - luma_a[a.y * pc.size.x + a.x];
+        float gx = 0.5 * (imageLoad(luma_b, r).x - imageLoad(luma_b, l).x);
+        float gy = 0.5 * (imageLoad(luma_b, d).x - imageLoad(luma_b, u).x);
+        float e = imageLoad(luma_b, c).x - imageLoad(luma_a, a).x;
         hxx += gx * gx;
         hxy += gx * gy;
         hyy += gy * gy;

@@ -38,6 +38,22 @@ gpu::DescriptorBinding storage_buffer() {
   return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
 }
 
+gpu::DescriptorBinding storage_image() {
+  return {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
+}
+
+// Copies a level's luma (w x h floats, packed) from its staging buffer into the top-left corner
+// of its image.
+void copy_luma(VkCommandBuffer cmd, const gpu::Buffer& staging, const gpu::Image2D& image, int w,
+               int h) {
+  VkBufferImageCopy region{};
+  region.bufferRowLength = uint32_t(w);
+  region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+  region.imageExtent = {uint32_t(w), uint32_t(h), 1};
+  vkCmdCopyBufferToImage(cmd, staging.handle(), image.handle(),
+                         VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
+}
+
 void write_flow(gpu::Buffer& b, const FlowField& f) {
   std::memcpy(b.mapped(), f.pixels.data(), f.pixels.size() * sizeof(float));
 }
@@ -142,7 +158,7 @@ MotionKernels::~MotionKernels() {
 }
 
 core::Status MotionKernels::init() {
-  const gpu::DescriptorBinding six[6] = {storage_buffer(), storage_buffer(), storage_buffer(),
+  const gpu::DescriptorBinding six[6] = {storage_image(),  storage_image(),  storage_buffer(),
                                          storage_buffer(), storage_buffer(), storage_buffer()};
   const gpu::DescriptorBinding three[3] = {storage_buffer(), storage_buffer(), storage_buffer()};
   auto p =
@@ -172,9 +188,13 @@ core::Status MotionKernels::ensure_size(int w, int h) {
   if (n * 16 > props.limits.maxStorageBufferRange)
     return make_error("motion: " + std::to_string(w) + "x" + std::to_string(h) +
                       " exceeds the device's storage-buffer range");
-  for (auto [buffer, bytes] : {std::pair{&luma_a_, n * 4},
-                               {&luma_b_, n * 4},
-                               {&flow_[0], n * 8},
+  for (auto* image : {&luma_image_a_, &luma_image_b_}) {
+    auto i = gpu::Image2D::create(ctx_, uint32_t(w), uint32_t(h), VK_FORMAT_R32_SFLOAT,
+                                  VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+    if (!i) return i.error();
+    *image = std::move(i.value());
+  }
+  for (auto [buffer, bytes] : {std::pair{&flow_[0], n * 8},
                                {&flow_[1], n * 8},
                                {&cost_[0], n * 4},
                                {&cost_[1], n * 4},
@@ -185,6 +205,11 @@ core::Status MotionKernels::ensure_size(int w, int h) {
     if (!b) return b.error();
     *buffer = std::move(b.value());
   }
+  for (auto* staging : {&luma_a_, &luma_b_}) {
+    auto b = gpu::Buffer::create(ctx_, n * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+    if (!b) return b.error();
+    *staging = std::move(b.value());
+  }
   patchmatch_.descriptors().reset();
   concat_.descriptors().reset();
   remap_.descriptors().reset();
@@ -193,8 +218,8 @@ core::Status MotionKernels::ensure_size(int w, int h) {
     if (!s) return s.error();
     patch_sets_[i] = s.value();  // reads flow_[i], cost_[i]; writes flow_[1 - i], cost_[1 - i]
     gpu::DescriptorWriter()
-        .buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, luma_a_.handle())
-        .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, luma_b_.handle())
+        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, luma_image_a_.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, luma_image_b_.view(), VK_IMAGE_LAYOUT_GENERAL)
         .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, flow_[i].handle())
         .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, cost_[i].handle())
         .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, flow_[1 - i].handle())
@@ -268,8 +293,19 @@ core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>
   luma_b_.write(lb.data(), lb.size() * sizeof(float));
   if (init) write_flow(flow_[1], *init);
   gpu::FrameGraph g;
-  const auto ra = g.import_buffer("luma_a", luma_a_.handle());
-  const auto rb = g.import_buffer("luma_b", luma_b_.handle());
+  const auto sa = g.import_buffer("luma_a_staging", luma_a_.handle());
+  const auto sb = g.import_buffer("luma_b_staging", luma_b_.handle());
+  const auto ra = g.import_image("luma_a", luma_image_a_.handle(), VK_IMAGE_ASPECT_COLOR_BIT);
+  const auto rb = g.import_image("luma_b", luma_image_b_.handle(), VK_IMAGE_ASPECT_COLOR_BIT);
+  g.add_pass("upload_luma",
+             {{sa, Usage::transfer_src},
+              {sb, Usage::transfer_src},
+              {ra, Usage::transfer_dst},
+              {rb, Usage::transfer_dst}},
+             [this, w, h](VkCommandBuffer cmd) {
+               copy_luma(cmd, luma_a_, luma_image_a_, w, h);
+               copy_luma(cmd, luma_b_, luma_image_b_, w, h);
+             });
   const gpu::ResourceId flows[2] = {g.import_buffer("flow_0", flow_[0].handle()),
                                     g.import_buffer("flow_1", flow_[1].handle())};
   const gpu::ResourceId costs[2] = {g.import_buffer("cost_0", cost_[0].handle()),

@@ -112,8 +112,10 @@ class MotionKernels {
   gpu::ComputePipeline patchmatch_, concat_, remap_;
   gpu::TimestampQueries timestamps_;
   int width_ = 0, height_ = 0;
-  // luma A, luma B, flows and costs (ping-pong), a second flow, an RGBA image in and out.
+  // luma A, luma B (staging for the images the search reads), flows and costs (ping-pong), a
+  // second flow, an RGBA image in and out.
   gpu::Buffer luma_a_, luma_b_, flow_[2], cost_[2], flow_b_, rgba_in_, rgba_out_;
+  gpu::Image2D luma_image_a_, luma_image_b_;
   VkDescriptorSet patch_sets_[2] = {}, concat_set_ = VK_NULL_HANDLE, remap_set_ = VK_NULL_HANDLE;
 };
 
