@@ -6,7 +6,7 @@
 #include "layer_common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(std430, set = 0, binding = 1) writeonly buffer Next { vec4 next[]; };
+layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D next;  // stacked as source
 layout(std430, set = 0, binding = 4) readonly buffer Target { vec4 target[]; };
 layout(push_constant) uniform Params {
   ivec2 size;
@@ -24,6 +24,7 @@ void main() {
   for (int k = 0; k < pc.panels; ++k)
     forward += blurred(k, pc.kernel_base + k * pc.panels + pc.panel, p, pc.size);
   int index = (pc.panel * pc.size.y + p.y) * pc.size.x + p.x;
-  vec4 x = source[index] + pc.inv_beta * (target[index] - forward);
-  next[index] = clamp(x, vec4(0.0), vec4(pc.max_value));
+  ivec2 texel = ivec2(p.x, pc.panel * pc.size.y + p.y);
+  vec4 x = imageLoad(source, texel) + pc.inv_beta * (target[index] - forward);
+  imageStore(next, texel, clamp(x, vec4(0.0), vec4(pc.max_value)));
 }

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <string>
+#include <tuple>
 
 #include "engine/gpu/frame_graph.h"
 #include "engine/optics/perceived.h"
@@ -36,9 +37,23 @@ struct SartParams {
 };
 
 constexpr VkBufferUsageFlags storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+// Kernel weights lie in an R32F image in rows of this many (layer_common.glsl).
+constexpr uint32_t weight_row_length = 4096;
 
 gpu::DescriptorBinding storage_buffer() {
   return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
+}
+
+gpu::DescriptorBinding storage_image() {
+  return {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
+}
+
+// The whole of a staging buffer into the whole of an image (tightly packed RGBA32F rows), or back.
+VkBufferImageCopy whole_image(const gpu::Image2D& image) {
+  VkBufferImageCopy region{};
+  region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+  region.imageExtent = {image.width(), image.height(), 1};
+  return region;
 }
 
 size_t pixels_of(const Layout& l) {
@@ -69,10 +84,10 @@ Decomposer::~Decomposer() {
 core::Status Decomposer::init() {
   weighted_ = make_layer_kernels(layout_, true);
   plain_ = make_layer_kernels(layout_, false);
-  const gpu::DescriptorBinding target_bindings[4] = {storage_buffer(), storage_buffer(),
-                                                     storage_buffer(), storage_buffer()};
+  const gpu::DescriptorBinding target_bindings[4] = {storage_image(), storage_buffer(),
+                                                     storage_buffer(), storage_image()};
   const gpu::DescriptorBinding sart_bindings[5] = {
-      storage_buffer(), storage_buffer(), storage_buffer(), storage_buffer(), storage_buffer()};
+      storage_image(), storage_image(), storage_buffer(), storage_image(), storage_buffer()};
   auto tp = gpu::ComputePipeline::create(ctx_, shaders::layer_target_comp, target_bindings,
                                          sizeof(TargetParams), 4);
   if (!tp) return tp.error();
@@ -85,22 +100,44 @@ core::Status Decomposer::init() {
   if (!ts) return ts.error();
   timestamps_ = std::move(ts.value());
 
-  // Every buffer must fit one storage-buffer binding of this device.
+  // The stack and the panels are read as images, their images stacked vertically: the taller
+  // must fit the device's images; the target (one image per panel) one storage-buffer binding.
   VkPhysicalDeviceProperties props;
   vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
   const int focal_images = weighted_.focal_images;
+  const int stacked_images = std::max(focal_images, layout_.panels);
+  if (uint64_t(stacked_images) * uint64_t(layout_.processing_height_px) >
+      props.limits.maxImageDimension2D)
+    return make_error("display: " + std::to_string(stacked_images) + " images of " +
+                      std::to_string(layout_.processing_height_px) +
+                      " rows stacked in one image exceed the device's " +
+                      std::to_string(props.limits.maxImageDimension2D) +
+                      " rows; use a coarser stack_spacing_D or a smaller processing size");
   const VkDeviceSize image_bytes = pixels_of(layout_) * 4 * sizeof(float);
   const VkDeviceSize stack_bytes = image_bytes * focal_images;
-  if (stack_bytes > props.limits.maxStorageBufferRange)
-    return make_error("display: a focal stack of " + std::to_string(focal_images) + " images at " +
+  const VkDeviceSize panel_bytes = image_bytes * layout_.panels;
+  if (panel_bytes > props.limits.maxStorageBufferRange)
+    return make_error("display: " + std::to_string(layout_.panels) + " panels at " +
                       std::to_string(layout_.processing_width_px) + "x" +
                       std::to_string(layout_.processing_height_px) + " (" +
-                      std::to_string(stack_bytes >> 20) + " MiB) exceeds the device's " +
+                      std::to_string(panel_bytes >> 20) + " MiB) exceed the device's " +
                       std::to_string(props.limits.maxStorageBufferRange >> 20) +
-                      " MiB storage-buffer range; use a coarser stack_spacing_D or a smaller "
-                      "processing size");
-  auto make = [&](gpu::Buffer& b, VkDeviceSize bytes) -> core::Status {
-    auto r = gpu::Buffer::create(ctx_, bytes, storage);
+                      " MiB storage-buffer range; use a smaller processing size");
+  const uint32_t w = uint32_t(layout_.processing_width_px);
+  const uint32_t h = uint32_t(layout_.processing_height_px);
+  constexpr VkImageUsageFlags image_usage = VK_IMAGE_USAGE_STORAGE_BIT |
+                                            VK_IMAGE_USAGE_TRANSFER_DST_BIT |
+                                            VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  for (auto [image, count] : {std::pair{&stack_image_, focal_images},
+                              {&panel_images_[0], layout_.panels},
+                              {&panel_images_[1], layout_.panels}}) {
+    auto i = gpu::Image2D::create(ctx_, w, h * uint32_t(count), VK_FORMAT_R32G32B32A32_SFLOAT,
+                                  image_usage);
+    if (!i) return i.error();
+    *image = std::move(i.value());
+  }
+  auto make = [&](gpu::Buffer& b, VkDeviceSize bytes, VkBufferUsageFlags usage) -> core::Status {
+    auto r = gpu::Buffer::create(ctx_, bytes, usage);
     if (!r) return r.error();
     b = std::move(r.value());
     return core::ok_status();
@@ -116,34 +153,43 @@ core::Status Decomposer::init() {
   }
   const size_t entries =
       size_t(focal_images) * layout_.panels + size_t(layout_.panels) * layout_.panels;
-  const VkDeviceSize panel_bytes = image_bytes * layout_.panels;
-  for (auto [buffer, bytes] :
-       {std::pair{&stack_, stack_bytes},
-        {&target_, panel_bytes},
-        {&panels_[0], panel_bytes},
-        {&panels_[1], panel_bytes},
-        {&table_, VkDeviceSize(entries * sizeof(KernelEntry))},
-        {&weights_, VkDeviceSize((psf_weights + panel_weights) * sizeof(float))}})
-    if (auto s = make(*buffer, bytes); !s) return s;
+  const uint32_t weight_rows =
+      uint32_t((psf_weights + panel_weights + weight_row_length - 1) / weight_row_length);
+  auto wi = gpu::Image2D::create(ctx_, weight_row_length, std::max(weight_rows, 1u),
+                                 VK_FORMAT_R32_SFLOAT, image_usage);
+  if (!wi) return wi.error();
+  weight_image_ = std::move(wi.value());
+  constexpr VkBufferUsageFlags staging =
+      VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  for (auto [buffer, bytes, usage] :
+       {std::tuple{&stack_, stack_bytes, staging},
+        {&panels_[0], panel_bytes, staging},
+        {&panels_[1], panel_bytes, staging},
+        {&target_, panel_bytes, storage},
+        {&table_, VkDeviceSize(entries * sizeof(KernelEntry)), storage},
+        {&weights_, VkDeviceSize(weight_rows * weight_row_length * sizeof(float)), staging}})
+    if (auto s = make(*buffer, bytes, usage); !s) return s;
 
   auto set = target_pass_.descriptors().allocate();
   if (!set) return set.error();
   target_set_ = set.value();
   gpu::DescriptorWriter()
-      .buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, stack_.handle())
+      .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, stack_image_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, target_.handle())
       .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, table_.handle())
-      .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, weights_.handle())
+      .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, weight_image_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .update(ctx_, target_set_);
   for (int i = 0; i < 2; ++i) {
     auto s = sart_pass_.descriptors().allocate();
     if (!s) return s.error();
-    sart_sets_[i] = s.value();  // reads panels_[i], writes panels_[1 - i]
+    sart_sets_[i] = s.value();  // reads panel_images_[i], writes panel_images_[1 - i]
     gpu::DescriptorWriter()
-        .buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, panels_[i].handle())
-        .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, panels_[1 - i].handle())
+        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, panel_images_[i].view(),
+               VK_IMAGE_LAYOUT_GENERAL)
+        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, panel_images_[1 - i].view(),
+               VK_IMAGE_LAYOUT_GENERAL)
         .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, table_.handle())
-        .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, weights_.handle())
+        .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, weight_image_.view(), VK_IMAGE_LAYOUT_GENERAL)
         .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, target_.handle())
         .update(ctx_, sart_sets_[i]);
   }
@@ -195,12 +241,50 @@ core::Status Decomposer::check_target(const image::FocalStack& target) const {
   return core::ok_status();
 }
 
+core::Result<double> Decomposer::upload_inputs() {
+  gpu::FrameGraph g;
+  const auto stack_staging = g.import_buffer("stack_staging", stack_.handle());
+  const auto panels_staging = g.import_buffer("panels_staging", panels_[0].handle());
+  const auto stack = g.import_image("stack", stack_image_.handle(), stack_image_.aspect());
+  const gpu::ResourceId panels[2] = {
+      g.import_image("panels_a", panel_images_[0].handle(), panel_images_[0].aspect()),
+      g.import_image("panels_b", panel_images_[1].handle(), panel_images_[1].aspect())};
+  // Both ping-pong images start as the starting panels, so both are defined from here on.
+  g.add_pass("display_upload",
+             {{stack_staging, Usage::transfer_src},
+              {panels_staging, Usage::transfer_src},
+              {stack, Usage::transfer_dst},
+              {panels[0], Usage::transfer_dst},
+              {panels[1], Usage::transfer_dst}},
+             [this](VkCommandBuffer cmd) {
+               const VkBufferImageCopy s = whole_image(stack_image_);
+               vkCmdCopyBufferToImage(cmd, stack_.handle(), stack_image_.handle(),
+                                      VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &s);
+               const VkBufferImageCopy p = whole_image(panel_images_[0]);
+               for (const gpu::Image2D& image : panel_images_)
+                 vkCmdCopyBufferToImage(cmd, panels_[0].handle(), image.handle(),
+                                        VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &p);
+             });
+  g.mark_output(stack, Usage::compute_read);
+  for (const gpu::ResourceId p : panels) g.mark_output(p, Usage::compute_read);
+  return gpu::run_graph_timed(ctx_, g, timestamps_);
+}
+
 core::Result<double> Decomposer::precompute() {
   gpu::FrameGraph g;
-  const auto stack = g.import_buffer("stack", stack_.handle());
+  const auto stack = g.import_image("stack", stack_image_.handle(), stack_image_.aspect(),
+                                    VK_IMAGE_LAYOUT_GENERAL);
   const auto target = g.import_buffer("target", target_.handle());
   const auto table = g.import_buffer("table", table_.handle());
-  const auto weights = g.import_buffer("weights", weights_.handle());
+  // The active kernels' weights, from their staging buffer (replaced by upload_kernels).
+  const auto weights_staging = g.import_buffer("weights_staging", weights_.handle());
+  const auto weights = g.import_image("weights", weight_image_.handle(), weight_image_.aspect());
+  g.add_pass("display_weights", {{weights_staging, Usage::transfer_src}, {weights, Usage::transfer_dst}},
+             [this](VkCommandBuffer cmd) {
+               const VkBufferImageCopy region = whole_image(weight_image_);
+               vkCmdCopyBufferToImage(cmd, weights_.handle(), weight_image_.handle(),
+                                      VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
+             });
   const int w = layout_.processing_width_px, h = layout_.processing_height_px;
   for (int j = 0; j < layout_.panels; ++j) {
     const TargetParams p{w, h, j, active_->focal_images};
@@ -215,16 +299,23 @@ core::Result<double> Decomposer::precompute() {
                });
   }
   g.mark_output(target, Usage::compute_read);
+  g.mark_output(weights, Usage::compute_read);
   return gpu::run_graph_timed(ctx_, g, timestamps_);
 }
 
 core::Result<double> Decomposer::iterate(int count, int& current) {
   gpu::FrameGraph g;
-  const gpu::ResourceId panels[2] = {g.import_buffer("panels_a", panels_[0].handle()),
-                                     g.import_buffer("panels_b", panels_[1].handle())};
+  const gpu::ResourceId panels[2] = {
+      g.import_image("panels_a", panel_images_[0].handle(), panel_images_[0].aspect(),
+                     VK_IMAGE_LAYOUT_GENERAL),
+      g.import_image("panels_b", panel_images_[1].handle(), panel_images_[1].aspect(),
+                     VK_IMAGE_LAYOUT_GENERAL)};
+  const gpu::ResourceId staging[2] = {g.import_buffer("panels_a_staging", panels_[0].handle()),
+                                      g.import_buffer("panels_b_staging", panels_[1].handle())};
   const auto target = g.import_buffer("target", target_.handle());
   const auto table = g.import_buffer("table", table_.handle());
-  const auto weights = g.import_buffer("weights", weights_.handle());
+  const auto weights = g.import_image("weights", weight_image_.handle(), weight_image_.aspect(),
+                                      VK_IMAGE_LAYOUT_GENERAL);
   const int n = layout_.panels;
   const int kernel_base = active_->focal_images * n;
   for (int it = 0; it < count; ++it) {
@@ -246,7 +337,17 @@ core::Result<double> Decomposer::iterate(int count, int& current) {
     }
   }
   current = (current + count) % 2;
-  g.mark_output(panels[current], Usage::host_read);
+  const int last = current;
+  g.add_pass("display_read_back",
+             {{panels[last], Usage::transfer_src}, {staging[last], Usage::transfer_dst}},
+             [this, last](VkCommandBuffer cmd) {
+               const VkBufferImageCopy region = whole_image(panel_images_[last]);
+               vkCmdCopyImageToBuffer(cmd, panel_images_[last].handle(),
+                                      VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                                      panels_[last].handle(), 1, &region);
+             });
+  g.mark_output(staging[last], Usage::host_read);
+  g.mark_output(panels[last], Usage::compute_read);
   return gpu::run_graph_timed(ctx_, g, timestamps_);
 }
 
@@ -286,6 +387,9 @@ core::Result<PanelImages> Decomposer::run_sart(const image::FocalStack& target, 
     std::fill(start, start + size_t(layout_.panels) * n * 4, 0.0f);
   }
   DecompositionTimings t;
+  auto uploaded = upload_inputs();
+  if (!uploaded) return uploaded.error();
+  t.precompute_ms += uploaded.value();
   int current = 0;
   // The weighted iterations first, then plain ones; each phase precomputes its own target.
   const int weighted = std::clamp(weighted_iterations, 0, iterations);

@@ -73,6 +73,8 @@ class Decomposer {
   core::Status init();
   core::Status check_target(const image::FocalStack& target) const;
   core::Status upload_kernels(const LayerKernels& kernels);
+  // Copies the stack and the starting panels from their staging buffers into the images.
+  core::Result<double> upload_inputs();
   core::Result<double> precompute();
   core::Result<double> iterate(int count, int& current);
   PanelImages read_panels(int current) const;
@@ -88,6 +90,11 @@ class Decomposer {
   const LayerKernels* active_ = nullptr;  // whose kernels are in table_ / weights_
   gpu::ComputePipeline target_pass_, sart_pass_;
   gpu::TimestampQueries timestamps_;
+  // The passes read the stack and the panels from images (the images of each stacked
+  // vertically): llvmpipe loads an image texel with one gather, a buffer element lane by lane.
+  // The kernel weights likewise. stack_, panels_ and weights_ are their host-visible staging
+  // copies.
+  gpu::Image2D stack_image_, panel_images_[2], weight_image_;
   gpu::Buffer stack_, target_, panels_[2], table_, weights_;
   VkDescriptorSet target_set_ = VK_NULL_HANDLE, sart_sets_[2] = {};
 };

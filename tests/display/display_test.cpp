@@ -357,6 +357,21 @@ TEST(Decomposer, RejectsStacksThatDoNotFitTheLayout) {
   Layout bad = l;
   bad.panels = 0;
   EXPECT_FALSE(Decomposer::create(test::gpu_context(), bad));
+  // The passes read the stack as one image, its 7 focal images stacked vertically: one row
+  // more than the device's tallest image allows.
+  VkPhysicalDeviceProperties props;
+  vkGetPhysicalDeviceProperties(test::gpu_context().physical_device(), &props);
+  Layout tall = l;
+  tall.processing_width_px = 4;
+  tall.processing_height_px = int(props.limits.maxImageDimension2D / 7 + 1);
+  auto too_tall = Decomposer::create(test::gpu_context(), tall);
+  ASSERT_FALSE(too_tall);
+  EXPECT_NE(too_tall.error().message.find(
+                "7 images of " + std::to_string(tall.processing_height_px) +
+                " rows stacked in one image exceed the device's " +
+                std::to_string(props.limits.maxImageDimension2D) + " rows"),
+            std::string::npos)
+      << too_tall.error().message;
   test::expect_no_validation_errors();
 }
 
