@@ -150,6 +150,7 @@ core::Result<std::unique_ptr<Context>> Context::create(const ContextOptions& opt
         ctx->queue_family_ = f;
         ctx->device_name_ = p.deviceName;
         ctx->timestamp_period_ns_ = p.limits.timestampPeriod;
+        ctx->cpu_device_ = p.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
       }
     }
   }

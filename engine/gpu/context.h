@@ -41,6 +41,9 @@ class Context {
   uint32_t queue_family() const { return queue_family_; }
   const std::string& device_name() const { return device_name_; }
   double timestamp_period_ns() const { return timestamp_period_ns_; }
+  // A CPU implementation (lavapipe): it runs a submit's work inside the submit, and its
+  // timestamps miss some of it (see run_graph_timed).
+  bool cpu_device() const { return cpu_device_; }
   bool validation_enabled() const { return validation_; }
   // Whether surfaces and swapchains can be made (ContextOptions::window_extensions was given).
   bool presentation_enabled() const { return presentation_; }
@@ -84,6 +87,7 @@ class Context {
   VkFence unfinished_ = VK_NULL_HANDLE;  // the submission that timed out (kept until it ends)
   VkPhysicalDeviceMemoryProperties memory_properties_{};
   std::string device_name_;
+  bool cpu_device_ = false;
   double timestamp_period_ns_ = 1.0;
   bool validation_ = false;
   bool presentation_ = false;

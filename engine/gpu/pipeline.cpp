@@ -1,5 +1,6 @@
 #include "engine/gpu/pipeline.h"
 
+#include <chrono>
 #include <map>
 #include <utility>
 
@@ -261,6 +262,7 @@ core::Result<double> TimestampQueries::elapsed_ms(uint32_t from, uint32_t to) co
 core::Result<double> run_graph_timed(Context& ctx, FrameGraph& graph,
                                      TimestampQueries& timestamps) {
   if (auto s = graph.compile(); !s) return s.error();
+  const auto start = std::chrono::steady_clock::now();
   if (auto s = ctx.submit_and_wait([&](VkCommandBuffer cmd) {
         timestamps.reset(cmd);
         timestamps.write(cmd, 0, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT);
@@ -269,6 +271,13 @@ core::Result<double> run_graph_timed(Context& ctx, FrameGraph& graph,
       });
       !s)
     return s.error();
+  // lavapipe runs the work inside the submit, and its timestamps can leave some of it out
+  // (measured: the focal stack's tile-occupancy pass, 125 ms at 1024x602, timed as under 2 ms),
+  // so there the submit's wall time is the device time. On a GPU the timestamps are exact and
+  // the wall time would add the host's.
+  if (ctx.cpu_device())
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+        .count();
   return timestamps.elapsed_ms(0, 1);
 }
 

@@ -131,7 +131,8 @@ class TimestampQueries {
 };
 
 // Compiles the graph, records it between two timestamps (queries 0 and 1 of `timestamps`),
-// submits it, waits, and returns the GPU milliseconds it took.
+// submits it, waits, and returns the device milliseconds it took: the timestamps' span on a GPU,
+// the submit's wall time on a CPU device (Context::cpu_device()).
 core::Result<double> run_graph_timed(Context& ctx, FrameGraph& graph, TimestampQueries& timestamps);
 
 }  // namespace mrfs::gpu

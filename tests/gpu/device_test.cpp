@@ -2,6 +2,12 @@
 // reference, timestamps, and that validation errors are really caught.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "engine/gpu/frame_graph.h"
 #include "engine/gpu/pipeline.h"
 #include "engine/gpu/resources.h"
 #include "shaders/composite_comp.h"
@@ -89,6 +95,59 @@ TEST(Device, CompositeKernelMatchesReference) {
   const image::Image expected = composite_reference(hc, hbg);
   for (size_t i = 0; i < expected.pixels.size(); ++i)
     ASSERT_NEAR(got.value().pixels[i], expected.pixels[i], 1e-6) << "value " << i;
+  test::expect_no_validation_errors();
+}
+
+// lavapipe runs a submit's work inside the submit, and its timestamps miss some of it (the focal
+// stack's occupancy pass, 125 ms at 1024x602, was timed as 1 ms), so on a CPU device a graph is
+// timed by the wall clock of its submit, recording included; on a GPU by its timestamps, which
+// leave the host's recording out. A pass whose recording sleeps tells the two apart.
+TEST(Device, OnACpuDeviceAGraphIsTimedByTheWallClock) {
+  Context& ctx = test::gpu_context();
+  const int w = 64, h = 64;
+  const DescriptorBinding bindings[3] = {
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT}};
+  auto pipeline = ComputePipeline::create(ctx, shaders::composite_comp, bindings, 0);
+  ASSERT_TRUE(pipeline) << pipeline.error().message;
+  std::vector<Image2D> images;  // colour, background, result
+  for (int i = 0; i < 3; ++i) {
+    auto img = Image2D::create(ctx, w, h, VK_FORMAT_R32G32B32A32_SFLOAT,
+                               VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+    ASSERT_TRUE(img) << img.error().message;
+    ASSERT_TRUE(upload(ctx, img.value(), pattern(w, h, 0.1f * float(i)), VK_IMAGE_LAYOUT_GENERAL));
+    images.push_back(std::move(img.value()));
+  }
+  auto set = pipeline.value().descriptors().allocate();
+  ASSERT_TRUE(set);
+  DescriptorWriter w_set;
+  for (uint32_t i = 0; i < 3; ++i)
+    w_set.image(i, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, images[i].view(), VK_IMAGE_LAYOUT_GENERAL);
+  w_set.update(ctx, set.value());
+  FrameGraph g;
+  std::vector<ResourceId> ids;
+  for (size_t i = 0; i < images.size(); ++i)
+    ids.push_back(g.import_image("image_" + std::to_string(i), images[i].handle(),
+                                 images[i].aspect(), VK_IMAGE_LAYOUT_GENERAL));
+  constexpr double sleep_ms = 40;
+  g.add_pass("composite",
+             {{ids[0], Usage::compute_read}, {ids[1], Usage::compute_read},
+              {ids[2], Usage::compute_write}},
+             [&](VkCommandBuffer cmd) {
+               std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(sleep_ms));
+               pipeline.value().dispatch(cmd, set.value(), nullptr, 0, w, h, 8, 8);
+             });
+  g.mark_output(ids[2], Usage::compute_read);
+  auto timestamps = TimestampQueries::create(ctx, 2);
+  ASSERT_TRUE(timestamps);
+  auto ms = run_graph_timed(ctx, g, timestamps.value());
+  ASSERT_TRUE(ms) << ms.error().message;
+  if (ctx.cpu_device()) {
+    EXPECT_GE(ms.value(), sleep_ms);
+  } else {
+    EXPECT_LT(ms.value(), sleep_ms);
+  }
   test::expect_no_validation_errors();
 }
 
