@@ -727,9 +727,8 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
     f.tile_args.write(zero.data(), zero.size() * sizeof(uint32_t));
     g.add_pass("occupancy", {{mpi, Usage::compute_read}, {occupancy, Usage::compute_write}},
                [&, atlas](VkCommandBuffer cmd) {
-                 occupancy_.dispatch(
-                     cmd, f.occupancy_sets[atlas], &occ, sizeof occ, uint32_t(f.tiles.x * tile_px),
-                     uint32_t(f.tiles.y * tile_px * s.mpi_planes), tile_px, tile_px);
+                 occupancy_.dispatch(cmd, f.occupancy_sets[atlas], &occ, sizeof occ, plane_tiles,
+                                     1, 64, 1);
                });
     g.add_pass("tile_reach",
                {{occupancy, Usage::compute_read},
