@@ -50,14 +50,17 @@ image::Image composite_reference(const image::Image& c, const image::Image& bg) 
   return out;
 }
 
+// shaders/composite.comp: colour, background, result, all storage images.
+core::Result<ComputePipeline> composite_pipeline(Context& ctx) {
+  const DescriptorBinding image{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
+  const DescriptorBinding bindings[3] = {image, image, image};
+  return ComputePipeline::create(ctx, shaders::composite_comp, bindings, 0);
+}
+
 TEST(Device, CompositeKernelMatchesReference) {
   Context& ctx = test::gpu_context();
   const int w = 128, h = 76;  // not a multiple of the 8x8 groups in y
-  const DescriptorBinding bindings[3] = {
-      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
-      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
-      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT}};
-  auto pipeline = ComputePipeline::create(ctx, shaders::composite_comp, bindings, 0);
+  auto pipeline = composite_pipeline(ctx);
   ASSERT_TRUE(pipeline) << pipeline.error().message;
   const VkImageUsageFlags usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT |
                                   VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
@@ -105,11 +108,7 @@ TEST(Device, CompositeKernelMatchesReference) {
 TEST(Device, OnACpuDeviceAGraphIsTimedByTheWallClock) {
   Context& ctx = test::gpu_context();
   const int w = 64, h = 64;
-  const DescriptorBinding bindings[3] = {
-      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
-      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT},
-      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT}};
-  auto pipeline = ComputePipeline::create(ctx, shaders::composite_comp, bindings, 0);
+  auto pipeline = composite_pipeline(ctx);
   ASSERT_TRUE(pipeline) << pipeline.error().message;
   std::vector<Image2D> images;  // colour, background, result
   for (int i = 0; i < 3; ++i) {
