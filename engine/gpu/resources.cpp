@@ -201,13 +201,14 @@ size_t texel_bytes(VkFormat f) {
   return is_8bit(f) ? 4 : (is_half(f) ? 2 : sizeof(float)) * channels_of(f);
 }
 
+}  // namespace
+
 VkBufferImageCopy whole_image_copy(const Image2D& img) {
   VkBufferImageCopy region{};
   region.imageSubresource = {img.aspect(), 0, 0, 1};
   region.imageExtent = {img.width(), img.height(), 1};
   return region;
 }
-}  // namespace
 
 void transition(VkCommandBuffer cmd, const Image2D& image, VkImageLayout from, VkImageLayout to) {
   VkImageMemoryBarrier2 barrier{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER_2};

@@ -79,6 +79,9 @@ void reset_peak_memory();
 // RGBA8 (UNORM or SRGB) for textures. The host image must have the format's channel count.
 int channels_of(VkFormat format);
 
+// The copy region between the whole image and a buffer of its texels, tightly packed.
+VkBufferImageCopy whole_image_copy(const Image2D& img);
+
 // Copies host pixels into the image and leaves it in final_layout.
 core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
                     VkImageLayout final_layout);

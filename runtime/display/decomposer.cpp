@@ -48,14 +48,6 @@ gpu::DescriptorBinding storage_image() {
   return {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
 }
 
-// The whole of a staging buffer into the whole of an image (tightly packed RGBA32F rows), or back.
-VkBufferImageCopy whole_image(const gpu::Image2D& image) {
-  VkBufferImageCopy region{};
-  region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-  region.imageExtent = {image.width(), image.height(), 1};
-  return region;
-}
-
 size_t pixels_of(const Layout& l) {
   return size_t(l.processing_width_px) * l.processing_height_px;
 }
@@ -163,8 +155,7 @@ core::Status Decomposer::init() {
       VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
   for (auto [buffer, bytes, usage] :
        {std::tuple{&stack_, stack_bytes, staging},
-        {&panels_[0], panel_bytes, staging},
-        {&panels_[1], panel_bytes, staging},
+        {&panels_, panel_bytes, staging},
         {&target_, panel_bytes, storage},
         {&table_, VkDeviceSize(entries * sizeof(KernelEntry)), storage},
         {&weights_, VkDeviceSize(weight_rows * weight_row_length * sizeof(float)), staging}})
@@ -244,7 +235,7 @@ core::Status Decomposer::check_target(const image::FocalStack& target) const {
 core::Result<double> Decomposer::upload_inputs() {
   gpu::FrameGraph g;
   const auto stack_staging = g.import_buffer("stack_staging", stack_.handle());
-  const auto panels_staging = g.import_buffer("panels_staging", panels_[0].handle());
+  const auto panels_staging = g.import_buffer("panels_staging", panels_.handle());
   const auto stack = g.import_image("stack", stack_image_.handle(), stack_image_.aspect());
   const gpu::ResourceId panels[2] = {
       g.import_image("panels_a", panel_images_[0].handle(), panel_images_[0].aspect()),
@@ -257,12 +248,12 @@ core::Result<double> Decomposer::upload_inputs() {
               {panels[0], Usage::transfer_dst},
               {panels[1], Usage::transfer_dst}},
              [this](VkCommandBuffer cmd) {
-               const VkBufferImageCopy s = whole_image(stack_image_);
+               const VkBufferImageCopy s = gpu::whole_image_copy(stack_image_);
                vkCmdCopyBufferToImage(cmd, stack_.handle(), stack_image_.handle(),
                                       VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &s);
-               const VkBufferImageCopy p = whole_image(panel_images_[0]);
+               const VkBufferImageCopy p = gpu::whole_image_copy(panel_images_[0]);
                for (const gpu::Image2D& image : panel_images_)
-                 vkCmdCopyBufferToImage(cmd, panels_[0].handle(), image.handle(),
+                 vkCmdCopyBufferToImage(cmd, panels_.handle(), image.handle(),
                                         VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &p);
              });
   g.mark_output(stack, Usage::compute_read);
@@ -281,7 +272,7 @@ core::Result<double> Decomposer::precompute() {
   const auto weights = g.import_image("weights", weight_image_.handle(), weight_image_.aspect());
   g.add_pass("display_weights", {{weights_staging, Usage::transfer_src}, {weights, Usage::transfer_dst}},
              [this](VkCommandBuffer cmd) {
-               const VkBufferImageCopy region = whole_image(weight_image_);
+               const VkBufferImageCopy region = gpu::whole_image_copy(weight_image_);
                vkCmdCopyBufferToImage(cmd, weights_.handle(), weight_image_.handle(),
                                       VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
              });
@@ -310,8 +301,7 @@ core::Result<double> Decomposer::iterate(int count, int& current) {
                      VK_IMAGE_LAYOUT_GENERAL),
       g.import_image("panels_b", panel_images_[1].handle(), panel_images_[1].aspect(),
                      VK_IMAGE_LAYOUT_GENERAL)};
-  const gpu::ResourceId staging[2] = {g.import_buffer("panels_a_staging", panels_[0].handle()),
-                                      g.import_buffer("panels_b_staging", panels_[1].handle())};
+  const auto staging = g.import_buffer("panels_staging", panels_.handle());
   const auto target = g.import_buffer("target", target_.handle());
   const auto table = g.import_buffer("table", table_.handle());
   const auto weights = g.import_image("weights", weight_image_.handle(), weight_image_.aspect(),
@@ -339,23 +329,23 @@ core::Result<double> Decomposer::iterate(int count, int& current) {
   current = (current + count) % 2;
   const int last = current;
   g.add_pass("display_read_back",
-             {{panels[last], Usage::transfer_src}, {staging[last], Usage::transfer_dst}},
+             {{panels[last], Usage::transfer_src}, {staging, Usage::transfer_dst}},
              [this, last](VkCommandBuffer cmd) {
-               const VkBufferImageCopy region = whole_image(panel_images_[last]);
+               const VkBufferImageCopy region = gpu::whole_image_copy(panel_images_[last]);
                vkCmdCopyImageToBuffer(cmd, panel_images_[last].handle(),
                                       VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                                      panels_[last].handle(), 1, &region);
+                                      panels_.handle(), 1, &region);
              });
-  g.mark_output(staging[last], Usage::host_read);
+  g.mark_output(staging, Usage::host_read);
   g.mark_output(panels[last], Usage::compute_read);
   return gpu::run_graph_timed(ctx_, g, timestamps_);
 }
 
-PanelImages Decomposer::read_panels(int current) const {
+PanelImages Decomposer::read_panels() const {
   PanelImages out;
   out.panel_D = panel_positions_D(layout_);
   const size_t n = pixels_of(layout_);
-  const float* data = static_cast<const float*>(panels_[current].mapped());
+  const float* data = static_cast<const float*>(panels_.mapped());
   for (int j = 0; j < layout_.panels; ++j) {
     image::Image img(layout_.processing_width_px, layout_.processing_height_px, 3);
     const float* src = data + size_t(j) * n * 4;
@@ -372,7 +362,7 @@ core::Result<PanelImages> Decomposer::run_sart(const image::FocalStack& target, 
   const size_t n = pixels_of(layout_);
   float* stack = static_cast<float*>(stack_.mapped());
   for (size_t i = 0; i < target.size(); ++i) pack_rgb(target.images[i], stack + i * n * 4);
-  float* start = static_cast<float*>(panels_[0].mapped());
+  float* start = static_cast<float*>(panels_.mapped());
   if (o.initial) {
     if (o.initial->size() != size_t(layout_.panels))
       return make_error("display: the initial solution has " + std::to_string(o.initial->size()) +
@@ -408,13 +398,13 @@ core::Result<PanelImages> Decomposer::run_sart(const image::FocalStack& target, 
       t.iterations_ms += ms.value();
       t.iterations += batch;
       if (o.on_iteration) {
-        PanelImages p = read_panels(current);
+        PanelImages p = read_panels();
         p.timings = t;
         o.on_iteration(t.iterations, p);
       }
     }
   }
-  PanelImages out = read_panels(current);
+  PanelImages out = read_panels();
   out.timings = t;
   return out;
 }

@@ -77,7 +77,8 @@ class Decomposer {
   core::Result<double> upload_inputs();
   core::Result<double> precompute();
   core::Result<double> iterate(int count, int& current);
-  PanelImages read_panels(int current) const;
+  // The panels the last iterate() left (read back into panels_).
+  PanelImages read_panels() const;
   // SART from options.initial (or zero): the first weighted_iterations with the weights of
   // equation 3, the rest plain.
   core::Result<PanelImages> run_sart(const image::FocalStack& target, const Options& options,
@@ -92,10 +93,10 @@ class Decomposer {
   gpu::TimestampQueries timestamps_;
   // The passes read the stack and the panels from images (the images of each stacked
   // vertically): llvmpipe loads an image texel with one gather, a buffer element lane by lane.
-  // The kernel weights likewise. stack_, panels_ and weights_ are their host-visible staging
-  // copies.
+  // The kernel weights likewise. stack_, panels_ (the starting panels in, the result out) and
+  // weights_ are their host-visible staging copies.
   gpu::Image2D stack_image_, panel_images_[2], weight_image_;
-  gpu::Buffer stack_, target_, panels_[2], table_, weights_;
+  gpu::Buffer stack_, target_, panels_, table_, weights_;
   VkDescriptorSet target_set_ = VK_NULL_HANDLE, sart_sets_[2] = {};
 };
 
