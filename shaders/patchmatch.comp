@@ -13,9 +13,14 @@
 
 layout(local_size_x = 8, local_size_y = 8) in;
 // Luma in storage images, not buffers: llvmpipe loads a buffer element lane by lane in a loop
-// with a branch per lane, an image texel with one gather (1.5x faster per flow on lavapipe).
-layout(set = 0, binding = 0, r32f) uniform readonly image2D luma_a;
-layout(set = 0, binding = 1, r32f) uniform readonly image2D luma_b;
+// with a branch per lane, an image texel with one gather. Each texel packs four samples of a
+// row, `stride` apart: texel (x, y) holds the luma at (x - pad + k * stride, y - pad), k = 0..3,
+// coordinates clamped to the image when packed (motion_kernels.cpp). So a patch row costs a
+// quarter of the loads, and the pad (radius + 1 on every side) leaves the kernel no clamping:
+// p + offset is kept inside the image, and the patch and its gradient's neighbours reach at most
+// radius + 1 beyond it.
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D luma_a;
+layout(set = 0, binding = 1, rgba32f) uniform readonly image2D luma_b;
 layout(std430, set = 0, binding = 2) readonly buffer FlowIn { vec2 flow_in[]; };
 layout(std430, set = 0, binding = 3) readonly buffer CostIn { float cost_in[]; };
 layout(std430, set = 0, binding = 4) writeonly buffer FlowOut { vec2 flow_out[]; };
@@ -29,18 +34,58 @@ layout(push_constant) uniform Params {
   int step;
   uint seed;
   int mode;
+  int pad;  // of the packed luma images, on every side
 } pc;
 
+// The search's cost, summed in the reference's order (rows, then columns, both ascending), four
+// columns per load.
 float patch_cost(ivec2 p, ivec2 offset) {
+  const int samples = 2 * pc.radius / pc.stride + 1;  // per row
   float sum = 0.0;
-  for (int dy = -pc.radius; dy <= pc.radius; dy += pc.stride)
-    for (int dx = -pc.radius; dx <= pc.radius; dx += pc.stride) {
-      ivec2 a = clamp_pixel(p + ivec2(dx, dy), pc.size);
-      ivec2 b = clamp_pixel(p + offset + ivec2(dx, dy), pc.size);
-      float d = imageLoad(luma_a, a).x - imageLoad(luma_b, b).x;
-      sum += d * d;
+  for (int dy = -pc.radius; dy <= pc.radius; dy += pc.stride) {
+    const ivec2 row = p + ivec2(pc.pad - pc.radius, pc.pad + dy);
+    for (int k = 0; k < samples; k += 4) {
+      const ivec2 a = row + ivec2(k * pc.stride, 0);
+      const vec4 d = imageLoad(luma_a, a) - imageLoad(luma_b, a + offset);
+      sum += d.x * d.x;
+      if (k + 1 < samples) sum += d.y * d.y;
+      if (k + 2 < samples) sum += d.z * d.z;
+      if (k + 3 < samples) sum += d.w * d.w;
     }
+  }
   return sum;
+}
+
+// One Gauss-Newton (Lucas-Kanade) step over every sample of the patch: the sub-pixel shift d
+// minimising sum (B(q + o + d) - A(q))^2, linearised with B's central-difference gradient. The
+// columns are visited by their residue modulo the packing stride, four per load: the texels one
+// to the left and to the right hold exactly the left and right neighbours of a texel's samples.
+vec2 subpixel_shift(ivec2 p, ivec2 best) {
+  vec4 hxx = vec4(0.0), hxy = vec4(0.0), hyy = vec4(0.0), bx = vec4(0.0), by = vec4(0.0);
+  for (int dy = -pc.radius; dy <= pc.radius; ++dy)
+    for (int residue = 0; residue < pc.stride; ++residue) {
+      const int samples = (2 * pc.radius - residue) / pc.stride + 1;  // of the row, this residue
+      for (int k = 0; k < samples; k += 4) {
+        const ivec2 a = p + ivec2(pc.pad - pc.radius + residue + k * pc.stride, pc.pad + dy);
+        const ivec2 q = a + best;
+        const vec4 valid = vec4(lessThan(ivec4(k) + ivec4(0, 1, 2, 3), ivec4(samples)));
+        const vec4 gx = valid * 0.5 * (imageLoad(luma_b, q + ivec2(1, 0)) - imageLoad(luma_b, q - ivec2(1, 0)));
+        const vec4 gy = valid * 0.5 * (imageLoad(luma_b, q + ivec2(0, 1)) - imageLoad(luma_b, q - ivec2(0, 1)));
+        const vec4 e = imageLoad(luma_b, q) - imageLoad(luma_a, a);
+        hxx += gx * gx;
+        hxy += gx * gy;
+        hyy += gy * gy;
+        bx += gx * e;
+        by += gy * e;
+      }
+    }
+  const vec4 one = vec4(1.0);
+  const float sxx = dot(hxx, one), sxy = dot(hxy, one), syy = dot(hyy, one);
+  const float sbx = dot(bx, one), sby = dot(by, one);
+  const float det = sxx * syy - sxy * sxy;
+  if (det > 1e-8 * max(sxx + syy, 1e-12) * max(sxx + syy, 1e-12))
+    return clamp(-vec2(syy * sbx - sxy * sby, sxx * sby - sxy * sbx) / det, vec2(-1.0), vec2(1.0));
+  return vec2(0.0);
 }
 
 ivec2 inside(ivec2 p, ivec2 offset) {
@@ -60,30 +105,7 @@ void main() {
   ivec2 best = ivec2(flow_in[index]);
   float best_cost = cost_in[index];
   if (pc.mode == 2) {
-    // One Gauss-Newton (Lucas-Kanade) step over the patch: the sub-pixel shift d minimising
-    // sum (B(q + o + d) - A(q))^2, linearised with B's central-difference gradient.
-    float hxx = 0.0, hxy = 0.0, hyy = 0.0, bx = 0.0, by = 0.0;
-    for (int dy = -pc.radius; dy <= pc.radius; ++dy)
-      for (int dx = -pc.radius; dx <= pc.radius; ++dx) {
-        ivec2 a = clamp_pixel(p + ivec2(dx, dy), pc.size);
-        ivec2 q = p + best + ivec2(dx, dy);
-        ivec2 c = clamp_pixel(q, pc.size);
-        ivec2 l = clamp_pixel(q - ivec2(1, 0), pc.size), r = clamp_pixel(q + ivec2(1, 0), pc.size);
-        ivec2 u = clamp_pixel(q - ivec2(0, 1), pc.size), d = clamp_pixel(q + ivec2(0, 1), pc.size);
-        float gx = 0.5 * (imageLoad(luma_b, r).x - imageLoad(luma_b, l).x);
-        float gy = 0.5 * (imageLoad(luma_b, d).x - imageLoad(luma_b, u).x);
-        float e = imageLoad(luma_b, c).x - imageLoad(luma_a, a).x;
-        hxx += gx * gx;
-        hxy += gx * gy;
-        hyy += gy * gy;
-        bx += gx * e;
-        by += gy * e;
-      }
-    float det = hxx * hyy - hxy * hxy;
-    vec2 shift = vec2(0.0);
-    if (det > 1e-8 * max(hxx + hyy, 1e-12) * max(hxx + hyy, 1e-12))
-      shift = clamp(-vec2(hyy * bx - hxy * by, hxx * by - hxy * bx) / det, vec2(-1.0), vec2(1.0));
-    flow_out[index] = vec2(best) + shift;
+    flow_out[index] = vec2(best) + subpixel_shift(p, best);
     cost_out[index] = best_cost;
     return;
   }

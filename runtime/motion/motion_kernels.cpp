@@ -27,6 +27,7 @@ struct PatchParams {
   int32_t step;
   uint32_t seed;
   int32_t mode;  // 0 step, 1 init at zero, 2 subpixel, 3 init from flow_in
+  int32_t pad;   // of the packed luma images
 };
 struct SizeParams {
   int32_t width, height;
@@ -42,7 +43,25 @@ gpu::DescriptorBinding storage_image() {
   return {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
 }
 
-// Copies a level's luma (w x h floats, packed) from its staging buffer into the top-left corner
+// The widest pad of the packed luma: radius + 1 of the largest patch validate() accepts.
+constexpr int max_luma_pad = 31 / 2 + 1;
+
+// A level's luma as patchmatch.comp reads it: (w + 2 pad) x (h + 2 pad) RGBA texels, texel
+// (x, y) holding the luma at (x - pad + k * stride, y - pad) for k = 0..3, clamped to the image.
+std::vector<float> packed_luma(const std::vector<float>& luma, int w, int h, int pad,
+                               int stride) {
+  const int pw = w + 2 * pad, ph = h + 2 * pad;
+  std::vector<float> out(size_t(pw) * size_t(ph) * 4);
+  float* texel = out.data();
+  for (int y = 0; y < ph; ++y) {
+    const float* row = luma.data() + size_t(std::clamp(y - pad, 0, h - 1)) * size_t(w);
+    for (int x = 0; x < pw; ++x)
+      for (int k = 0; k < 4; ++k) *texel++ = row[std::clamp(x - pad + k * stride, 0, w - 1)];
+  }
+  return out;
+}
+
+// Copies a level's packed luma (w x h texels) from its staging buffer into the top-left corner
 // of its image.
 void copy_luma(VkCommandBuffer cmd, const gpu::Buffer& staging, const gpu::Image2D& image, int w,
                int h) {
@@ -188,8 +207,10 @@ core::Status MotionKernels::ensure_size(int w, int h) {
   if (n * 16 > props.limits.maxStorageBufferRange)
     return make_error("motion: " + std::to_string(w) + "x" + std::to_string(h) +
                       " exceeds the device's storage-buffer range");
+  const VkDeviceSize padded = VkDeviceSize(w + 2 * max_luma_pad) * (h + 2 * max_luma_pad);
   for (auto* image : {&luma_image_a_, &luma_image_b_}) {
-    auto i = gpu::Image2D::create(ctx_, uint32_t(w), uint32_t(h), VK_FORMAT_R32_SFLOAT,
+    auto i = gpu::Image2D::create(ctx_, uint32_t(w + 2 * max_luma_pad),
+                                  uint32_t(h + 2 * max_luma_pad), VK_FORMAT_R32G32B32A32_SFLOAT,
                                   VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
     if (!i) return i.error();
     *image = std::move(i.value());
@@ -206,7 +227,7 @@ core::Status MotionKernels::ensure_size(int w, int h) {
     *buffer = std::move(b.value());
   }
   for (auto* staging : {&luma_a_, &luma_b_}) {
-    auto b = gpu::Buffer::create(ctx_, n * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+    auto b = gpu::Buffer::create(ctx_, padded * 16, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
     if (!b) return b.error();
     *staging = std::move(b.value());
   }
@@ -289,8 +310,12 @@ core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>
                                                         const FlowField* init,
                                                         const PatchMatchOptions& o, bool subpixel,
                                                         double* gpu_ms) {
-  luma_a_.write(la.data(), la.size() * sizeof(float));
-  luma_b_.write(lb.data(), lb.size() * sizeof(float));
+  const int pad = o.patch_size / 2 + 1, stride = patch_stride_at(o, w);
+  const int pw = w + 2 * pad, ph = h + 2 * pad;
+  const std::vector<float> pa = packed_luma(la, w, h, pad, stride);
+  const std::vector<float> pb = packed_luma(lb, w, h, pad, stride);
+  luma_a_.write(pa.data(), pa.size() * sizeof(float));
+  luma_b_.write(pb.data(), pb.size() * sizeof(float));
   if (init) write_flow(flow_[1], *init);
   gpu::FrameGraph g;
   const auto sa = g.import_buffer("luma_a_staging", luma_a_.handle());
@@ -302,9 +327,9 @@ core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>
               {sb, Usage::transfer_src},
               {ra, Usage::transfer_dst},
               {rb, Usage::transfer_dst}},
-             [this, w, h](VkCommandBuffer cmd) {
-               copy_luma(cmd, luma_a_, luma_image_a_, w, h);
-               copy_luma(cmd, luma_b_, luma_image_b_, w, h);
+             [this, pw, ph](VkCommandBuffer cmd) {
+               copy_luma(cmd, luma_a_, luma_image_a_, pw, ph);
+               copy_luma(cmd, luma_b_, luma_image_b_, pw, ph);
              });
   const gpu::ResourceId flows[2] = {g.import_buffer("flow_0", flow_[0].handle()),
                                     g.import_buffer("flow_1", flow_[1].handle())};
@@ -322,14 +347,15 @@ core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>
     const PatchParams p{w,
                         h,
                         o.patch_size / 2,
-                        patch_stride_at(o, w),
+                        stride,
                         search ? s.jump : 0,
                         search ? s.search : 0,
                         std::max(step, 0),
                         o.seed,
                         step < 0 ? (init ? 3 : 1)
                         : search ? 0
-                                 : 2};
+                                 : 2,
+                        pad};
     std::vector<gpu::Access> access = {{ra, Usage::compute_read},
                                        {rb, Usage::compute_read},
                                        {flows[1 - from], Usage::compute_write},
