@@ -25,27 +25,30 @@ layout(std430, set = 0, binding = 2) readonly buffer FlowIn { vec2 flow_in[]; };
 layout(std430, set = 0, binding = 3) readonly buffer CostIn { float cost_in[]; };
 layout(std430, set = 0, binding = 4) writeonly buffer FlowOut { vec2 flow_out[]; };
 layout(std430, set = 0, binding = 5) writeonly buffer CostOut { float cost_out[]; };
+// The patch as specialisation constants, so that the compiler can unroll the patch loops (a
+// quarter less time per step on lavapipe than with the sizes as push constants).
+layout(constant_id = 0) const int radius = 6;
+// of the search's patch samples: rows and columns -radius, -radius + stride, ...
+layout(constant_id = 1) const int stride = 2;
+const int pad = radius + 1;  // of the packed luma images, on every side
 layout(push_constant) uniform Params {
   ivec2 size;
-  int radius;
-  int stride;  // of the search's patch samples: rows and columns -radius, -radius + stride, ...
   int jump;
   int search;
   int step;
   uint seed;
   int mode;
-  int pad;  // of the packed luma images, on every side
 } pc;
 
 // The search's cost, summed in the reference's order (rows, then columns, both ascending), four
 // columns per load.
 float patch_cost(ivec2 p, ivec2 offset) {
-  const int samples = 2 * pc.radius / pc.stride + 1;  // per row
+  const int samples = 2 * radius / stride + 1;  // per row
   float sum = 0.0;
-  for (int dy = -pc.radius; dy <= pc.radius; dy += pc.stride) {
-    const ivec2 row = p + ivec2(pc.pad - pc.radius, pc.pad + dy);
+  for (int dy = -radius; dy <= radius; dy += stride) {
+    const ivec2 row = p + ivec2(pad - radius, pad + dy);
     for (int k = 0; k < samples; k += 4) {
-      const ivec2 a = row + ivec2(k * pc.stride, 0);
+      const ivec2 a = row + ivec2(k * stride, 0);
       const vec4 d = imageLoad(luma_a, a) - imageLoad(luma_b, a + offset);
       sum += d.x * d.x;
       if (k + 1 < samples) sum += d.y * d.y;
@@ -62,11 +65,11 @@ float patch_cost(ivec2 p, ivec2 offset) {
 // to the left and to the right hold exactly the left and right neighbours of a texel's samples.
 vec2 subpixel_shift(ivec2 p, ivec2 best) {
   vec4 hxx = vec4(0.0), hxy = vec4(0.0), hyy = vec4(0.0), bx = vec4(0.0), by = vec4(0.0);
-  for (int dy = -pc.radius; dy <= pc.radius; ++dy)
-    for (int residue = 0; residue < pc.stride; ++residue) {
-      const int samples = (2 * pc.radius - residue) / pc.stride + 1;  // of the row, this residue
+  for (int dy = -radius; dy <= radius; ++dy)
+    for (int residue = 0; residue < stride; ++residue) {
+      const int samples = (2 * radius - residue) / stride + 1;  // of the row, this residue
       for (int k = 0; k < samples; k += 4) {
-        const ivec2 a = p + ivec2(pc.pad - pc.radius + residue + k * pc.stride, pc.pad + dy);
+        const ivec2 a = p + ivec2(pad - radius + residue + k * stride, pad + dy);
         const ivec2 q = a + best;
         const vec4 valid = vec4(lessThan(ivec4(k) + ivec4(0, 1, 2, 3), ivec4(samples)));
         const vec4 gx = valid * 0.5 * (imageLoad(luma_b, q + ivec2(1, 0)) - imageLoad(luma_b, q - ivec2(1, 0)));

@@ -121,7 +121,8 @@ void DescriptorWriter::update(Context& ctx, VkDescriptorSet set) {
 core::Result<ComputePipeline> ComputePipeline::create(Context& ctx, std::span<const uint32_t> spirv,
                                                       std::span<const DescriptorBinding> bindings,
                                                       uint32_t push_constant_bytes,
-                                                      uint32_t max_sets) {
+                                                      uint32_t max_sets,
+                                                      std::span<const int32_t> specialization) {
   ComputePipeline p;
   p.device_ = ctx.device();
   p.push_constant_bytes_ = push_constant_bytes;
@@ -146,6 +147,12 @@ core::Result<ComputePipeline> ComputePipeline::create(Context& ctx, std::span<co
   info.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
   info.stage.module = module.value();
   info.stage.pName = "main";
+  std::vector<VkSpecializationMapEntry> entries;
+  for (uint32_t id = 0; id < specialization.size(); ++id)
+    entries.push_back({id, uint32_t(id * sizeof(int32_t)), sizeof(int32_t)});
+  const VkSpecializationInfo constants{uint32_t(entries.size()), entries.data(),
+                                       specialization.size_bytes(), specialization.data()};
+  if (!specialization.empty()) info.stage.pSpecializationInfo = &constants;
   info.layout = p.layout_;
   auto status =
       check(vkCreateComputePipelines(p.device_, VK_NULL_HANDLE, 1, &info, nullptr, &p.pipeline_),

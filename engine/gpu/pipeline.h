@@ -65,9 +65,11 @@ class DescriptorWriter {
 
 class ComputePipeline {
  public:
+  // `specialization` gives the shader's int constants with constant_id 0, 1, ... in order.
   static core::Result<ComputePipeline> create(Context& ctx, std::span<const uint32_t> spirv,
                                               std::span<const DescriptorBinding> bindings,
-                                              uint32_t push_constant_bytes, uint32_t max_sets = 16);
+                                              uint32_t push_constant_bytes, uint32_t max_sets = 16,
+                                              std::span<const int32_t> specialization = {});
   ComputePipeline() = default;
   ComputePipeline(ComputePipeline&& o) noexcept { *this = std::move(o); }
   ComputePipeline& operator=(ComputePipeline&& o) noexcept;

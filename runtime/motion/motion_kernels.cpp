@@ -20,14 +20,11 @@ namespace {
 
 struct PatchParams {
   int32_t width, height;
-  int32_t radius;
-  int32_t stride;  // of the patch's samples
   int32_t jump;
   int32_t search;
   int32_t step;
   uint32_t seed;
   int32_t mode;  // 0 step, 1 init at zero, 2 subpixel, 3 init from flow_in
-  int32_t pad;   // of the packed luma images
 };
 struct SizeParams {
   int32_t width, height;
@@ -177,13 +174,7 @@ MotionKernels::~MotionKernels() {
 }
 
 core::Status MotionKernels::init() {
-  const gpu::DescriptorBinding six[6] = {storage_image(),  storage_image(),  storage_buffer(),
-                                         storage_buffer(), storage_buffer(), storage_buffer()};
   const gpu::DescriptorBinding three[3] = {storage_buffer(), storage_buffer(), storage_buffer()};
-  auto p =
-      gpu::ComputePipeline::create(ctx_, shaders::patchmatch_comp, six, sizeof(PatchParams), 2);
-  if (!p) return p.error();
-  patchmatch_ = std::move(p.value());
   auto c =
       gpu::ComputePipeline::create(ctx_, shaders::flow_concat_comp, three, sizeof(SizeParams), 1);
   if (!c) return c.error();
@@ -231,22 +222,10 @@ core::Status MotionKernels::ensure_size(int w, int h) {
     if (!b) return b.error();
     *staging = std::move(b.value());
   }
-  patchmatch_.descriptors().reset();
+  for (auto& [patch, p] : patchmatch_)
+    if (auto s = write_patch_sets(p); !s) return s;
   concat_.descriptors().reset();
   remap_.descriptors().reset();
-  for (int i = 0; i < 2; ++i) {
-    auto s = patchmatch_.descriptors().allocate();
-    if (!s) return s.error();
-    patch_sets_[i] = s.value();  // reads flow_[i], cost_[i]; writes flow_[1 - i], cost_[1 - i]
-    gpu::DescriptorWriter()
-        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, luma_image_a_.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, luma_image_b_.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, flow_[i].handle())
-        .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, cost_[i].handle())
-        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, flow_[1 - i].handle())
-        .buffer(5, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, cost_[1 - i].handle())
-        .update(ctx_, patch_sets_[i]);
-  }
   auto cs = concat_.descriptors().allocate();
   if (!cs) return cs.error();
   concat_set_ = cs.value();
@@ -305,6 +284,40 @@ core::Result<FlowField> MotionKernels::patchmatch(const image::Image& a, const i
   return std::move(*field);
 }
 
+core::Status MotionKernels::write_patch_sets(PatchMatchPipeline& p) {
+  p.pipeline.descriptors().reset();
+  for (int i = 0; i < 2; ++i) {
+    auto s = p.pipeline.descriptors().allocate();
+    if (!s) return s.error();
+    p.sets[i] = s.value();
+    gpu::DescriptorWriter()
+        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, luma_image_a_.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, luma_image_b_.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, flow_[i].handle())
+        .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, cost_[i].handle())
+        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, flow_[1 - i].handle())
+        .buffer(5, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, cost_[1 - i].handle())
+        .update(ctx_, p.sets[i]);
+  }
+  return core::ok_status();
+}
+
+core::Result<MotionKernels::PatchMatchPipeline*> MotionKernels::patchmatch_pipeline(int radius,
+                                                                                   int stride) {
+  const auto key = std::pair{radius, stride};
+  if (auto it = patchmatch_.find(key); it != patchmatch_.end()) return &it->second;
+  const gpu::DescriptorBinding six[6] = {storage_image(),  storage_image(),  storage_buffer(),
+                                         storage_buffer(), storage_buffer(), storage_buffer()};
+  const int32_t constants[2] = {radius, stride};
+  auto c = gpu::ComputePipeline::create(ctx_, shaders::patchmatch_comp, six, sizeof(PatchParams),
+                                        2, constants);
+  if (!c) return c.error();
+  PatchMatchPipeline p;
+  p.pipeline = std::move(c.value());
+  if (auto s = write_patch_sets(p); !s) return s.error();
+  return &patchmatch_.emplace(key, std::move(p)).first->second;
+}
+
 core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>& la,
                                                         const std::vector<float>& lb, int w, int h,
                                                         const FlowField* init,
@@ -316,6 +329,8 @@ core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>
   const std::vector<float> pb = packed_luma(lb, w, h, pad, stride);
   luma_a_.write(pa.data(), pa.size() * sizeof(float));
   luma_b_.write(pb.data(), pb.size() * sizeof(float));
+  auto pipeline = patchmatch_pipeline(o.patch_size / 2, stride);
+  if (!pipeline) return pipeline.error();
   if (init) write_flow(flow_[1], *init);
   gpu::FrameGraph g;
   const auto sa = g.import_buffer("luma_a_staging", luma_a_.handle());
@@ -346,25 +361,22 @@ core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>
     const PatchMatchStep s = patchmatch_step(o, w, h, init == nullptr, std::max(step, 0));
     const PatchParams p{w,
                         h,
-                        o.patch_size / 2,
-                        stride,
                         search ? s.jump : 0,
                         search ? s.search : 0,
                         std::max(step, 0),
                         o.seed,
                         step < 0 ? (init ? 3 : 1)
                         : search ? 0
-                                 : 2,
-                        pad};
+                                 : 2};
     std::vector<gpu::Access> access = {{ra, Usage::compute_read},
                                        {rb, Usage::compute_read},
                                        {flows[1 - from], Usage::compute_write},
                                        {costs[1 - from], Usage::compute_write}};
     if (step >= 0 || init) access.push_back({flows[from], Usage::compute_read});
     if (step >= 0) access.push_back({costs[from], Usage::compute_read});
-    g.add_pass("patchmatch", access, [this, p, from](VkCommandBuffer cmd) {
-      patchmatch_.dispatch(cmd, patch_sets_[from], &p, sizeof p, uint32_t(p.width),
-                           uint32_t(p.height), 8, 8);
+    g.add_pass("patchmatch", access, [p, from, pm = pipeline.value()](VkCommandBuffer cmd) {
+      pm->pipeline.dispatch(cmd, pm->sets[from], &p, sizeof p, uint32_t(p.width),
+                            uint32_t(p.height), 8, 8);
     });
     current = 1 - from;
   }

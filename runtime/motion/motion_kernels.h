@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -109,14 +110,25 @@ class MotionKernels {
 
   gpu::Context& ctx_;
   std::vector<PatchMatchLevelTiming> last_levels_;
-  gpu::ComputePipeline patchmatch_, concat_, remap_;
+  // patchmatch.comp built for one patch (radius, stride: its specialisation constants), with a
+  // descriptor set per ping-pong direction: set i reads flow_[i], cost_[i] and writes the other.
+  struct PatchMatchPipeline {
+    gpu::ComputePipeline pipeline;
+    VkDescriptorSet sets[2] = {};
+  };
+  // The pipeline for a patch, built on first use.
+  core::Result<PatchMatchPipeline*> patchmatch_pipeline(int radius, int stride);
+  core::Status write_patch_sets(PatchMatchPipeline& p);
+
+  std::map<std::pair<int, int>, PatchMatchPipeline> patchmatch_;  // by (radius, stride)
+  gpu::ComputePipeline concat_, remap_;
   gpu::TimestampQueries timestamps_;
   int width_ = 0, height_ = 0;
   // luma A, luma B (staging for the images the search reads), flows and costs (ping-pong), a
   // second flow, an RGBA image in and out.
   gpu::Buffer luma_a_, luma_b_, flow_[2], cost_[2], flow_b_, rgba_in_, rgba_out_;
   gpu::Image2D luma_image_a_, luma_image_b_;
-  VkDescriptorSet patch_sets_[2] = {}, concat_set_ = VK_NULL_HANDLE, remap_set_ = VK_NULL_HANDLE;
+  VkDescriptorSet concat_set_ = VK_NULL_HANDLE, remap_set_ = VK_NULL_HANDLE;
 };
 
 }  // namespace mrfs::motion
