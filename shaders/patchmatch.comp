@@ -40,22 +40,43 @@ layout(push_constant) uniform Params {
   int mode;
 } pc;
 
+// A search step compares one pixel's patch of A with up to five of B: A's texels are loaded
+// once, into patch_a, where the patch has few texels (the patch loops unroll, so its indices are
+// constants: 10% less time per step on lavapipe with the default patch's 14 texels, but with the
+// 52 of 13x13 at stride 1 the registers spill and it takes 1.5x more).
+const int texels_per_row = (2 * radius / stride + 4) / 4;
+const int patch_rows = 2 * radius / stride + 1;
+const bool cache_a = patch_rows * texels_per_row <= 16;
+vec4 patch_a[cache_a ? patch_rows * texels_per_row : 1];
+
+vec4 a_texel(ivec2 p, int row, int t) {
+  if (cache_a) return patch_a[row * texels_per_row + t];
+  return imageLoad(luma_a, p + ivec2(pad - radius + 4 * t * stride, pad - radius + row * stride));
+}
+
+void load_patch_a(ivec2 p) {
+  if (!cache_a) return;
+  for (int row = 0; row < patch_rows; ++row)
+    for (int t = 0; t < texels_per_row; ++t)
+      patch_a[row * texels_per_row + t] =
+          imageLoad(luma_a, p + ivec2(pad - radius + 4 * t * stride, pad - radius + row * stride));
+}
+
 // The search's cost, summed in the reference's order (rows, then columns, both ascending), four
 // columns per load.
 float patch_cost(ivec2 p, ivec2 offset) {
   const int samples = 2 * radius / stride + 1;  // per row
   float sum = 0.0;
-  for (int dy = -radius; dy <= radius; dy += stride) {
-    const ivec2 row = p + ivec2(pad - radius, pad + dy);
-    for (int k = 0; k < samples; k += 4) {
-      const ivec2 a = row + ivec2(k * stride, 0);
-      const vec4 d = imageLoad(luma_a, a) - imageLoad(luma_b, a + offset);
+  for (int row = 0; row < patch_rows; ++row)
+    for (int t = 0; t < texels_per_row; ++t) {
+      const int k = 4 * t;
+      const ivec2 b = p + offset + ivec2(pad - radius + k * stride, pad - radius + row * stride);
+      const vec4 d = a_texel(p, row, t) - imageLoad(luma_b, b);
       sum += d.x * d.x;
       if (k + 1 < samples) sum += d.y * d.y;
       if (k + 2 < samples) sum += d.z * d.z;
       if (k + 3 < samples) sum += d.w * d.w;
     }
-  }
   return sum;
 }
 
@@ -108,6 +129,7 @@ void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   if (p.x >= pc.size.x || p.y >= pc.size.y) return;
   int index = p.y * pc.size.x + p.x;
+  if (pc.mode != 2) load_patch_a(p);
   if (pc.mode == 1 || pc.mode == 3) {
     ivec2 start = pc.mode == 1 ? ivec2(0) : inside(p, ivec2(flow_in[index]));
     flow_out[index] = vec2(start);
