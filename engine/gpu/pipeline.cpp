@@ -91,13 +91,19 @@ void DescriptorAllocator::reset() {
 
 DescriptorWriter& DescriptorWriter::image(uint32_t binding, VkDescriptorType type, VkImageView view,
                                           VkImageLayout layout, VkSampler sampler) {
-  entries_.push_back({binding, type, {sampler, view, layout}, {}, true});
+  entries_.push_back({binding, type, {sampler, view, layout}, {}, VK_NULL_HANDLE, true});
   return *this;
 }
 
 DescriptorWriter& DescriptorWriter::buffer(uint32_t binding, VkDescriptorType type, VkBuffer buffer,
                                            VkDeviceSize size) {
-  entries_.push_back({binding, type, {}, {buffer, 0, size}, false});
+  entries_.push_back({binding, type, {}, {buffer, 0, size}, VK_NULL_HANDLE, false});
+  return *this;
+}
+
+DescriptorWriter& DescriptorWriter::texel_buffer(uint32_t binding, VkDescriptorType type,
+                                                 VkBufferView view) {
+  entries_.push_back({binding, type, {}, {}, view, false});
   return *this;
 }
 
@@ -111,6 +117,8 @@ void DescriptorWriter::update(Context& ctx, VkDescriptorSet set) {
     w.descriptorType = e.type;
     if (e.is_image)
       w.pImageInfo = &e.image;
+    else if (e.texel_buffer)
+      w.pTexelBufferView = &e.texel_buffer;
     else
       w.pBufferInfo = &e.buffer;
     writes.push_back(w);

@@ -50,6 +50,7 @@ class DescriptorWriter {
                           VkImageLayout layout, VkSampler sampler = VK_NULL_HANDLE);
   DescriptorWriter& buffer(uint32_t binding, VkDescriptorType type, VkBuffer buffer,
                            VkDeviceSize size = VK_WHOLE_SIZE);
+  DescriptorWriter& texel_buffer(uint32_t binding, VkDescriptorType type, VkBufferView view);
   void update(Context& ctx, VkDescriptorSet set);
 
  private:
@@ -58,6 +59,7 @@ class DescriptorWriter {
     VkDescriptorType type;
     VkDescriptorImageInfo image;
     VkDescriptorBufferInfo buffer;
+    VkBufferView texel_buffer;
     bool is_image;
   };
   std::vector<Entry> entries_;

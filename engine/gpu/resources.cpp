@@ -97,6 +97,38 @@ void Buffer::write(const void* data, size_t bytes, size_t offset) {
   std::memcpy(static_cast<char*>(mapped_) + offset, data, bytes);
 }
 
+core::Result<BufferView> BufferView::create(Context& ctx, const Buffer& buffer, VkFormat format) {
+  BufferView v;
+  v.device_ = ctx.device();
+  VkBufferViewCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+  info.buffer = buffer.handle();
+  info.format = format;
+  info.range = VK_WHOLE_SIZE;
+  if (auto s = check(vkCreateBufferView(v.device_, &info, nullptr, &v.view_), "vkCreateBufferView");
+      !s)
+    return s.error();
+  return v;
+}
+
+BufferView& BufferView::operator=(BufferView&& o) noexcept {
+  if (this != &o) {
+    release();
+    device_ = std::exchange(o.device_, VK_NULL_HANDLE);
+    view_ = std::exchange(o.view_, VK_NULL_HANDLE);
+  }
+  return *this;
+}
+
+BufferView::~BufferView() {
+  release();
+}
+
+void BufferView::release() {
+  if (!device_) return;
+  if (view_) vkDestroyBufferView(device_, view_, nullptr);
+  device_ = VK_NULL_HANDLE;
+}
+
 core::Result<Image2D> Image2D::create(Context& ctx, uint32_t width, uint32_t height,
                                       VkFormat format, VkImageUsageFlags usage) {
   Image2D img;

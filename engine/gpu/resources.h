@@ -38,6 +38,24 @@ class Buffer {
   VkDeviceSize allocated_ = 0;
 };
 
+// A typed view of a buffer, for a shader's storage texel buffer (imageBuffer): llvmpipe reads
+// one with a gather, where it reads a storage buffer's elements lane by lane.
+class BufferView {
+ public:
+  static core::Result<BufferView> create(Context& ctx, const Buffer& buffer, VkFormat format);
+  BufferView() = default;
+  BufferView(BufferView&& o) noexcept { *this = std::move(o); }
+  BufferView& operator=(BufferView&& o) noexcept;
+  ~BufferView();
+
+  VkBufferView handle() const { return view_; }
+
+ private:
+  void release();
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkBufferView view_ = VK_NULL_HANDLE;
+};
+
 class Image2D {
  public:
   static core::Result<Image2D> create(Context& ctx, uint32_t width, uint32_t height,

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <optional>
+#include <tuple>
 
 #include "engine/gpu/frame_graph.h"
 #include "shaders/flow_concat_comp.h"
@@ -31,6 +32,8 @@ struct SizeParams {
 };
 
 constexpr VkBufferUsageFlags storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+// PatchMatch's flows and costs: written as storage buffers, read as uniform texel buffers.
+constexpr VkBufferUsageFlags patch_state = storage | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
 
 gpu::DescriptorBinding storage_buffer() {
   return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
@@ -206,17 +209,25 @@ core::Status MotionKernels::ensure_size(int w, int h) {
     if (!i) return i.error();
     *image = std::move(i.value());
   }
-  for (auto [buffer, bytes] : {std::pair{&flow_[0], n * 8},
-                               {&flow_[1], n * 8},
-                               {&cost_[0], n * 4},
-                               {&cost_[1], n * 4},
-                               {&flow_b_, n * 8},
-                               {&rgba_in_, n * 16},
-                               {&rgba_out_, n * 16}}) {
-    auto b = gpu::Buffer::create(ctx_, bytes, storage);
+  for (auto [buffer, bytes, usage] : {std::tuple{&flow_[0], n * 8, patch_state},
+                                      {&flow_[1], n * 8, patch_state},
+                                      {&cost_[0], n * 4, patch_state},
+                                      {&cost_[1], n * 4, patch_state},
+                                      {&flow_b_, n * 8, storage},
+                                      {&rgba_in_, n * 16, storage},
+                                      {&rgba_out_, n * 16, storage}}) {
+    auto b = gpu::Buffer::create(ctx_, bytes, usage);
     if (!b) return b.error();
     *buffer = std::move(b.value());
   }
+  for (int i = 0; i < 2; ++i)
+    for (auto [view, buffer, format] :
+         {std::tuple{&flow_views_[i], &flow_[i], VK_FORMAT_R32G32_SFLOAT},
+          {&cost_views_[i], &cost_[i], VK_FORMAT_R32_SFLOAT}}) {
+      auto v = gpu::BufferView::create(ctx_, *buffer, format);
+      if (!v) return v.error();
+      *view = std::move(v.value());
+    }
   for (auto* staging : {&luma_a_, &luma_b_}) {
     auto b = gpu::Buffer::create(ctx_, padded * 16, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
     if (!b) return b.error();
@@ -293,8 +304,8 @@ core::Status MotionKernels::write_patch_sets(PatchMatchPipeline& p) {
     gpu::DescriptorWriter()
         .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, luma_image_a_.view(), VK_IMAGE_LAYOUT_GENERAL)
         .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, luma_image_b_.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, flow_[i].handle())
-        .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, cost_[i].handle())
+        .texel_buffer(2, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, flow_views_[i].handle())
+        .texel_buffer(3, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, cost_views_[i].handle())
         .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, flow_[1 - i].handle())
         .buffer(5, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, cost_[1 - i].handle())
         .update(ctx_, p.sets[i]);
@@ -306,8 +317,10 @@ core::Result<MotionKernels::PatchMatchPipeline*> MotionKernels::patchmatch_pipel
                                                                                    int stride) {
   const auto key = std::pair{radius, stride};
   if (auto it = patchmatch_.find(key); it != patchmatch_.end()) return &it->second;
-  const gpu::DescriptorBinding six[6] = {storage_image(),  storage_image(),  storage_buffer(),
-                                         storage_buffer(), storage_buffer(), storage_buffer()};
+  const gpu::DescriptorBinding texel_buffer{VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                            VK_SHADER_STAGE_COMPUTE_BIT};
+  const gpu::DescriptorBinding six[6] = {storage_image(), storage_image(),  texel_buffer,
+                                         texel_buffer,    storage_buffer(), storage_buffer()};
   const int32_t constants[2] = {radius, stride};
   auto c = gpu::ComputePipeline::create(ctx_, shaders::patchmatch_comp, six, sizeof(PatchParams),
                                         2, constants);

@@ -128,6 +128,7 @@ class MotionKernels {
   // second flow, an RGBA image in and out.
   gpu::Buffer luma_a_, luma_b_, flow_[2], cost_[2], flow_b_, rgba_in_, rgba_out_;
   gpu::Image2D luma_image_a_, luma_image_b_;
+  gpu::BufferView flow_views_[2], cost_views_[2];  // of flow_ and cost_, as patchmatch reads them
   VkDescriptorSet concat_set_ = VK_NULL_HANDLE, remap_set_ = VK_NULL_HANDLE;
 };
 
