@@ -201,6 +201,9 @@ core::Status MotionKernels::ensure_size(int w, int h) {
   if (n * 16 > props.limits.maxStorageBufferRange)
     return make_error("motion: " + std::to_string(w) + "x" + std::to_string(h) +
                       " exceeds the device's storage-buffer range");
+  if (n > props.limits.maxTexelBufferElements)
+    return make_error("motion: " + std::to_string(w) + "x" + std::to_string(h) +
+                      " exceeds the device's texel-buffer size");
   const VkDeviceSize padded = VkDeviceSize(w + 2 * max_luma_pad) * (h + 2 * max_luma_pad);
   for (auto* image : {&luma_image_a_, &luma_image_b_}) {
     auto i = gpu::Image2D::create(ctx_, uint32_t(w + 2 * max_luma_pad),
