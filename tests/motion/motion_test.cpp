@@ -97,6 +97,28 @@ TEST(PatchMatch, SparsePatchMatchesTheCpuReferenceAndFindsTheShift) {
   test::expect_no_validation_errors();
 }
 
+// One MotionKernels serves several patches and sizes: each patch has its own pipeline, and a
+// new size rebinds the pipelines built before it to the new buffers.
+TEST(PatchMatch, OneKernelServesPatchesAndSizesInTurn) {
+  struct Case {
+    int width, height, patch_size, stride;
+  };
+  for (const Case c : {Case{64, 40, 7, 1}, Case{48, 30, 9, 2}, Case{64, 40, 7, 1},
+                       Case{48, 30, 7, 1}}) {
+    SCOPED_TRACE(std::to_string(c.width) + "x" + std::to_string(c.height) + " patch " +
+                 std::to_string(c.patch_size));
+    const image::Image a = test::textured(c.width, c.height);
+    const image::Image b = test::textured(c.width, c.height, 2, -1);
+    PatchMatchOptions o = short_search(c.patch_size);
+    o.patch_stride = c.stride;
+    o.sparse_min_width = 32;
+    auto gpu = kernels().patchmatch(a, b, o);
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    EXPECT_GE(fraction_alike(gpu.value(), test::reference_patchmatch(a, b, o)), 0.99);
+  }
+  test::expect_no_validation_errors();
+}
+
 TEST(PatchMatch, PatchStrideIsChecked) {
   PatchMatchOptions o;
   for (int stride : {0, 17}) {
