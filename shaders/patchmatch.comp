@@ -50,17 +50,21 @@ const int patch_rows = 2 * radius / stride + 1;
 const bool cache_a = patch_rows * texels_per_row <= 16;
 vec4 patch_a[cache_a ? patch_rows * texels_per_row : 1];
 
+// The texel holding samples 4t .. 4t + 3 of the patch's row `row`, for the patch at p.
+ivec2 patch_texel(ivec2 p, int row, int t) {
+  return p + ivec2(pad - radius + 4 * t * stride, pad - radius + row * stride);
+}
+
 vec4 a_texel(ivec2 p, int row, int t) {
   if (cache_a) return patch_a[row * texels_per_row + t];
-  return imageLoad(luma_a, p + ivec2(pad - radius + 4 * t * stride, pad - radius + row * stride));
+  return imageLoad(luma_a, patch_texel(p, row, t));
 }
 
 void load_patch_a(ivec2 p) {
   if (!cache_a) return;
   for (int row = 0; row < patch_rows; ++row)
     for (int t = 0; t < texels_per_row; ++t)
-      patch_a[row * texels_per_row + t] =
-          imageLoad(luma_a, p + ivec2(pad - radius + 4 * t * stride, pad - radius + row * stride));
+      patch_a[row * texels_per_row + t] = imageLoad(luma_a, patch_texel(p, row, t));
 }
 
 // The search's cost, summed in the reference's order (rows, then columns, both ascending), four
@@ -71,8 +75,7 @@ float patch_cost(ivec2 p, ivec2 offset) {
   for (int row = 0; row < patch_rows; ++row)
     for (int t = 0; t < texels_per_row; ++t) {
       const int k = 4 * t;
-      const ivec2 b = p + offset + ivec2(pad - radius + k * stride, pad - radius + row * stride);
-      const vec4 d = a_texel(p, row, t) - imageLoad(luma_b, b);
+      const vec4 d = a_texel(p, row, t) - imageLoad(luma_b, patch_texel(p + offset, row, t));
       sum += d.x * d.x;
       if (k + 1 < samples) sum += d.y * d.y;
       if (k + 2 < samples) sum += d.z * d.z;

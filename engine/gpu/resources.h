@@ -38,8 +38,8 @@ class Buffer {
   VkDeviceSize allocated_ = 0;
 };
 
-// A typed view of a buffer, for a shader's storage texel buffer (imageBuffer): llvmpipe reads
-// one with a gather, where it reads a storage buffer's elements lane by lane.
+// A typed view of a buffer, for a shader's texel buffer (samplerBuffer, imageBuffer): llvmpipe
+// reads one with a gather, where it reads a storage buffer's elements lane by lane.
 class BufferView {
  public:
   static core::Result<BufferView> create(Context& ctx, const Buffer& buffer, VkFormat format);

@@ -46,19 +46,20 @@ gpu::DescriptorBinding storage_image() {
 // The widest pad of the packed luma: radius + 1 of the largest patch validate() accepts.
 constexpr int max_luma_pad = 31 / 2 + 1;
 
-// A level's luma as patchmatch.comp reads it: (w + 2 pad) x (h + 2 pad) RGBA texels, texel
-// (x, y) holding the luma at (x - pad + k * stride, y - pad) for k = 0..3, clamped to the image.
-std::vector<float> packed_luma(const std::vector<float>& luma, int w, int h, int pad,
-                               int stride) {
+// Writes a level's luma into its staging buffer as patchmatch.comp reads it: (w + 2 pad) x
+// (h + 2 pad) RGBA texels, texel (x, y) holding the luma at (x - pad + k * stride, y - pad) for
+// k = 0..3, clamped to the image.
+void write_packed_luma(const std::vector<float>& luma, int w, int h, int pad, int stride,
+                       gpu::Buffer& staging) {
   const int pw = w + 2 * pad, ph = h + 2 * pad;
-  std::vector<float> out(size_t(pw) * size_t(ph) * 4);
-  float* texel = out.data();
+  MRFS_ASSERT(VkDeviceSize(pw) * VkDeviceSize(ph) * 16 <= staging.size(),
+              "packed luma larger than its staging buffer");
+  float* texel = static_cast<float*>(staging.mapped());
   for (int y = 0; y < ph; ++y) {
     const float* row = luma.data() + size_t(std::clamp(y - pad, 0, h - 1)) * size_t(w);
     for (int x = 0; x < pw; ++x)
       for (int k = 0; k < 4; ++k) *texel++ = row[std::clamp(x - pad + k * stride, 0, w - 1)];
   }
-  return out;
 }
 
 // Copies a level's packed luma (w x h texels) from its staging buffer into the top-left corner
@@ -341,10 +342,8 @@ core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>
                                                         double* gpu_ms) {
   const int pad = o.patch_size / 2 + 1, stride = patch_stride_at(o, w);
   const int pw = w + 2 * pad, ph = h + 2 * pad;
-  const std::vector<float> pa = packed_luma(la, w, h, pad, stride);
-  const std::vector<float> pb = packed_luma(lb, w, h, pad, stride);
-  luma_a_.write(pa.data(), pa.size() * sizeof(float));
-  luma_b_.write(pb.data(), pb.size() * sizeof(float));
+  write_packed_luma(la, w, h, pad, stride, luma_a_);
+  write_packed_luma(lb, w, h, pad, stride, luma_b_);
   auto pipeline = patchmatch_pipeline(o.patch_size / 2, stride);
   if (!pipeline) return pipeline.error();
   if (init) write_flow(flow_[1], *init);
