@@ -84,44 +84,63 @@ float patch_cost(ivec2 p, ivec2 offset) {
   return sum;
 }
 
-// One Gauss-Newton (Lucas-Kanade) step over every sample of the patch: the sub-pixel shift d
-// minimising sum (B(q + o + d) - A(q))^2, linearised with B's central-difference gradient. The
-// columns are visited by their residue modulo the packing stride, four per load, each down the
-// patch's rows: the texels one to the left and to the right hold exactly the left and right
-// neighbours of a texel's samples, and the rows above and below, kept from the row before and
-// the next row's load, give the vertical gradient (a third fewer loads, 15% less time per
-// level on lavapipe than loading them again).
-vec2 subpixel_shift(ivec2 p, ivec2 best) {
-  vec4 hxx = vec4(0.0), hxy = vec4(0.0), hyy = vec4(0.0), bx = vec4(0.0), by = vec4(0.0);
-  for (int residue = 0; residue < stride; ++residue) {
-    const int samples = (2 * radius - residue) / stride + 1;  // of the row, this residue
-    for (int k = 0; k < samples; k += 4) {
-      const ivec2 a0 = p + ivec2(pad - radius + residue + k * stride, pad - radius);
-      const ivec2 q0 = a0 + best;
-      const vec4 valid = vec4(lessThan(ivec4(k) + ivec4(0, 1, 2, 3), ivec4(samples)));
-      vec4 above = imageLoad(luma_b, q0 - ivec2(0, 1)), here = imageLoad(luma_b, q0);
-      for (int dy = 0; dy <= 2 * radius; ++dy) {
-        const ivec2 q = q0 + ivec2(0, dy);
-        const vec4 below = imageLoad(luma_b, q + ivec2(0, 1));
-        const vec4 gx = valid * 0.5 * (imageLoad(luma_b, q + ivec2(1, 0)) - imageLoad(luma_b, q - ivec2(1, 0)));
-        const vec4 gy = valid * 0.5 * (below - above);
-        const vec4 e = here - imageLoad(luma_a, a0 + ivec2(0, dy));
-        hxx += gx * gx;
-        hxy += gx * gy;
-        hyy += gy * gy;
-        bx += gx * e;
-        by += gy * e;
-        above = here;
-        here = below;
-      }
+// The subpixel step reads whole patch rows, one sample per slot. A texel at column c holds
+// columns c + k * stride (k = 0..3), so the `stride` texels from column c0 + g hold the 4 * stride
+// columns from c0 + g: a row of the default 13-sample patch with its two gradient neighbours
+// costs 4 loads, at either stride (the unrolled loops put every sample in its own register).
+const int row_group = 4 * stride;
+const int row_slots = (2 * radius + 3 + row_group - 1) / row_group * row_group;
+// The arrays' size: GLSL cannot copy arrays sized by a specialisation constant. The most any
+// patch (radius <= 15, stride <= 16) needs; the slots past row_slots are never written or read.
+const int max_row_slots = 64;
+
+// Columns 0 .. samples - 1 of the packed row from texel `first`, of B or of A (slots past them
+// stay 0; their texels are not loaded, so no load reaches past the pad).
+float[max_row_slots] luma_row(bool from_b, ivec2 first, int samples) {
+  float row[max_row_slots];
+  for (int g = 0; g < row_slots; g += row_group)
+    for (int t = 0; t < stride; ++t) {
+      const int j = g + t;
+      const ivec2 c = first + ivec2(j, 0);
+      const vec4 v = j >= samples ? vec4(0.0) : from_b ? imageLoad(luma_b, c) : imageLoad(luma_a, c);
+      for (int k = 0; k < 4; ++k) row[j + k * stride] = v[k];
     }
+  return row;
+}
+
+// One Gauss-Newton (Lucas-Kanade) step over every sample of the patch: the sub-pixel shift d
+// minimising sum (B(q + o + d) - A(q))^2, linearised with B's central-difference gradient,
+// summed in the reference's order. B's rows above and below, kept from the row before and the
+// next row's load, give the vertical gradient; B's rows start one column left of the patch, for
+// the horizontal one (8 loads per patch row and plain scalar sums: half the loads of four
+// columns at a time with each texel's neighbour texels: about a third of the time on lavapipe).
+vec2 subpixel_shift(ivec2 p, ivec2 best) {
+  const int columns = 2 * radius + 1;
+  const ivec2 a0 = p + ivec2(pad - radius);
+  const ivec2 b0 = a0 + best - ivec2(1, 0);
+  float hxx = 0.0, hxy = 0.0, hyy = 0.0, bx = 0.0, by = 0.0;
+  float above[max_row_slots] = luma_row(true, b0 - ivec2(0, 1), columns + 2);
+  float here[max_row_slots] = luma_row(true, b0, columns + 2);
+  for (int dy = 0; dy < columns; ++dy) {
+    const float below[max_row_slots] = luma_row(true, b0 + ivec2(0, dy + 1), columns + 2);
+    const float a[max_row_slots] = luma_row(false, a0 + ivec2(0, dy), columns);
+    for (int i = 0; i < columns; ++i) {
+      const float gx = 0.5 * (here[i + 2] - here[i]);
+      const float gy = 0.5 * (below[i + 1] - above[i + 1]);
+      const float e = here[i + 1] - a[i];
+      hxx += gx * gx;
+      hxy += gx * gy;
+      hyy += gy * gy;
+      bx += gx * e;
+      by += gy * e;
+    }
+    above = here;
+    here = below;
   }
-  const vec4 one = vec4(1.0);
-  const float sxx = dot(hxx, one), sxy = dot(hxy, one), syy = dot(hyy, one);
-  const float sbx = dot(bx, one), sby = dot(by, one);
-  const float det = sxx * syy - sxy * sxy;
-  if (det > 1e-8 * max(sxx + syy, 1e-12) * max(sxx + syy, 1e-12))
-    return clamp(-vec2(syy * sbx - sxy * sby, sxx * sby - sxy * sbx) / det, vec2(-1.0), vec2(1.0));
+  const float det = hxx * hyy - hxy * hxy;
+  const float trace = max(hxx + hyy, 1e-12);
+  if (det > 1e-8 * trace * trace)
+    return clamp(-vec2(hyy * bx - hxy * by, hxx * by - hxy * bx) / det, vec2(-1.0), vec2(1.0));
   return vec2(0.0);
 }
 
