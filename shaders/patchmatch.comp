@@ -31,6 +31,9 @@ layout(std430, set = 0, binding = 5) writeonly buffer CostOut { float cost_out[]
 layout(constant_id = 0) const int radius = 6;
 // of the search's patch samples: rows and columns -radius, -radius + stride, ...
 layout(constant_id = 1) const int stride = 2;
+// The pass: 0 search step, 1 init at zero, 2 subpixel, 3 init from flow_in. A constant, so each
+// pipeline holds only its own pass's code: lavapipe runs both sides of every branch, masked.
+layout(constant_id = 2) const int mode = 0;
 const int pad = radius + 1;  // of the packed luma images, on every side
 layout(push_constant) uniform Params {
   ivec2 size;
@@ -38,7 +41,6 @@ layout(push_constant) uniform Params {
   int search;
   int step;
   uint seed;
-  int mode;
 } pc;
 
 // A search step compares one pixel's patch of A with up to five of B: A's texels are loaded
@@ -152,16 +154,16 @@ void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   if (p.x >= pc.size.x || p.y >= pc.size.y) return;
   int index = p.y * pc.size.x + p.x;
-  if (pc.mode != 2) load_patch_a(p);
-  if (pc.mode == 1 || pc.mode == 3) {
-    ivec2 start = pc.mode == 1 ? ivec2(0) : inside(p, ivec2(texelFetch(flow_in, index).xy));
+  if (mode != 2) load_patch_a(p);
+  if (mode == 1 || mode == 3) {
+    ivec2 start = mode == 1 ? ivec2(0) : inside(p, ivec2(texelFetch(flow_in, index).xy));
     flow_out[index] = vec2(start);
     cost_out[index] = patch_cost(p, start);
     return;
   }
   ivec2 best = ivec2(texelFetch(flow_in, index).xy);
   float best_cost = texelFetch(cost_in, index).x;
-  if (pc.mode == 2) {
+  if (mode == 2) {
     flow_out[index] = vec2(best) + subpixel_shift(p, best);
     cost_out[index] = best_cost;
     return;

@@ -25,7 +25,6 @@ struct PatchParams {
   int32_t search;
   int32_t step;
   uint32_t seed;
-  int32_t mode;  // 0 step, 1 init at zero, 2 subpixel, 3 init from flow_in
 };
 struct SizeParams {
   int32_t width, height;
@@ -317,15 +316,15 @@ core::Status MotionKernels::write_patch_sets(PatchMatchPipeline& p) {
   return core::ok_status();
 }
 
-core::Result<MotionKernels::PatchMatchPipeline*> MotionKernels::patchmatch_pipeline(int radius,
-                                                                                   int stride) {
-  const auto key = std::pair{radius, stride};
+core::Result<MotionKernels::PatchMatchPipeline*> MotionKernels::patchmatch_pipeline(
+    int radius, int stride, PatchPass pass) {
+  const auto key = std::tuple{radius, stride, pass};
   if (auto it = patchmatch_.find(key); it != patchmatch_.end()) return &it->second;
   const gpu::DescriptorBinding texel_buffer{VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                                             VK_SHADER_STAGE_COMPUTE_BIT};
   const gpu::DescriptorBinding six[6] = {storage_image(), storage_image(),  texel_buffer,
                                          texel_buffer,    storage_buffer(), storage_buffer()};
-  const int32_t constants[2] = {radius, stride};
+  const int32_t constants[3] = {radius, stride, int32_t(pass)};
   auto c = gpu::ComputePipeline::create(ctx_, shaders::patchmatch_comp, six, sizeof(PatchParams),
                                         2, constants);
   if (!c) return c.error();
@@ -344,8 +343,6 @@ core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>
   const int pw = w + 2 * pad, ph = h + 2 * pad;
   write_packed_luma(la, w, h, pad, stride, luma_a_);
   write_packed_luma(lb, w, h, pad, stride, luma_b_);
-  auto pipeline = patchmatch_pipeline(o.patch_size / 2, stride);
-  if (!pipeline) return pipeline.error();
   if (init) write_flow(flow_[1], *init);
   gpu::FrameGraph g;
   const auto sa = g.import_buffer("luma_a_staging", luma_a_.handle());
@@ -374,15 +371,13 @@ core::Result<FlowField> MotionKernels::patchmatch_level(const std::vector<float>
     const int from = step < 0 ? 1 : current;
     const bool search = step >= 0 && step < steps;
     const PatchMatchStep s = patchmatch_step(o, w, h, init == nullptr, std::max(step, 0));
-    const PatchParams p{w,
-                        h,
-                        search ? s.jump : 0,
-                        search ? s.search : 0,
-                        std::max(step, 0),
-                        o.seed,
-                        step < 0 ? (init ? 3 : 1)
-                        : search ? 0
-                                 : 2};
+    const PatchParams p{w, h, search ? s.jump : 0, search ? s.search : 0, std::max(step, 0),
+                        o.seed};
+    const PatchPass pass = step < 0 ? (init ? PatchPass::init_from_flow : PatchPass::init_at_zero)
+                           : search ? PatchPass::search
+                                    : PatchPass::subpixel;
+    auto pipeline = patchmatch_pipeline(o.patch_size / 2, stride, pass);
+    if (!pipeline) return pipeline.error();
     std::vector<gpu::Access> access = {{ra, Usage::compute_read},
                                        {rb, Usage::compute_read},
                                        {flows[1 - from], Usage::compute_write},

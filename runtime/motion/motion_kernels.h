@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -110,17 +111,21 @@ class MotionKernels {
 
   gpu::Context& ctx_;
   std::vector<PatchMatchLevelTiming> last_levels_;
-  // patchmatch.comp built for one patch (radius, stride: its specialisation constants), with a
+  // What a patchmatch.comp pass does (its specialisation constant 2).
+  enum class PatchPass : int32_t { search = 0, init_at_zero = 1, subpixel = 2, init_from_flow = 3 };
+  // patchmatch.comp built for one patch (radius, stride) and pass: its specialisation constants.
+  // One pipeline per pass, not a push constant, because lavapipe runs every branch of a shader
+  // (masked, not skipped): with all passes in one pipeline each paid for the others' code. A
   // descriptor set per ping-pong direction: set i reads flow_[i], cost_[i] and writes the other.
   struct PatchMatchPipeline {
     gpu::ComputePipeline pipeline;
     VkDescriptorSet sets[2] = {};
   };
   // The pipeline for a patch, built on first use.
-  core::Result<PatchMatchPipeline*> patchmatch_pipeline(int radius, int stride);
+  core::Result<PatchMatchPipeline*> patchmatch_pipeline(int radius, int stride, PatchPass pass);
   core::Status write_patch_sets(PatchMatchPipeline& p);
 
-  std::map<std::pair<int, int>, PatchMatchPipeline> patchmatch_;  // by (radius, stride)
+  std::map<std::tuple<int, int, PatchPass>, PatchMatchPipeline> patchmatch_;
   gpu::ComputePipeline concat_, remap_;
   gpu::TimestampQueries timestamps_;
   int width_ = 0, height_ = 0;
