@@ -69,19 +69,40 @@ void load_patch_a(ivec2 p) {
       patch_a[row * texels_per_row + t] = imageLoad(luma_a, patch_texel(p, row, t));
 }
 
+// `sum` plus the squares of d, the differences of a patch texel's samples 4t .. 4t + 3, in
+// the reference's order; those past the row's last sample left out.
+float add_texel_cost(float sum, vec4 d, int t) {
+  const int samples = 2 * radius / stride + 1;  // per row
+  sum += d.x * d.x;
+  if (4 * t + 1 < samples) sum += d.y * d.y;
+  if (4 * t + 2 < samples) sum += d.z * d.z;
+  if (4 * t + 3 < samples) sum += d.w * d.w;
+  return sum;
+}
+
 // The search's cost, summed in the reference's order (rows, then columns, both ascending), four
 // columns per load.
 float patch_cost(ivec2 p, ivec2 offset) {
-  const int samples = 2 * radius / stride + 1;  // per row
   float sum = 0.0;
   for (int row = 0; row < patch_rows; ++row)
+    for (int t = 0; t < texels_per_row; ++t)
+      sum = add_texel_cost(
+          sum, a_texel(p, row, t) - imageLoad(luma_b, patch_texel(p + offset, row, t)), t);
+  return sum;
+}
+
+// The costs of four offsets at once, each summed as patch_cost sums it, each texel of A read
+// once for the four: where A's patch is not kept in registers, a quarter less time per search
+// step on lavapipe than four patch_cost calls.
+vec4 patch_costs4(ivec2 p, ivec2 o0, ivec2 o1, ivec2 o2, ivec2 o3) {
+  vec4 sum = vec4(0.0);
+  for (int row = 0; row < patch_rows; ++row)
     for (int t = 0; t < texels_per_row; ++t) {
-      const int k = 4 * t;
-      const vec4 d = a_texel(p, row, t) - imageLoad(luma_b, patch_texel(p + offset, row, t));
-      sum += d.x * d.x;
-      if (k + 1 < samples) sum += d.y * d.y;
-      if (k + 2 < samples) sum += d.z * d.z;
-      if (k + 3 < samples) sum += d.w * d.w;
+      const vec4 a = a_texel(p, row, t);
+      sum.x = add_texel_cost(sum.x, a - imageLoad(luma_b, patch_texel(p + o0, row, t)), t);
+      sum.y = add_texel_cost(sum.y, a - imageLoad(luma_b, patch_texel(p + o1, row, t)), t);
+      sum.z = add_texel_cost(sum.z, a - imageLoad(luma_b, patch_texel(p + o2, row, t)), t);
+      sum.w = add_texel_cost(sum.w, a - imageLoad(luma_b, patch_texel(p + o3, row, t)), t);
     }
   return sum;
 }
@@ -104,7 +125,9 @@ float[max_row_slots] luma_row(bool from_b, ivec2 first, int samples) {
     for (int t = 0; t < stride; ++t) {
       const int j = g + t;
       const ivec2 c = first + ivec2(j, 0);
-      const vec4 v = j >= samples ? vec4(0.0) : from_b ? imageLoad(luma_b, c) : imageLoad(luma_a, c);
+      const vec4 v = j >= samples ? vec4(0.0)
+                   : from_b       ? imageLoad(luma_b, c)
+                                  : imageLoad(luma_a, c);
       for (int k = 0; k < 4; ++k) row[j + k * stride] = v[k];
     }
   return row;
@@ -168,20 +191,31 @@ void main() {
     cost_out[index] = best_cost;
     return;
   }
-  // Jump flooding: the neighbours' offsets, tried here (left, right, up, down).
+  // Jump flooding: the neighbours' offsets, tried here (left, right, up, down; not those of
+  // neighbours outside the image). Where A's patch is not in registers, their four costs are
+  // computed at once, sharing A's loads; where it is, one at a time (at once, they need more
+  // registers than there are). Offsets are fetched for every neighbour, clamped, rather than
+  // skipped with `continue`: 10% less time per step on lavapipe.
+  ivec2 candidates[4];
+  bool tried[4];
   for (int n = 0; n < 4; ++n) {
-    ivec2 d = n == 0 ? ivec2(-pc.jump, 0) : n == 1 ? ivec2(pc.jump, 0)
-            : n == 2 ? ivec2(0, -pc.jump) : ivec2(0, pc.jump);
-    ivec2 q = p + d;
-    if (q.x < 0 || q.y < 0 || q.x >= pc.size.x || q.y >= pc.size.y) continue;
-    ivec2 candidate = inside(p, ivec2(texelFetch(flow_in, q.y * pc.size.x + q.x).xy));
-    if (candidate == best) continue;
-    float c = patch_cost(p, candidate);
-    if (c < best_cost) {
-      best_cost = c;
-      best = candidate;
-    }
+    const ivec2 d = n == 0 ? ivec2(-pc.jump, 0) : n == 1 ? ivec2(pc.jump, 0)
+                  : n == 2 ? ivec2(0, -pc.jump) : ivec2(0, pc.jump);
+    const ivec2 q = clamp_pixel(p + d, pc.size);
+    tried[n] = q == p + d;
+    candidates[n] = inside(p, ivec2(texelFetch(flow_in, q.y * pc.size.x + q.x).xy));
   }
+  const vec4 costs = cache_a ? vec4(0.0)
+                             : patch_costs4(p, candidates[0], candidates[1], candidates[2],
+                                            candidates[3]);
+  for (int n = 0; n < 4; ++n)
+    if (tried[n] && candidates[n] != best) {
+      const float c = cache_a ? patch_cost(p, candidates[n]) : costs[n];
+      if (c < best_cost) {
+        best_cost = c;
+        best = candidates[n];
+      }
+    }
   // Random search around the best.
   vec2 r = vec2(motion_random(p, pc.step, 0, pc.seed), motion_random(p, pc.step, 1, pc.seed));
   ivec2 candidate = inside(p, best + ivec2(roundEven(r * float(pc.search))));
