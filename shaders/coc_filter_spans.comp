@@ -16,22 +16,28 @@
 layout(local_size_x = 16, local_size_y = 16) in;
 layout(set = 0, binding = 0, rgba16f) uniform readonly image2D mpi;
 layout(set = 0, binding = 1, rgba32f) uniform image2D focal;
-layout(std430, set = 0, binding = 2) readonly buffer Taps { vec4 taps[]; };  // dx, dy, distance, ring end
+// The tables are texel buffers, not storage buffers: lavapipe loads a storage-buffer element
+// lane by lane, with a branch per lane, and a texel with one gather.
+layout(set = 0, binding = 2) uniform samplerBuffer taps;  // dx, dy, distance, ring end
+// Per blur two texels: focal_image, full_end, ring_end, ring_weight (the ints as float bits),
+// then inv_area, radius, focal_origin (as float bits); see struct Blur in coc_filter.comp.
+layout(set = 0, binding = 3) uniform samplerBuffer blurs;
 struct Blur {
-  int focal_image;
   int full_end;       // taps [0, full_end) have weight 1
   int ring_end;       // taps [full_end, ring_end), the partial ring, have weight ring_weight
   float ring_weight;
   float inv_area;     // 1 / disk_area(radius)
-  float radius;
   ivec2 focal_origin;  // where the focal image starts in its atlas
 };
-layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
+Blur blur_at(int b) {
+  const vec4 t0 = texelFetch(blurs, 2 * b), t1 = texelFetch(blurs, 2 * b + 1);
+  return Blur(floatBitsToInt(t0.y), floatBitsToInt(t0.z), t0.w, t1.x, floatBitsToInt(t1.zw));
+}
 layout(std430, set = 0, binding = 4) readonly buffer TileLists { uint tile_list[]; };
 layout(set = 0, binding = 5, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
 layout(set = 0, binding = 6, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
 layout(set = 0, binding = 7, rgba32f) uniform readonly image2D prefix;  // of this plane
-layout(std430, set = 0, binding = 8) readonly buffer RowRanges { ivec2 row_range[]; };
+layout(set = 0, binding = 8) uniform isamplerBuffer row_ranges;  // per row: first, last
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -62,7 +68,7 @@ int isqrt(int v) {
 // The sum of the plane's pixels x0..x1 of row y (any x0, x1; outside the image counts 0).
 vec4 span(int y, int x0, int x1) {
   if (y < 0 || y >= pc.size.y) return vec4(0.0);
-  ivec2 range = row_range[y];
+  const ivec2 range = texelFetch(row_ranges, y).xy;
   x0 = max(x0, range.x);
   x1 = min(x1, range.y);
   if (x0 > x1) return vec4(0.0);
@@ -78,14 +84,14 @@ void main() {
   if (!inside(p, pc.size)) return;
   if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
   for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b) {
-    Blur blur = blurs[b];
+    const Blur blur = blur_at(b);
     // Planes come front to back: what the nearer ones left lets this much through.
     ivec2 q = blur.focal_origin + p;
     vec4 front = imageLoad(focal, q);
     float transmitted = 1.0 - front.a;
     if (transmitted < opaque_below) continue;
     // The whole rings: every tap out to the last one before full_end (taps are by distance).
-    float reach = taps[blur.full_end - 1].z;
+    float reach = texelFetch(taps, blur.full_end - 1).z;
     int d2 = int(round(reach * reach));
     int rows = isqrt(d2);
     vec4 whole = vec4(0.0);
@@ -94,7 +100,7 @@ void main() {
       whole += span(p.y + dy, p.x - half_width, p.x + half_width);
     }
     vec4 ring = vec4(0.0);
-    for (int k = blur.full_end; k < blur.ring_end; ++k) ring += tap(p + ivec2(taps[k].xy));
+    for (int k = blur.full_end; k < blur.ring_end; ++k) ring += tap(p + ivec2(texelFetch(taps, k).xy));
     vec4 layer = (whole + blur.ring_weight * ring) * blur.inv_area;
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
     imageStore(focal, q, front + transmitted * layer);

@@ -92,6 +92,8 @@ gpu::DescriptorBinding storage_image() {
 gpu::DescriptorBinding storage_buffer() {
   return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
 }
+constexpr VkBufferUsageFlags storage_and_texels =
+    VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
 
 struct AtlasShape {
   int columns, rows;
@@ -258,6 +260,9 @@ struct FocalStackRenderer::Frame {
   bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
   bool filtered = false;     // this call ran the MPI filter (which writes focal_depth)
   gpu::Buffer occupancy, taps, blurs;
+  // The spans filter reads taps, blurs and row_ranges as texel buffers (lavapipe loads a
+  // storage-buffer element lane by lane, with a branch per lane; a texel with one gather).
+  gpu::BufferView tap_texels, blur_texels, row_range_texels;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
   gpu::Buffer tile_args, tile_list;
   gpu::Buffer dilate_reach, filter_reach;  // per plane, in tiles (mpi_tile_reach.comp)
@@ -313,7 +318,10 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding occupancy[2] = {img, buf};
   const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, buf, img, img};
   const gpu::DescriptorBinding row_prefix[4] = {img, img, buf, buf};
-  const gpu::DescriptorBinding spans_filter[9] = {img, img, buf, buf, buf, img, img, img, buf};
+  const gpu::DescriptorBinding texels{VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                      VK_SHADER_STAGE_COMPUTE_BIT};
+  const gpu::DescriptorBinding spans_filter[9] = {img, img, texels, texels, buf,
+                                                  img, img, img,    texels};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
@@ -400,14 +408,16 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
     auto row_prefix = gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT,
                                            VK_IMAGE_USAGE_STORAGE_BIT);
-    auto row_ranges = gpu::Buffer::create(ctx_, sizeof(int32_t) * 2 * h,
-                                          VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    auto row_ranges = gpu::Buffer::create(ctx_, sizeof(int32_t) * 2 * h, storage_and_texels);
     if (!focal_depth) return focal_depth.error();
     if (!real_depth) return real_depth.error();
     if (!row_prefix) return row_prefix.error();
     if (!row_ranges) return row_ranges.error();
     f->row_prefix = std::move(row_prefix.value());
     f->row_ranges = std::move(row_ranges.value());
+    auto range_texels = gpu::BufferView::create(ctx_, f->row_ranges, VK_FORMAT_R32G32_SINT);
+    if (!range_texels) return range_texels.error();
+    f->row_range_texels = std::move(range_texels.value());
     f->focal_depth = std::move(focal_depth.value());
     f->real_depth = std::move(real_depth.value());
     const size_t plane_tiles = size_t(f->tiles.x) * f->tiles.y * s.mpi_planes;
@@ -538,30 +548,49 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                      [](const Blur& a, const Blur& b) { return a.radius < b.radius; });
     f.blur_table.insert(f.blur_table.end(), blurs.begin(), blurs.end());
   }
-  auto tap_buffer = gpu::Buffer::create(ctx_, taps.size() * sizeof(glm::vec4),
-                                        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-  auto blur_buffer = gpu::Buffer::create(ctx_, f.blur_table.size() * sizeof(Blur),
-                                         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  auto tap_buffer =
+      gpu::Buffer::create(ctx_, taps.size() * sizeof(glm::vec4), storage_and_texels);
+  auto blur_buffer =
+      gpu::Buffer::create(ctx_, f.blur_table.size() * sizeof(Blur), storage_and_texels);
   if (!tap_buffer) return tap_buffer.error();
   if (!blur_buffer) return blur_buffer.error();
   f.taps = std::move(tap_buffer.value());
   f.blurs = std::move(blur_buffer.value());
+  // A Blur is two RGBA32F texels (its ints read back with floatBitsToInt).
+  static_assert(sizeof(Blur) == 2 * sizeof(glm::vec4));
+  VkPhysicalDeviceProperties props;
+  vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
+  if (std::max(taps.size(), 2 * f.blur_table.size()) > props.limits.maxTexelBufferElements)
+    return make_error("focal stack: blurs of up to " +
+                      std::to_string(*std::max_element(widest.begin(), widest.end())) +
+                      " px need more disk taps than the device's texel-buffer size");
+  auto tap_texels = gpu::BufferView::create(ctx_, f.taps, VK_FORMAT_R32G32B32A32_SFLOAT);
+  auto blur_texels = gpu::BufferView::create(ctx_, f.blurs, VK_FORMAT_R32G32B32A32_SFLOAT);
+  if (!tap_texels) return tap_texels.error();
+  if (!blur_texels) return blur_texels.error();
+  f.tap_texels = std::move(tap_texels.value());
+  f.blur_texels = std::move(blur_texels.value());
   f.taps.write(taps.data(), taps.size() * sizeof(glm::vec4));
   f.blurs.write(f.blur_table.data(), f.blur_table.size() * sizeof(Blur));
-  // The sorted/naive filter's sets, and the spans filter's: the same, with the row prefix sums.
+  // The sorted/naive filter's sets, and the spans filter's: the same images and tile lists,
+  // the tables as texel buffers, and the row prefix sums.
   for (int i = 0; i < 2; ++i)
     for (const bool spans : {false, true}) {
       gpu::DescriptorWriter w;
       w.image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
           .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
-          .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
-          .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle())
           .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
           .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
           .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL);
       if (spans)
-        w.image(7, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
-            .buffer(8, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.row_ranges.handle());
+        w.texel_buffer(2, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, f.tap_texels.handle())
+            .texel_buffer(3, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, f.blur_texels.handle())
+            .image(7, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
+            .texel_buffer(8, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                          f.row_range_texels.handle());
+      else
+        w.buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
+            .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle());
       w.update(ctx_, spans ? f.spans_sets[i] : f.filter_sets[i]);
     }
   // How far content spreads, in tiles: dilation over all its iterations; the filter by the
