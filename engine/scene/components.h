@@ -121,7 +121,9 @@ enum class CocFilter {
 };
 struct FocalStackSettings {
   FocalStackMethod method = FocalStackMethod::five;
-  CocFilter filter = CocFilter::sorted;
+  // spans by default: in eval render at 1024x602 it is faster than sorted in every case, with
+  // the same result to rounding; sorted stays for reproducing Table 1 as published.
+  CocFilter filter = CocFilter::spans;
   int32_t mpi_planes = 32;
   float mpi_near_D = 5.0f;  // planes equally spaced in diopters from mpi_far_D to mpi_near_D
   float mpi_far_D = 0.1f;

@@ -336,6 +336,7 @@ core::Result<std::string> bench_mix(gpu::Context& ctx, const MixBenchOptions& o)
     auto setup = render::focal_stack_setup(mr.value(), scene::Eye::left, focus, w, h);
     if (!setup) return setup.error();
     setup.value().real_depth_D = depth.value().depth_D;
+    setup.value().settings.filter = scene::CocFilter::sorted;  // the paper's, as reported
     auto rendered = r.focal->render(mr.value(), assets, scene::Eye::left, setup.value());
     if (!rendered) return rendered.error();
     const render::MixInputs in{&rendered.value().stack, &rendered.value().depth_D, &captured,

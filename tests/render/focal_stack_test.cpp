@@ -179,6 +179,7 @@ TEST(FocalStack, EdgeDilationMatchesTheCpuReference) {
 TEST(FocalStack, SortedAndNaiveFilteringMatchTheCpuReference) {
   FocalStackSetup setup = small_setup();
   setup.keep_mpi = true;
+  setup.settings.filter = scene::CocFilter::sorted;
   const auto views = five_views(setup);
   auto sorted = focal_renderer().render_views(views, setup);
   ASSERT_TRUE(sorted) << sorted.error().message;
@@ -224,6 +225,7 @@ TEST(FocalStack, SortedFilteringOfElevenFocalImagesMatchesTheCpuReference) {
   setup.keep_mpi = true;
   setup.focus_D.clear();
   for (int i = 0; i < 11; ++i) setup.focus_D.push_back(0.5 + 0.35 * i);
+  setup.settings.filter = scene::CocFilter::sorted;
   auto sorted = focal_renderer().render_views(five_views(setup), setup);
   ASSERT_TRUE(sorted) << sorted.error().message;
   const image::FocalStack cpu = test::reference_filter(sorted.value().mpi, setup);
