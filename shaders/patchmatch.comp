@@ -137,8 +137,9 @@ float[max_row_slots] luma_row(bool from_b, ivec2 first, int samples) {
 // minimising sum (B(q + o + d) - A(q))^2, linearised with B's central-difference gradient,
 // summed in the reference's order. B's rows above and below, kept from the row before and the
 // next row's load, give the vertical gradient; B's rows start one column left of the patch, for
-// the horizontal one (8 loads per patch row and plain scalar sums: half the loads of four
-// columns at a time with each texel's neighbour texels: about a third of the time on lavapipe).
+// the horizontal one. 8 loads per patch row and plain scalar sums: half the loads of walking
+// four columns at a time with each texel's left and right neighbour texels, and about a third
+// of its time on lavapipe.
 vec2 subpixel_shift(ivec2 p, ivec2 best) {
   const int columns = 2 * radius + 1;
   const ivec2 a0 = p + ivec2(pad - radius);
