@@ -100,7 +100,8 @@ void main() {
       whole += span(p.y + dy, p.x - half_width, p.x + half_width);
     }
     vec4 ring = vec4(0.0);
-    for (int k = blur.full_end; k < blur.ring_end; ++k) ring += tap(p + ivec2(texelFetch(taps, k).xy));
+    for (int k = blur.full_end; k < blur.ring_end; ++k)
+      ring += tap(p + ivec2(texelFetch(taps, k).xy));
     vec4 layer = (whole + blur.ring_weight * ring) * blur.inv_area;
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
     imageStore(focal, q, front + transmitted * layer);

@@ -5,8 +5,8 @@
 // stride-th row and column of them, edges clamped) is closest, chosen among the pixel's current
 // offset, the offsets of its four neighbours `jump` pixels away, and one random candidate
 // within `search` pixels of the best. Offsets are clamped so that p + offset stays inside B.
-// mode 1 (init): every offset starts at zero; mode 3 (init from a coarser level): at the
-// integer offsets in flow_in. mode 2 (subpixel): the integer offset is refined by one
+// Other passes: init_at_zero, every offset starts at zero; init_from_flow (from a coarser
+// level), at the integer offsets in flow_in; subpixel, the integer offset is refined by one
 // Lucas-Kanade step over every sample of the patch (at most one pixel; none where the patch has
 // no texture to lock onto).
 #include "motion_common.glsl"
@@ -31,9 +31,10 @@ layout(std430, set = 0, binding = 5) writeonly buffer CostOut { float cost_out[]
 layout(constant_id = 0) const int radius = 6;
 // of the search's patch samples: rows and columns -radius, -radius + stride, ...
 layout(constant_id = 1) const int stride = 2;
-// The pass: 0 search step, 1 init at zero, 2 subpixel, 3 init from flow_in. A constant, so each
-// pipeline holds only its own pass's code: lavapipe runs both sides of every branch, masked.
-layout(constant_id = 2) const int mode = 0;
+// The pass (MotionKernels::PatchPass). A constant, so each pipeline holds only its own pass's
+// code: lavapipe runs both sides of every branch, masked.
+const int search_step = 0, init_at_zero = 1, subpixel = 2, init_from_flow = 3;
+layout(constant_id = 2) const int mode = search_step;
 const int pad = radius + 1;  // of the packed luma images, on every side
 layout(push_constant) uniform Params {
   ivec2 size;
@@ -178,16 +179,17 @@ void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   if (p.x >= pc.size.x || p.y >= pc.size.y) return;
   int index = p.y * pc.size.x + p.x;
-  if (mode != 2) load_patch_a(p);
-  if (mode == 1 || mode == 3) {
-    ivec2 start = mode == 1 ? ivec2(0) : inside(p, ivec2(texelFetch(flow_in, index).xy));
+  if (mode != subpixel) load_patch_a(p);
+  if (mode == init_at_zero || mode == init_from_flow) {
+    ivec2 start =
+        mode == init_at_zero ? ivec2(0) : inside(p, ivec2(texelFetch(flow_in, index).xy));
     flow_out[index] = vec2(start);
     cost_out[index] = patch_cost(p, start);
     return;
   }
   ivec2 best = ivec2(texelFetch(flow_in, index).xy);
   float best_cost = texelFetch(cost_in, index).x;
-  if (mode == 2) {
+  if (mode == subpixel) {
     flow_out[index] = vec2(best) + subpixel_shift(p, best);
     cost_out[index] = best_cost;
     return;

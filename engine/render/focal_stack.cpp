@@ -92,6 +92,9 @@ gpu::DescriptorBinding storage_image() {
 gpu::DescriptorBinding storage_buffer() {
   return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
 }
+gpu::DescriptorBinding texel_buffer() {
+  return {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
+}
 constexpr VkBufferUsageFlags storage_and_texels =
     VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
 
@@ -318,8 +321,7 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding occupancy[2] = {img, buf};
   const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, buf, img, img};
   const gpu::DescriptorBinding row_prefix[4] = {img, img, buf, buf};
-  const gpu::DescriptorBinding texels{VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                                      VK_SHADER_STAGE_COMPUTE_BIT};
+  const auto texels = texel_buffer();
   const gpu::DescriptorBinding spans_filter[9] = {img, img, texels, texels, buf,
                                                   img, img, img,    texels};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
@@ -352,13 +354,13 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   const bool same_shape = frame_ && frame_->size == glm::ivec2(setup.width_px, setup.height_px) &&
                           frame_->planes() == s.mpi_planes &&
                           frame_->focal_images() == int(setup.focus_D.size());
+  VkPhysicalDeviceProperties props;
+  vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
   if (!same_shape) {
     frame_.reset();
     for (auto* p : {&primary_, &warp_, &dilate_, &occupancy_, &filter_, &row_prefix_,
                     &spans_filter_, &ddc_, &accumulate_, &tile_reach_, &clear_tiles_})
       p->descriptors().reset();
-    VkPhysicalDeviceProperties props;
-    vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
     const uint32_t max_dim = props.limits.maxImageDimension2D;
     auto mpi_shape =
         atlas_shape(s.mpi_planes, setup.width_px, setup.height_px, max_dim, "MPI planes");
@@ -558,8 +560,6 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   f.blurs = std::move(blur_buffer.value());
   // A Blur is two RGBA32F texels (its ints read back with floatBitsToInt).
   static_assert(sizeof(Blur) == 2 * sizeof(glm::vec4));
-  VkPhysicalDeviceProperties props;
-  vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
   if (std::max(taps.size(), 2 * f.blur_table.size()) > props.limits.maxTexelBufferElements)
     return make_error("focal stack: blurs of up to " +
                       std::to_string(*std::max_element(widest.begin(), widest.end())) +

@@ -42,6 +42,10 @@ gpu::DescriptorBinding storage_image() {
   return {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
 }
 
+gpu::DescriptorBinding texel_buffer() {
+  return {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
+}
+
 // The widest pad of the packed luma: radius + 1 of the largest patch validate() accepts.
 constexpr int max_luma_pad = 31 / 2 + 1;
 
@@ -320,10 +324,8 @@ core::Result<MotionKernels::PatchMatchPipeline*> MotionKernels::patchmatch_pipel
     int radius, int stride, PatchPass pass) {
   const auto key = std::tuple{radius, stride, pass};
   if (auto it = patchmatch_.find(key); it != patchmatch_.end()) return &it->second;
-  const gpu::DescriptorBinding texel_buffer{VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                                            VK_SHADER_STAGE_COMPUTE_BIT};
-  const gpu::DescriptorBinding six[6] = {storage_image(), storage_image(),  texel_buffer,
-                                         texel_buffer,    storage_buffer(), storage_buffer()};
+  const gpu::DescriptorBinding six[6] = {storage_image(), storage_image(),  texel_buffer(),
+                                         texel_buffer(),  storage_buffer(), storage_buffer()};
   const int32_t constants[3] = {radius, stride, int32_t(pass)};
   auto c = gpu::ComputePipeline::create(ctx_, shaders::patchmatch_comp, six, sizeof(PatchParams),
                                         2, constants);
