@@ -123,12 +123,14 @@ struct LogQueue {
 };
 
 // Writes where the UI drew its rows and fields (MRFS_EDITOR_UI_MAP): tests drive the window
-// with real input events at those places.
-void write_ui_map(const editor::EditorUi& ui) {
+// with real input events at those places. "frame" counts the frames drawn, so that a test can
+// wait until the editor has handled the input it sent, however slow the frames are.
+void write_ui_map(const editor::EditorUi& ui, uint64_t frame) {
   const char* file = std::getenv("MRFS_EDITOR_UI_MAP");
   if (!file || !*file) return;
   nlohmann::json j = nlohmann::json::object();
   for (const auto& [key, r] : ui.item_rects()) j[key] = {r.x, r.y, r.width, r.height};
+  j["frame"] = frame;
   (void)core::write_text_file_atomically(file, j.dump());
 }
 
@@ -169,6 +171,7 @@ int run_window(const Options& o, Document& document) {
     uint64_t picture_version = 0;
     std::string shown_key;
     double frame_ms = 0, preview_ms = 0;
+    uint64_t frames_drawn = 0;
     auto last = std::chrono::steady_clock::now();
     while (!ui.quit_confirmed()) {
       windowing.value()->poll_events();
@@ -218,7 +221,7 @@ int run_window(const Options& o, Document& document) {
         exit_code = fail(s.error().message);
         break;
       }
-      write_ui_map(ui);
+      write_ui_map(ui, ++frames_drawn);
     }
     core::set_log_listener({});
   }

@@ -103,6 +103,25 @@ std::string read(const fs::path& p) {
   return t ? t.value() : "";
 }
 
+// The frames the editor has drawn so far (the UI map's "frame"); 0 before the first.
+uint64_t frames_drawn(const fs::path& map) {
+  const json j = json::parse(read(map), nullptr, false);
+  return j.is_object() && j.contains("frame") ? j["frame"].get<uint64_t>() : 0;
+}
+
+// Waits until the editor has drawn a few more frames. It polls events at the start of a frame,
+// so the input sent before this call has then been handled, however slow its frames are (under
+// the sanitizers one takes a few hundred ms): fixed sleeps let a press and the moves after it
+// arrive in one frame, and ImGui then sees the press where the moves ended.
+void wait_frames(const fs::path& map) {
+  const uint64_t from = frames_drawn(map);
+  for (int i = 0; i < 1200; ++i) {
+    if (frames_drawn(map) >= from + 3) return;
+    sleep_ms(25);
+  }
+  ADD_FAILURE() << "the editor drew no frames for 30 s";
+}
+
 std::string wait_for_change(const fs::path& file, const std::string& from) {
   for (int i = 0; i < 200; ++i) {
     const std::string now = read(file);
@@ -131,7 +150,7 @@ TEST(EditorWindow, TheViewportShowsThePreviewOverTheCaptureAndRealInputEditsUndo
   json rects = wait_for_map(map, "hierarchy/grey box (1.2 m)");
   ASSERT_FALSE(rects.empty()) << read(dir / "editor.log");
   for (int i = 0; i < 100 && !fs::exists(dir / "preview.png"); ++i) sleep_ms(50);
-  sleep_ms(500);  // a few more frames: the picture is on the screen
+  wait_frames(map);  // the picture is on the screen
 
   // 1. The viewport's picture is the preview the script saved, fitted into the pane.
   std::string out;
@@ -159,16 +178,17 @@ TEST(EditorWindow, TheViewportShowsThePreviewOverTheCaptureAndRealInputEditsUndo
 
   // 2. Click an entity in the hierarchy, drag its translation's x in the inspector, save.
   xdotool("mousemove " + at(rects["hierarchy/grey box (1.2 m)"], 0.3) + " click 1");
+  wait_frames(map);
   rects = wait_for_map(map, "inspector/Transform.translation");
   const json field = rects["inspector/Transform.translation"];
   xdotool("mousemove " + at(field, 0.15) + " mousedown 1");
   for (int step = 1; step <= 6; ++step) {
-    sleep_ms(60);
+    wait_frames(map);
     xdotool("mousemove_relative -- 10 0");
   }
-  sleep_ms(100);
+  wait_frames(map);
   xdotool("mouseup 1");
-  sleep_ms(200);
+  wait_frames(map);
   xdotool("key ctrl+s");
   const std::string dragged = wait_for_change(scene, original);
   Document check;
@@ -181,13 +201,14 @@ TEST(EditorWindow, TheViewportShowsThePreviewOverTheCaptureAndRealInputEditsUndo
 
   // 3. Ctrl+Z undoes the whole drag in one step; the saved file is the original, byte for byte.
   xdotool("key ctrl+z");
-  sleep_ms(200);
+  wait_frames(map);
   xdotool("key ctrl+s");
   EXPECT_EQ(wait_for_change(scene, dragged), original);
 
   // 4. F frames the selection in the free camera; dragging the gizmo's x handle outwards
   // moves it to +x; Ctrl+Z takes the whole drag back.
   xdotool("key f");
+  wait_frames(map);
   rects = wait_for_map(map, "gizmo/x");
   const json tip = rects["gizmo/x"], origin_rect = rects["gizmo/y"];
   const int tx = tip[0].get<int>() + 2, ty = tip[1].get<int>() + 2;
@@ -195,12 +216,12 @@ TEST(EditorWindow, TheViewportShowsThePreviewOverTheCaptureAndRealInputEditsUndo
   // Outwards: away from where the handles meet (the y handle's tip is near that origin's x).
   const int step = tx >= origin_rect[0].get<int>() ? 8 : -8;
   for (int i = 0; i < 5; ++i) {
-    sleep_ms(60);
+    wait_frames(map);
     xdotool("mousemove_relative -- " + std::to_string(step) + " 0");
   }
-  sleep_ms(100);
+  wait_frames(map);
   xdotool("mouseup 1");
-  sleep_ms(200);
+  wait_frames(map);
   xdotool("key ctrl+s");
   const std::string moved = wait_for_change(scene, original);
   Document after_gizmo;
@@ -208,16 +229,16 @@ TEST(EditorWindow, TheViewportShowsThePreviewOverTheCaptureAndRealInputEditsUndo
   EXPECT_GT(after_gizmo.scene().registry.get<scene::Transform>(after_gizmo.find("grey box (1.2 m)")).translation.x,
             x_before + 0.01f);
   xdotool("key ctrl+z");
-  sleep_ms(200);
+  wait_frames(map);
   xdotool("key ctrl+s");
   EXPECT_EQ(wait_for_change(scene, moved), original);
 
   // 5. A click on the box in the free view's picture (framed at its centre) picks the mesh
   // that draws it; Delete removes that entity; Ctrl+Z brings it back.
   xdotool("mousemove " + at(rects["viewport/picture"]) + " click 1");
-  sleep_ms(300);
+  wait_frames(map);
   xdotool("key Delete");
-  sleep_ms(200);
+  wait_frames(map);
   xdotool("key ctrl+s");
   const std::string picked_and_deleted = wait_for_change(scene, original);
   Document after_pick;
@@ -225,25 +246,25 @@ TEST(EditorWindow, TheViewportShowsThePreviewOverTheCaptureAndRealInputEditsUndo
   EXPECT_TRUE(after_pick.find("box01").is_null()) << "the click picked the box's mesh";
   EXPECT_FALSE(after_pick.find("grey box (1.2 m)").is_null()) << "and only that entity";
   xdotool("key ctrl+z");
-  sleep_ms(200);
+  wait_frames(map);
   xdotool("key ctrl+s");
   EXPECT_EQ(wait_for_change(scene, picked_and_deleted), original);
 
   // 6. Ctrl+Q with unsaved changes asks and keeps running; Cancel goes back to the work.
   rects = wait_for_map(map, "hierarchy/grey box (1.2 m)");
   xdotool("mousemove " + at(rects["hierarchy/grey box (1.2 m)"], 0.3) + " click 1");
-  sleep_ms(200);
+  wait_frames(map);
   xdotool("key ctrl+d");  // duplicate it: an unsaved change
-  sleep_ms(200);
+  wait_frames(map);
   xdotool("key ctrl+q");
   rects = wait_for_map(map, "dialog/Cancel");
   ASSERT_TRUE(rects.contains("dialog/Quit without saving"));
   EXPECT_EQ(editor.wait(1), -1) << "the editor quit with unsaved changes without asking";
   xdotool("mousemove " + at(rects["dialog/Cancel"]) + " click 1");
-  sleep_ms(300);
+  wait_frames(map);
   EXPECT_EQ(editor.wait(1), -1) << "Cancel keeps the editor open";
   xdotool("key ctrl+z");  // back to what is saved
-  sleep_ms(200);
+  wait_frames(map);
 
   // 7. Ctrl+Q with nothing unsaved closes the editor cleanly (no validation errors), and the
   // file is the one saved.
