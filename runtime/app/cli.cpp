@@ -105,7 +105,10 @@ std::vector<VerbSpec> make_specs() {
        {{"--json", "FILE", "where the JSON goes"},
         {"--frames", "N", "frames timed per method"},
         {"--size", "WxH", "stack size"},
-        {"--focal-images", "N", "focal images"}}},
+        {"--focal-images", "N", "focal images"},
+        {"--methods", "LIST", "the methods to time, by their JSON names (default all: ddc, "
+                              "five_sorted, five_naive, five_spans, stereo_sorted, "
+                              "stereo_naive, stereo_spans)"}}},
       {"bench decompose", "[<scene.mrscene>]",
        "Layered-display decomposition times for 2L-0.6D, 3L-0.6D and 3L-1.2D: median GPU "
        "precompute and per-iteration time of SART and weighted SART, and the fourier solve's "

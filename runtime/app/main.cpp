@@ -196,6 +196,7 @@ int cmd_bench_render(const Args& a) {
     return fail("--focal-images: expected a count");
   if (a.options.count("--size") && !parse_size(a.options.at("--size"), o.width_px, o.height_px))
     return fail("--size: expected WxH");
+  if (a.has("--methods")) o.methods = split_list(a.options.at("--methods"));
   return run_with_context([&](gpu::Context& ctx) { return eval::bench_render(ctx, o); });
 }
 

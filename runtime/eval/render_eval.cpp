@@ -260,6 +260,28 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
 }
 
 core::Result<std::string> bench_render(gpu::Context& ctx, const RenderBenchOptions& o) {
+  struct Config {
+    FocalStackMethod method;
+    CocFilter filter;
+    const char* name;
+  };
+  const Config all[] = {{FocalStackMethod::ddc, CocFilter::sorted, "ddc"},
+                        {FocalStackMethod::five, CocFilter::sorted, "five_sorted"},
+                        {FocalStackMethod::five, CocFilter::naive, "five_naive"},
+                        {FocalStackMethod::five, CocFilter::spans, "five_spans"},
+                        {FocalStackMethod::stereo, CocFilter::sorted, "stereo_sorted"},
+                        {FocalStackMethod::stereo, CocFilter::naive, "stereo_naive"},
+                        {FocalStackMethod::stereo, CocFilter::spans, "stereo_spans"}};
+  for (const std::string& name : o.methods)
+    if (std::none_of(std::begin(all), std::end(all),
+                     [&](const Config& c) { return name == c.name; }))
+      return core::make_error("bench render: no method '" + name +
+                              "'; the methods are ddc, five_sorted, five_naive, five_spans, "
+                              "stereo_sorted, stereo_naive and stereo_spans");
+  std::vector<Config> configs;  // in the order above, whatever the order asked for
+  for (const Config& c : all)
+    if (o.methods.empty() || std::count(o.methods.begin(), o.methods.end(), c.name) > 0)
+      configs.push_back(c);
   auto loaded = scene::load_scene(o.scene);
   if (!loaded) return loaded.error();
   scene::Scene& s = loaded.value();
@@ -271,18 +293,6 @@ core::Result<std::string> bench_render(gpu::Context& ctx, const RenderBenchOptio
                       {"device", ctx.device_name()}, {"width_px", o.width_px},
                       {"height_px", o.height_px},    {"focal_images", o.focal_images},
                       {"frames", o.frames},          {"methods", ordered_json::array()}};
-  struct Config {
-    FocalStackMethod method;
-    CocFilter filter;
-    const char* name;
-  };
-  const Config configs[] = {{FocalStackMethod::ddc, CocFilter::sorted, "ddc"},
-                            {FocalStackMethod::five, CocFilter::sorted, "five_sorted"},
-                            {FocalStackMethod::five, CocFilter::naive, "five_naive"},
-                            {FocalStackMethod::five, CocFilter::spans, "five_spans"},
-                            {FocalStackMethod::stereo, CocFilter::sorted, "stereo_sorted"},
-                            {FocalStackMethod::stereo, CocFilter::naive, "stereo_naive"},
-                            {FocalStackMethod::stereo, CocFilter::spans, "stereo_spans"}};
   for (const Config& c : configs) {
     // A fresh focal-stack renderer per method, so its allocations fall inside the measurement.
     const uint64_t before = gpu::memory_stats().allocated_bytes;

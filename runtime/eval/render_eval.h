@@ -37,6 +37,7 @@ struct RenderBenchOptions {
   int height_px = 602;
   int focal_images = 7;
   int frames = 5;  // runs per method; medians are reported
+  std::vector<std::string> methods;  // by name ("ddc", "five_spans", ...); empty: all
 };
 
 // Per method (ddc; five and stereo, each sorted and naive): median GPU time of every stage

@@ -382,6 +382,22 @@ TEST(Cli, BenchRenderReportsEveryMethodWithPeakMemory) {
   EXPECT_GT(double(doc["methods"][1]["ms_mpi"]), 0.0);
 }
 
+TEST(Cli, BenchRenderTimesOnlyTheMethodsAskedFor) {
+  const auto dir = test::temp_dir();
+  const std::string scene =
+      (test::source_dir() / "content/eval/scene_a_slats.mrscene").string() +
+      " --frames 1 --size 64x40 --focal-images 3 --json " + (dir / "bench.json").string();
+  std::string out;
+  ASSERT_EQ(test::run_command(mrfs("bench render " + scene + " --methods five_spans,ddc"), out), 0)
+      << out;
+  const auto doc = nlohmann::json::parse(core::read_text_file(dir / "bench.json").value());
+  ASSERT_EQ(doc["methods"].size(), 2u);
+  EXPECT_EQ(doc["methods"][0]["name"], "ddc");
+  EXPECT_EQ(doc["methods"][1]["name"], "five_spans");
+  EXPECT_NE(test::run_command(mrfs("bench render " + scene + " --methods five_spanz"), out), 0);
+  EXPECT_NE(out.find("no method 'five_spanz'"), std::string::npos) << out;
+}
+
 TEST(Cli, DisplayFollowsAGazeTraceAndWritesPanelsPerFrame) {
   const auto dir = test::temp_dir();
   std::string out;
