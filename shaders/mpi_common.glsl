@@ -7,6 +7,14 @@ ivec2 atlas_origin(int image_index, int columns, ivec2 size) {
   return ivec2(image_index % columns, image_index / columns) * size;
 }
 
+// The index of the 16x16 tile holding pixel p of a plane in an occupancy buffer (one uint per
+// tile of each plane, 1 where the plane has colour): passes that write colour into a plane mark
+// its tile, so that no pass has to scan the planes for it.
+int occupancy_index(int plane, ivec2 p, ivec2 size) {
+  const ivec2 tiles = (size + 15) >> 4;
+  return (plane * tiles.y + (p.y >> 4)) * tiles.x + (p.x >> 4);
+}
+
 // A tile of a mpi_tile_reach.comp list.
 ivec2 unpack_tile(uint packed) {
   return ivec2(int(packed & 0xffffu), int(packed >> 16));

@@ -4,7 +4,8 @@
 // average colour and alpha of the non-empty pixels of its plane within a size x size window;
 // all other pixels are copied. Runs only over the tiles that content can reach in all
 // iterations (mpi_tile_reach.comp, from the occupancy before dilation); the others are empty in
-// both atlases, which are cleared when the MPI is begun.
+// both atlases, which are cleared when the MPI is begun. Marks the tiles it fills, so that the
+// occupancy is the dilated MPI's when the filter lists its tiles.
 #include "mpi_common.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;
@@ -12,6 +13,7 @@ layout(set = 0, binding = 0, rgba16f) uniform readonly image2D source;
 layout(set = 0, binding = 1, rgba16f) uniform writeonly image2D destination;
 layout(set = 0, binding = 2, r32f) uniform readonly image2D primary_plane;
 layout(std430, set = 0, binding = 3) readonly buffer TileLists { uint tile_list[]; };
+layout(std430, set = 0, binding = 4) writeonly buffer Occupancy { uint occupied[]; };
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -40,7 +42,10 @@ void main() {
           count += 1.0;
         }
       }
-    if (count > 0.0) v = sum / count;
+    if (count > 0.0) {
+      v = sum / count;
+      occupied[occupancy_index(pc.plane, p, pc.size)] = 1u;
+    }
   }
   imageStore(destination, origin + p, v);
 }

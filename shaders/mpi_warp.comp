@@ -5,7 +5,8 @@
 // at q is seen by the primary at q - shift_px_per_D * D_k, rounded to the nearest pixel) and
 // fills that plane pixel only where it is still empty and occluded (the primary surface there
 // is on a nearer plane). For one plane the shift is the same for every pixel, so no two
-// secondary pixels land on the same plane pixel: the scatter has no races.
+// secondary pixels land on the same plane pixel: the scatter has no races. Marks the tiles it
+// fills.
 #include "mpi_common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
@@ -13,6 +14,7 @@ layout(set = 0, binding = 0, rgba32f) uniform readonly image2D view_color;
 layout(set = 0, binding = 1, r32f) uniform readonly image2D view_depth;
 layout(set = 0, binding = 2, rgba16f) uniform image2D mpi;
 layout(set = 0, binding = 3, r32f) uniform readonly image2D primary_plane;
+layout(std430, set = 0, binding = 4) writeonly buffer Occupancy { uint occupied[]; };
 layout(push_constant) uniform Params {
   ivec2 size;
   int columns;
@@ -33,5 +35,8 @@ void main() {
   ivec2 p = ivec2(floor(vec2(q) + 0.5 - pc.shift_px_per_D * plane_D));
   if (!inside(p, pc.size) || int(imageLoad(primary_plane, p).r) <= plane) return;
   ivec2 target = atlas_origin(plane, pc.columns, pc.size) + p;
-  if (imageLoad(mpi, target).a == 0.0) imageStore(mpi, target, c);
+  if (imageLoad(mpi, target).a == 0.0) {
+    imageStore(mpi, target, c);
+    occupied[occupancy_index(plane, p, pc.size)] = 1u;
+  }
 }

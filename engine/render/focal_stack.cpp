@@ -15,7 +15,6 @@
 #include "shaders/ddc_comp.h"
 #include "shaders/mpi_clear_tiles_comp.h"
 #include "shaders/mpi_dilate_comp.h"
-#include "shaders/mpi_occupancy_comp.h"
 #include "shaders/mpi_primary_comp.h"
 #include "shaders/mpi_tile_reach_comp.h"
 #include "shaders/mpi_warp_comp.h"
@@ -25,7 +24,7 @@ using core::make_error;
 using gpu::Usage;
 
 namespace {
-constexpr int tile_px = 16;  // coc_filter.comp and mpi_occupancy.comp work in 16x16 tiles
+constexpr int tile_px = 16;  // the passes and the occupancy work in 16x16 tiles
 // The MPI atlases hold half floats: premultiplied colours and alpha in 0-1 keep 11 bits, more
 // than the 8 of the images they come from, at half the memory (the focal atlas, which sums the
 // planes, keeps 32 bits; eval render: PSNR within 0.01 dB of 32-bit atlases).
@@ -53,11 +52,6 @@ struct ClearTilesParams {
 struct TileReachParams {
   glm::ivec2 tiles;
   int32_t planes;
-};
-struct OccupancyParams {
-  glm::ivec2 size;
-  int32_t columns, planes;
-  glm::ivec2 tiles;
 };
 struct RowPrefixParams {
   glm::ivec2 size, tiles, plane_origin;
@@ -276,7 +270,7 @@ struct FocalStackRenderer::Frame {
   int tap_count = 0;
   int result = 0;                // which mpi[] holds the MPI after dilation
   std::vector<Blur> blur_table;  // per plane, the focal images by ascending radius
-  VkDescriptorSet dilate_sets[2]{}, occupancy_sets[2]{}, filter_sets[2]{};
+  VkDescriptorSet dilate_sets[2]{}, filter_sets[2]{};
   // The spans filter's row prefix sums of one plane (reused plane after plane) and, per row,
   // the pixel range they cover.
   gpu::Image2D row_prefix;
@@ -316,9 +310,8 @@ FocalStackRenderer::~FocalStackRenderer() {
 core::Status FocalStackRenderer::init() {
   const auto img = storage_image();
   const auto buf = storage_buffer();
-  const gpu::DescriptorBinding four_images[4] = {img, img, img, img};
-  const gpu::DescriptorBinding dilate[4] = {img, img, img, buf};
-  const gpu::DescriptorBinding occupancy[2] = {img, buf};
+  const gpu::DescriptorBinding mpi_generation[5] = {img, img, img, img, buf};
+  const gpu::DescriptorBinding dilate[5] = {img, img, img, buf, buf};
   const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, buf, img, img};
   const gpu::DescriptorBinding row_prefix[4] = {img, img, buf, buf};
   const auto texels = texel_buffer();
@@ -329,10 +322,9 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
   const gpu::DescriptorBinding clear_tiles[3] = {img, img, buf};
   const gpu::ComputePipelineSpec specs[] = {
-      {&primary_, shaders::mpi_primary_comp, four_images, sizeof(MpiParams)},
-      {&warp_, shaders::mpi_warp_comp, four_images, sizeof(WarpParams)},
+      {&primary_, shaders::mpi_primary_comp, mpi_generation, sizeof(MpiParams)},
+      {&warp_, shaders::mpi_warp_comp, mpi_generation, sizeof(WarpParams)},
       {&dilate_, shaders::mpi_dilate_comp, dilate, sizeof(DilateParams)},
-      {&occupancy_, shaders::mpi_occupancy_comp, occupancy, sizeof(OccupancyParams)},
       {&filter_, shaders::coc_filter_comp, filter, sizeof(FilterParams)},
       {&row_prefix_, shaders::mpi_row_prefix_comp, row_prefix, sizeof(RowPrefixParams)},
       {&spans_filter_, shaders::coc_filter_spans_comp, spans_filter, sizeof(FilterParams)},
@@ -358,7 +350,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
   if (!same_shape) {
     frame_.reset();
-    for (auto* p : {&primary_, &warp_, &dilate_, &occupancy_, &filter_, &row_prefix_,
+    for (auto* p : {&primary_, &warp_, &dilate_, &filter_, &row_prefix_,
                     &spans_filter_, &ddc_, &accumulate_, &tile_reach_, &clear_tiles_})
       p->descriptors().reset();
     const uint32_t max_dim = props.limits.maxImageDimension2D;
@@ -467,13 +459,11 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     }
     for (int i = 0; i < 2; ++i) {
       auto d = dilate_.descriptors().allocate();
-      auto o = occupancy_.descriptors().allocate();
       auto k = filter_.descriptors().allocate();
       auto rp = row_prefix_.descriptors().allocate();
       auto sp = spans_filter_.descriptors().allocate();
-      if (!d || !o || !k || !rp || !sp) return make_error("out of focal-stack descriptor sets");
+      if (!d || !k || !rp || !sp) return make_error("out of focal-stack descriptor sets");
       f->dilate_sets[i] = d.value();
-      f->occupancy_sets[i] = o.value();
       f->filter_sets[i] = k.value();
       f->row_prefix_sets[i] = rp.value();
       f->spans_sets[i] = sp.value();
@@ -489,11 +479,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
           .image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->primary_plane.view(),
                  VK_IMAGE_LAYOUT_GENERAL)
           .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_list.handle())
+          .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
           .update(ctx_, f->dilate_sets[i]);
-      gpu::DescriptorWriter()
-          .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
-          .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
-          .update(ctx_, f->occupancy_sets[i]);
     }
     frame_ = std::move(f);
   }
@@ -631,6 +618,7 @@ VkDescriptorSet FocalStackRenderer::view_set(gpu::ComputePipeline& pipeline, Vie
     } else {  // mpi_primary / mpi_warp
       w.image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[0].view(), VK_IMAGE_LAYOUT_GENERAL);
       w.image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.primary_plane.view(), VK_IMAGE_LAYOUT_GENERAL);
+      w.buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.occupancy.handle());
     }
   }
   w.update(ctx_, set.value());
@@ -666,6 +654,10 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
       g.import_image("primary_plane", f.primary_plane.handle(), f.primary_plane.aspect());
   const auto focal_depth =
       g.import_image("focal_depth", f.focal_depth.handle(), f.focal_depth.aspect());
+  // No tile has colour yet: the passes that write the MPI mark the ones they fill.
+  const std::vector<uint32_t> empty(size_t(f.tiles.x) * f.tiles.y * f.planes(), 0u);
+  f.occupancy.write(empty.data(), empty.size() * sizeof(uint32_t));
+  const auto occupancy = g.import_buffer("occupancy", f.occupancy.handle());
   g.add_pass("clear_focal", {{focal, Usage::transfer_dst}, {focal_depth, Usage::transfer_dst}},
              [&](VkCommandBuffer cmd) {
                clear_image(cmd, f.focal);
@@ -700,13 +692,15 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
              {{color, Usage::compute_read},
               {depth, Usage::compute_read},
               {mpi, Usage::compute_write},
-              {plane, Usage::compute_write}},
+              {plane, Usage::compute_write},
+              {occupancy, Usage::compute_read_write}},
              [&](VkCommandBuffer cmd) {
                primary_.dispatch(cmd, set, &params, sizeof params, uint32_t(f.size.x),
                                  uint32_t(f.size.y), 8, 8);
              });
   for (auto r : {mpi, scratch, plane, focal, focal_depth})
     g.mark_output(r, Usage::compute_read_write);
+  g.mark_output(occupancy, Usage::compute_read_write);
   auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
   t.mpi_ms += ms.value();
@@ -720,6 +714,7 @@ core::Status FocalStackRenderer::warp_into_mpi(Frame& f, ViewImages secondary, g
   const auto depth = import_general(g, "view_depth", *secondary.depth);
   const auto mpi = import_general(g, "mpi", f.mpi[0]);
   const auto plane = import_general(g, "primary_plane", f.primary_plane);
+  const auto occupancy = g.import_buffer("occupancy", f.occupancy.handle());
   // A point at D diopters seen by the primary at p is at p + (-f u, f v) * D in a view
   // displaced by (u, v) (image y points down).
   const float focal_px = float(f.setup.lens.focal_length_px());
@@ -729,12 +724,14 @@ core::Status FocalStackRenderer::warp_into_mpi(Frame& f, ViewImages secondary, g
              {{color, Usage::compute_read},
               {depth, Usage::compute_read},
               {plane, Usage::compute_read},
-              {mpi, Usage::compute_read_write}},
+              {mpi, Usage::compute_read_write},
+              {occupancy, Usage::compute_read_write}},
              [&](VkCommandBuffer cmd) {
                warp_.dispatch(cmd, set, &params, sizeof params, uint32_t(f.size.x),
                               uint32_t(f.size.y), 8, 8);
              });
   g.mark_output(mpi, Usage::compute_read_write);
+  g.mark_output(occupancy, Usage::compute_read_write);
   auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
   t.mpi_ms += ms.value();
@@ -743,22 +740,15 @@ core::Status FocalStackRenderer::warp_into_mpi(Frame& f, ViewImages secondary, g
 
 core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& t) {
   const auto& s = f.setup.settings;
-  const OccupancyParams occ{f.size, f.mpi_shape.columns, s.mpi_planes, f.tiles};
   const TileReachParams reach{f.tiles, s.mpi_planes};
   const uint32_t plane_tiles = uint32_t(f.tiles.x * f.tiles.y * s.mpi_planes);
-  // Occupancy of the atlas, then the lists of tiles its content reaches (reach_set: dilation or
-  // filter). The host zeroes the tile counts before the submit.
-  auto add_tile_lists = [&](gpu::FrameGraph& g, gpu::ResourceId mpi, gpu::ResourceId occupancy,
-                            gpu::ResourceId args, gpu::ResourceId list, int atlas,
-                            VkDescriptorSet reach_set) {
+  // The lists of tiles the content reaches (reach_set: dilation or filter), from the occupancy
+  // that the passes writing the MPI marked. The host zeroes the tile counts before the submit.
+  auto add_tile_lists = [&](gpu::FrameGraph& g, gpu::ResourceId occupancy, gpu::ResourceId args,
+                            gpu::ResourceId list, VkDescriptorSet reach_set) {
     std::vector<uint32_t> zero(size_t(s.mpi_planes) * 4, 0);
     for (size_t p = 0; p < zero.size(); p += 4) zero[p + 1] = zero[p + 2] = 1;
     f.tile_args.write(zero.data(), zero.size() * sizeof(uint32_t));
-    g.add_pass("occupancy", {{mpi, Usage::compute_read}, {occupancy, Usage::compute_write}},
-               [&, atlas](VkCommandBuffer cmd) {
-                 occupancy_.dispatch(cmd, f.occupancy_sets[atlas], &occ, sizeof occ, plane_tiles,
-                                     1, 64, 1);
-               });
     g.add_pass("tile_reach",
                {{occupancy, Usage::compute_read},
                 {args, Usage::compute_read_write},
@@ -768,7 +758,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                });
   };
   f.result = s.dilation_iterations % 2;
-  // Dilation (with the occupancy it is gated by) is timed by its own submit so that the
+  // Dilation (with the tile lists it is gated by) is timed by its own submit so that the
   // stages can be reported apart.
   if (s.dilation_iterations > 0) {
     gpu::FrameGraph g;
@@ -780,7 +770,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
     const auto occupancy = g.import_buffer("occupancy", f.occupancy.handle());
     const auto args = g.import_buffer("tile_args", f.tile_args.handle());
     const auto list = g.import_buffer("tile_list", f.tile_list.handle());
-    add_tile_lists(g, mpi[0], occupancy, args, list, 0, f.dilate_reach_set);
+    add_tile_lists(g, occupancy, args, list, f.dilate_reach_set);
     for (int i = 0; i < s.dilation_iterations; ++i) {
       const int from = i % 2;
       // Planes are independent: one pass dispatches them all.
@@ -789,7 +779,8 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                   {plane, Usage::compute_read},
                   {args, Usage::indirect_read},
                   {list, Usage::compute_read},
-                  {mpi[1 - from], Usage::compute_write}},
+                  {mpi[1 - from], Usage::compute_write},
+                  {occupancy, Usage::compute_read_write}},
                  [&, from](VkCommandBuffer cmd) {
                    for (int p = 0; p < s.mpi_planes; ++p) {
                      const DilateParams d{f.size, f.tiles, f.mpi_origin(p), p, s.dilation_size / 2};
@@ -800,6 +791,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                  });
     }
     g.mark_output(mpi[f.result], Usage::compute_read);
+    g.mark_output(occupancy, Usage::compute_read_write);
     auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
     if (!ms) return ms.error();
     t.dilate_ms += ms.value();
@@ -813,7 +805,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   const auto occupancy = k.import_buffer("occupancy", f.occupancy.handle());
   const auto args = k.import_buffer("tile_args", f.tile_args.handle());
   const auto list = k.import_buffer("tile_list", f.tile_list.handle());
-  add_tile_lists(k, source, occupancy, args, list, f.result, f.filter_reach_set);
+  add_tile_lists(k, occupancy, args, list, f.filter_reach_set);
   // Sorted and spans: one dispatch per plane covering every focal image (spans after the
   // plane's row prefix sums); naive: one per plane and image.
   std::vector<FilterParams> dispatches;
@@ -923,6 +915,8 @@ core::Result<RenderedFocalStack> FocalStackRenderer::finish(Frame& f, FocalStack
     auto mpi = gpu::download(ctx_, f.mpi[f.result], VK_IMAGE_LAYOUT_GENERAL);
     if (!mpi) return mpi.error();
     out.mpi = split_atlas(mpi.value(), f.planes(), f.mpi_shape.columns, f.size.x, f.size.y);
+    const auto* marks = static_cast<const uint32_t*>(f.occupancy.mapped());
+    out.occupancy.assign(marks, marks + size_t(f.tiles.x) * f.tiles.y * f.planes());
   }
   return out;
 }

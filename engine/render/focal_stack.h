@@ -50,6 +50,8 @@ struct RenderedFocalStack {
   std::vector<image::Image> depth_D;
   FocalStackTimings gpu;
   std::vector<image::Image> mpi;  // the planes after dilation, far to near (if asked for)
+  // With mpi: per plane, 16x16 tile by tile in rows, 1 where the passes marked colour.
+  std::vector<uint32_t> occupancy;
 };
 
 // One view for the MPI methods, given as host images: for tests and tools that bring their own.
@@ -170,7 +172,7 @@ class FocalStackRenderer {
 
   gpu::Context& ctx_;
   Renderer& renderer_;
-  gpu::ComputePipeline primary_, warp_, dilate_, occupancy_, tile_reach_, clear_tiles_, filter_,
+  gpu::ComputePipeline primary_, warp_, dilate_, tile_reach_, clear_tiles_, filter_,
       row_prefix_, spans_filter_, ddc_, accumulate_;
   gpu::TimestampQueries timestamps_;
   std::unique_ptr<Frame> frame_;

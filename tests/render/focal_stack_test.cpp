@@ -176,6 +176,55 @@ TEST(FocalStack, EdgeDilationMatchesTheCpuReference) {
   test::expect_no_validation_errors();
 }
 
+// The passes that write the MPI (primary, warps, dilation) mark the tiles they fill, and the
+// tile lists and row prefix sums trust those marks: every tile with colour must be marked, and
+// only those.
+TEST(FocalStack, OccupancyMarksExactlyTheTilesWithColour) {
+  FocalStackSetup setup = small_setup();
+  setup.keep_mpi = true;
+  ASSERT_GT(setup.settings.dilation_iterations, 0);
+  const std::vector<HostView> all = five_views(setup);
+  // And one where a plane's colour comes only from a secondary view: the primary sees a near
+  // wall everywhere, a secondary a far patch that the wall hides from the primary.
+  HostView wall{image::Image(setup.width_px, setup.height_px, 4),
+                image::Image(setup.width_px, setup.height_px, 1), glm::vec2(0)};
+  HostView patch = wall;
+  patch.offset_m = all[1].offset_m;
+  for (int y = 0; y < setup.height_px; ++y)
+    for (int x = 0; x < setup.width_px; ++x) {
+      wall.color.at(x, y, 3) = 1.0f;
+      wall.depth.at(x, y, 0) = 1.0f / 3.5f;
+      const bool in_patch = x >= 40 && x < 60 && y >= 20 && y < 40;
+      patch.color.at(x, y, 1) = patch.color.at(x, y, 3) = in_patch ? 1.0f : 0.0f;
+      patch.depth.at(x, y, 0) = in_patch ? 2.0f : std::numeric_limits<float>::infinity();
+    }
+  const std::vector<HostView> primary_only = {all[0]}, wall_and_patch = {wall, patch};
+  for (const auto& views : {all, primary_only, wall_and_patch}) {
+    auto gpu = focal_renderer().render_views(views, setup);
+    ASSERT_TRUE(gpu) << gpu.error().message;
+    const auto& planes = gpu.value().mpi;
+    const int tiles_x = (setup.width_px + 15) / 16, tiles_y = (setup.height_px + 15) / 16;
+    ASSERT_EQ(gpu.value().occupancy.size(), planes.size() * size_t(tiles_x * tiles_y));
+    size_t marked = 0;
+    for (size_t k = 0; k < planes.size(); ++k)
+      for (int ty = 0; ty < tiles_y; ++ty)
+        for (int tx = 0; tx < tiles_x; ++tx) {
+          bool colour = false;
+          for (int y = ty * 16; y < std::min(ty * 16 + 16, setup.height_px); ++y)
+            for (int x = tx * 16; x < std::min(tx * 16 + 16, setup.width_px); ++x)
+              colour = colour || planes[k].at(x, y, 3) > 0.0f;
+          const uint32_t mark = gpu.value().occupancy[(k * tiles_y + ty) * tiles_x + tx];
+          EXPECT_EQ(mark, colour ? 1u : 0u) << "plane " << k << " tile " << tx << ", " << ty;
+          marked += mark;
+        }
+    EXPECT_GT(marked, 0u);
+    if (views.size() == 2) {  // the patch, warped in from the secondary view, and its dilation
+      EXPECT_GE(nonempty(planes[0]), size_t(20 * 20)) << "the far patch is in the far plane";
+    }
+  }
+  test::expect_no_validation_errors();
+}
+
 TEST(FocalStack, SortedAndNaiveFilteringMatchTheCpuReference) {
   FocalStackSetup setup = small_setup();
   setup.keep_mpi = true;
