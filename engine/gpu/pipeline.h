@@ -20,6 +20,16 @@ struct DescriptorBinding {
   VkDescriptorType type;
   VkShaderStageFlags stages;
 };
+// The compute shaders' bindings.
+inline DescriptorBinding storage_image() {
+  return {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
+}
+inline DescriptorBinding storage_buffer() {
+  return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
+}
+inline DescriptorBinding texel_buffer() {
+  return {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
+}
 
 // A descriptor set layout plus a pool that hands out sets for it (freed all at once).
 class DescriptorAllocator {

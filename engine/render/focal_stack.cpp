@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <optional>
 
@@ -80,15 +81,6 @@ struct Blur {
   glm::ivec2 focal_origin;
 };
 
-gpu::DescriptorBinding storage_image() {
-  return {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
-}
-gpu::DescriptorBinding storage_buffer() {
-  return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
-}
-gpu::DescriptorBinding texel_buffer() {
-  return {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
-}
 constexpr VkBufferUsageFlags storage_and_texels =
     VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
 
@@ -308,13 +300,13 @@ FocalStackRenderer::~FocalStackRenderer() {
 }
 
 core::Status FocalStackRenderer::init() {
-  const auto img = storage_image();
-  const auto buf = storage_buffer();
+  const auto img = gpu::storage_image();
+  const auto buf = gpu::storage_buffer();
   const gpu::DescriptorBinding mpi_generation[5] = {img, img, img, img, buf};
   const gpu::DescriptorBinding dilate[5] = {img, img, img, buf, buf};
   const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, buf, img, img};
   const gpu::DescriptorBinding row_prefix[4] = {img, img, buf, buf};
-  const auto texels = texel_buffer();
+  const auto texels = gpu::texel_buffer();
   const gpu::DescriptorBinding spans_filter[9] = {img, img, texels, texels, buf,
                                                   img, img, img,    texels};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
@@ -655,8 +647,7 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
   const auto focal_depth =
       g.import_image("focal_depth", f.focal_depth.handle(), f.focal_depth.aspect());
   // No tile has colour yet: the passes that write the MPI mark the ones they fill.
-  const std::vector<uint32_t> empty(size_t(f.tiles.x) * f.tiles.y * f.planes(), 0u);
-  f.occupancy.write(empty.data(), empty.size() * sizeof(uint32_t));
+  std::memset(f.occupancy.mapped(), 0, f.occupancy.size());
   const auto occupancy = g.import_buffer("occupancy", f.occupancy.handle());
   g.add_pass("clear_focal", {{focal, Usage::transfer_dst}, {focal_depth, Usage::transfer_dst}},
              [&](VkCommandBuffer cmd) {

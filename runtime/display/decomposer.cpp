@@ -40,14 +40,6 @@ constexpr VkBufferUsageFlags storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
 // Kernel weights lie in an R32F image in rows of this many (layer_common.glsl).
 constexpr uint32_t weight_row_length = 4096;
 
-gpu::DescriptorBinding storage_buffer() {
-  return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
-}
-
-gpu::DescriptorBinding storage_image() {
-  return {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
-}
-
 size_t pixels_of(const Layout& l) {
   return size_t(l.processing_width_px) * l.processing_height_px;
 }
@@ -76,10 +68,11 @@ Decomposer::~Decomposer() {
 core::Status Decomposer::init() {
   weighted_ = make_layer_kernels(layout_, true);
   plain_ = make_layer_kernels(layout_, false);
-  const gpu::DescriptorBinding target_bindings[4] = {storage_image(), storage_buffer(),
-                                                     storage_buffer(), storage_image()};
-  const gpu::DescriptorBinding sart_bindings[5] = {
-      storage_image(), storage_image(), storage_buffer(), storage_image(), storage_buffer()};
+  const gpu::DescriptorBinding target_bindings[4] = {gpu::storage_image(), gpu::storage_buffer(),
+                                                     gpu::storage_buffer(), gpu::storage_image()};
+  const gpu::DescriptorBinding sart_bindings[5] = {gpu::storage_image(), gpu::storage_image(),
+                                                   gpu::storage_buffer(), gpu::storage_image(),
+                                                   gpu::storage_buffer()};
   auto tp = gpu::ComputePipeline::create(ctx_, shaders::layer_target_comp, target_bindings,
                                          sizeof(TargetParams), 4);
   if (!tp) return tp.error();

@@ -34,18 +34,6 @@ constexpr VkBufferUsageFlags storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
 // PatchMatch's flows and costs: written as storage buffers, read as uniform texel buffers.
 constexpr VkBufferUsageFlags patch_state = storage | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
 
-gpu::DescriptorBinding storage_buffer() {
-  return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
-}
-
-gpu::DescriptorBinding storage_image() {
-  return {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
-}
-
-gpu::DescriptorBinding texel_buffer() {
-  return {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
-}
-
 // The widest pad of the packed luma: radius + 1 of the largest patch validate() accepts.
 constexpr int max_luma_pad = 31 / 2 + 1;
 
@@ -181,7 +169,8 @@ MotionKernels::~MotionKernels() {
 }
 
 core::Status MotionKernels::init() {
-  const gpu::DescriptorBinding three[3] = {storage_buffer(), storage_buffer(), storage_buffer()};
+  const gpu::DescriptorBinding three[3] = {gpu::storage_buffer(), gpu::storage_buffer(),
+                                           gpu::storage_buffer()};
   auto c =
       gpu::ComputePipeline::create(ctx_, shaders::flow_concat_comp, three, sizeof(SizeParams), 1);
   if (!c) return c.error();
@@ -324,8 +313,9 @@ core::Result<MotionKernels::PatchMatchPipeline*> MotionKernels::patchmatch_pipel
     int radius, int stride, PatchPass pass) {
   const auto key = std::tuple{radius, stride, pass};
   if (auto it = patchmatch_.find(key); it != patchmatch_.end()) return &it->second;
-  const gpu::DescriptorBinding six[6] = {storage_image(), storage_image(),  texel_buffer(),
-                                         texel_buffer(),  storage_buffer(), storage_buffer()};
+  const gpu::DescriptorBinding six[6] = {gpu::storage_image(),  gpu::storage_image(),
+                                         gpu::texel_buffer(),   gpu::texel_buffer(),
+                                         gpu::storage_buffer(), gpu::storage_buffer()};
   const int32_t constants[3] = {radius, stride, int32_t(pass)};
   auto c = gpu::ComputePipeline::create(ctx_, shaders::patchmatch_comp, six, sizeof(PatchParams),
                                         2, constants);
