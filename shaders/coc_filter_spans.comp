@@ -10,6 +10,11 @@
 // result as "over" back to front), so that a pixel they have made opaque skips the disk sums of
 // every plane behind.
 //
+// A pixel further from the plane's colour than a disk reaches gets nothing from that disk, so it
+// skips that disk's sums, and returns at once where no disk of the plane reaches it: a tile that
+// the content reaches holds many such pixels, and lavapipe saves work only where all the lanes
+// of a vector skip it.
+//
 // Real-world occlusion and the alpha-weighted diopters are as in coc_filter.comp.
 #include "mpi_common.glsl"
 
@@ -38,6 +43,8 @@ layout(set = 0, binding = 5, r32f) uniform readonly image2D real_depth;  // D; 0
 layout(set = 0, binding = 6, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
 layout(set = 0, binding = 7, rgba32f) uniform readonly image2D prefix;  // of this plane
 layout(set = 0, binding = 8) uniform isamplerBuffer row_ranges;  // per row: first, last
+// Of this plane, in its rows' ranges: the distance along the row to the nearest colour.
+layout(set = 0, binding = 9, r32f) uniform readonly image2D row_distance;
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -77,14 +84,42 @@ vec4 span(int y, int x0, int x1) {
   return s;
 }
 
+// How far the disk of a blur reaches, squared: its last tap's (taps are by distance), plus half
+// a pixel^2 so that an integer squared distance compares safely against a rounded one.
+float reach2_of(Blur blur) {
+  const float reach = texelFetch(taps, blur.ring_end - 1).z;
+  return reach * reach + 0.5;
+}
+
+// The squared distance from p to the nearest colour of the plane if that is at most `reach`
+// pixels, else more: the nearest over the rows within reach, each from its distance along the
+// row (whole pixels, so the result is exact).
+float distance2_to_colour(ivec2 p, int reach) {
+  float d2 = far_away * far_away;
+  for (int dy = max(-reach, -p.y); dy <= min(reach, pc.size.y - 1 - p.y); ++dy) {
+    const ivec2 range = texelFetch(row_ranges, p.y + dy).xy;
+    if (range.x > range.y) continue;  // no colour in this row
+    const int x = clamp(p.x, range.x, range.y);  // beyond the range: from its end
+    const float along = float(abs(p.x - x)) + imageLoad(row_distance, ivec2(x, p.y + dy)).r;
+    d2 = min(d2, along * along + float(dy * dy));
+  }
+  return d2;
+}
+
 void main() {
   int per_plane = pc.tiles.x * pc.tiles.y;
   ivec2 p = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]) * 16 +
             ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
   if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
+  float widest_reach2 = 0.0;
+  for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b)
+    widest_reach2 = max(widest_reach2, reach2_of(blur_at(b)));
+  const float colour_distance2 = distance2_to_colour(p, int(sqrt(widest_reach2)));
+  if (colour_distance2 > widest_reach2) return;
   for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b) {
     const Blur blur = blur_at(b);
+    if (colour_distance2 > reach2_of(blur)) continue;
     // Planes come front to back: what the nearer ones left lets this much through.
     ivec2 q = blur.focal_origin + p;
     vec4 front = imageLoad(focal, q);

@@ -20,6 +20,9 @@ ivec2 unpack_tile(uint packed) {
   return ivec2(int(packed & 0xffffu), int(packed >> 16));
 }
 
+// A distance in pixels beyond any image's (rows and planes are far smaller).
+const float far_away = 65536.0;
+
 bool inside(ivec2 p, ivec2 size) {
   return all(greaterThanEqual(p, ivec2(0))) && all(lessThan(p, size));
 }

@@ -7,6 +7,10 @@
 // and the filter treats the prefix as 0 before `first` and as prefix[last] after `last`. Summed
 // in order, a run of empty pixels leaves the sum unchanged, so a span over empty pixels sums to
 // exactly 0.
+//
+// Beside the sums it writes, per pixel of the range, the distance along the row to the nearest
+// pixel with colour (alpha > 0; at least `far_away` where the row has none), from which the filter tells
+// the pixels that no disk of the plane reaches (coc_filter_spans.comp).
 #include "mpi_common.glsl"
 
 layout(local_size_x = 64) in;
@@ -14,6 +18,7 @@ layout(set = 0, binding = 0, rgba16f) uniform readonly image2D mpi;
 layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D prefix;  // one plane
 layout(std430, set = 0, binding = 2) readonly buffer Occupancy { uint occupied[]; };
 layout(std430, set = 0, binding = 3) writeonly buffer RowRanges { ivec2 row_range[]; };
+layout(set = 0, binding = 4, r32f) uniform image2D row_distance;  // one plane
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -33,9 +38,21 @@ void main() {
     }
   int first = first_tile * 16, last = min(last_tile * 16 + 15, pc.size.x - 1);
   row_range[y] = ivec2(first, last);
+  // Left to right: the sums, and the distance to the nearest colour at or left of x; then right
+  // to left, the nearer of that and the nearest colour right of x.
   vec4 sum = vec4(0.0);
+  float colour_x = -far_away;
   for (int x = first; x <= last; ++x) {
-    sum += imageLoad(mpi, pc.plane_origin + ivec2(x, y));
+    const vec4 texel = imageLoad(mpi, pc.plane_origin + ivec2(x, y));
+    sum += texel;
     imageStore(prefix, ivec2(x, y), sum);
+    if (texel.a > 0.0) colour_x = float(x);
+    imageStore(row_distance, ivec2(x, y), vec4(float(x) - colour_x));
+  }
+  colour_x = 2.0 * far_away;
+  for (int x = last; x >= first; --x) {
+    const float left = imageLoad(row_distance, ivec2(x, y)).r;
+    if (left == 0.0) colour_x = float(x);
+    imageStore(row_distance, ivec2(x, y), vec4(min(left, colour_x - float(x))));
   }
 }

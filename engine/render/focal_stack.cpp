@@ -263,9 +263,9 @@ struct FocalStackRenderer::Frame {
   int result = 0;                // which mpi[] holds the MPI after dilation
   std::vector<Blur> blur_table;  // per plane, the focal images by ascending radius
   VkDescriptorSet dilate_sets[2]{}, filter_sets[2]{};
-  // The spans filter's row prefix sums of one plane (reused plane after plane) and, per row,
-  // the pixel range they cover.
-  gpu::Image2D row_prefix;
+  // The spans filter's row prefix sums of one plane (reused plane after plane), the distance
+  // along the row to the plane's nearest colour and, per row, the pixel range they cover.
+  gpu::Image2D row_prefix, row_distance;
   gpu::Buffer row_ranges;
   VkDescriptorSet row_prefix_sets[2]{}, spans_sets[2]{};
   std::map<std::pair<const gpu::ComputePipeline*, VkImageView>, VkDescriptorSet> view_sets;
@@ -305,10 +305,10 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding mpi_generation[5] = {img, img, img, img, buf};
   const gpu::DescriptorBinding dilate[5] = {img, img, img, buf, buf};
   const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, buf, img, img};
-  const gpu::DescriptorBinding row_prefix[4] = {img, img, buf, buf};
+  const gpu::DescriptorBinding row_prefix[5] = {img, img, buf, buf, img};
   const auto texels = gpu::texel_buffer();
-  const gpu::DescriptorBinding spans_filter[9] = {img, img, texels, texels, buf,
-                                                  img, img, img,    texels};
+  const gpu::DescriptorBinding spans_filter[10] = {img, img, texels, texels, buf,
+                                                   img, img, img,    texels, img};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
@@ -394,12 +394,16 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
     auto row_prefix = gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT,
                                            VK_IMAGE_USAGE_STORAGE_BIT);
+    auto row_distance =
+        gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT);
     auto row_ranges = gpu::Buffer::create(ctx_, sizeof(int32_t) * 2 * h, storage_and_texels);
     if (!focal_depth) return focal_depth.error();
     if (!real_depth) return real_depth.error();
     if (!row_prefix) return row_prefix.error();
+    if (!row_distance) return row_distance.error();
     if (!row_ranges) return row_ranges.error();
     f->row_prefix = std::move(row_prefix.value());
+    f->row_distance = std::move(row_distance.value());
     f->row_ranges = std::move(row_ranges.value());
     auto range_texels = gpu::BufferView::create(ctx_, f->row_ranges, VK_FORMAT_R32G32_SINT);
     if (!range_texels) return range_texels.error();
@@ -464,6 +468,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
           .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
           .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
           .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->row_ranges.handle())
+          .image(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_distance.view(), VK_IMAGE_LAYOUT_GENERAL)
           .update(ctx_, f->row_prefix_sets[i]);
       gpu::DescriptorWriter()
           .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
@@ -566,7 +571,9 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
             .texel_buffer(3, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, f.blur_texels.handle())
             .image(7, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
             .texel_buffer(8, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                          f.row_range_texels.handle());
+                          f.row_range_texels.handle())
+            .image(9, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_distance.view(),
+                   VK_IMAGE_LAYOUT_GENERAL);
       else
         w.buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
             .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle());
@@ -820,6 +827,8 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   }
   const bool spans = s.filter == scene::CocFilter::spans;
   const auto prefix = k.import_image("row_prefix", f.row_prefix.handle(), f.row_prefix.aspect());
+  const auto distance =
+      k.import_image("row_distance", f.row_distance.handle(), f.row_distance.aspect());
   const auto ranges = k.import_buffer("row_ranges", f.row_ranges.handle());
   for (const FilterParams& d : dispatches) {
     if (spans)
@@ -827,6 +836,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                  {{source, Usage::compute_read},
                   {occupancy, Usage::compute_read},
                   {prefix, Usage::compute_write},
+                  {distance, Usage::compute_read_write},
                   {ranges, Usage::compute_write}},
                  [&, d](VkCommandBuffer cmd) {
                    const RowPrefixParams r{f.size, f.tiles, d.plane_origin, d.plane};
@@ -841,6 +851,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                                        {focal_depth, Usage::compute_read_write}};
     if (spans) {
       access.push_back({prefix, Usage::compute_read});
+      access.push_back({distance, Usage::compute_read});
       access.push_back({ranges, Usage::compute_read});
     }
     k.add_pass(spans ? "coc_filter_spans" : "coc_filter", access, [&, d, spans](VkCommandBuffer cmd) {
