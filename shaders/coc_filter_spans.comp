@@ -112,9 +112,8 @@ void main() {
             ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
   if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
-  float widest_reach2 = 0.0;
-  for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b)
-    widest_reach2 = max(widest_reach2, reach2_of(blur_at(b)));
+  // A plane's blurs come by ascending radius, so the last reaches furthest.
+  const float widest_reach2 = reach2_of(blur_at(pc.first_blur + pc.blur_count - 1));
   const float colour_distance2 = distance2_to_colour(p, int(sqrt(widest_reach2)));
   if (colour_distance2 > widest_reach2) return;
   for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b) {
