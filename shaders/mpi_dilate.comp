@@ -47,5 +47,7 @@ void main() {
       occupied[occupancy_index(pc.plane, p, pc.size)] = 1u;
     }
   }
-  imageStore(destination, origin + p, v);
+  // An empty pixel that stays empty was so in every earlier iteration, and both atlases are
+  // cleared when the MPI is begun: the destination holds its zero already.
+  if (v != vec4(0.0)) imageStore(destination, origin + p, v);
 }
