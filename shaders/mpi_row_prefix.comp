@@ -9,8 +9,8 @@
 // exactly 0.
 //
 // Beside the sums it writes, per pixel of the range, the distance along the row to the nearest
-// pixel with colour (alpha > 0; at least `far_away` where the row has none), from which the filter tells
-// the pixels that no disk of the plane reaches (coc_filter_spans.comp).
+// pixel with colour (alpha > 0; at least `far_away` where the row has none), from which the
+// filter tells the pixels that no disk of the plane reaches (coc_filter_spans.comp).
 #include "mpi_common.glsl"
 
 layout(local_size_x = 64) in;

@@ -468,7 +468,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
           .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
           .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
           .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->row_ranges.handle())
-          .image(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_distance.view(), VK_IMAGE_LAYOUT_GENERAL)
+          .image(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_distance.view(),
+                 VK_IMAGE_LAYOUT_GENERAL)
           .update(ctx_, f->row_prefix_sets[i]);
       gpu::DescriptorWriter()
           .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
