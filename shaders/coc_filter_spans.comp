@@ -64,11 +64,12 @@ vec4 tap(ivec2 p) {
 // what any display or 16-bit image resolves).
 const float opaque_below = 1.0 / 65536.0;
 
-// floor(sqrt(v)) for v >= 0, exactly.
+// floor(sqrt(v)) for 0 <= v < 2^24, exactly: a float's square root is within one of it, so one
+// step each way corrects it (selects, not loops: lavapipe runs a loop as long as any lane does).
 int isqrt(int v) {
   int a = int(sqrt(float(v)));
-  while (a * a > v) --a;
-  while ((a + 1) * (a + 1) <= v) ++a;
+  a -= a * a > v ? 1 : 0;
+  a += (a + 1) * (a + 1) <= v ? 1 : 0;
   return a;
 }
 
