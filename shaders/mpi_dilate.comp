@@ -30,17 +30,17 @@ void main() {
   ivec2 origin = pc.plane_origin;
   vec4 v = imageLoad(source, origin + p);
   if (v.a == 0.0 && int(imageLoad(primary_plane, p).r) > pc.plane) {
+    // The window clipped to the image, and each tap selected rather than branched on (lavapipe
+    // runs both sides of a branch).
+    const ivec2 lo = max(p - pc.radius, ivec2(0)), hi = min(p + pc.radius, pc.size - 1);
     vec4 sum = vec4(0.0);
     float count = 0.0;
-    for (int dy = -pc.radius; dy <= pc.radius; ++dy)
-      for (int dx = -pc.radius; dx <= pc.radius; ++dx) {
-        ivec2 q = p + ivec2(dx, dy);
-        if (!inside(q, pc.size)) continue;
-        vec4 s = imageLoad(source, origin + q);
-        if (s.a > 0.0) {
-          sum += s;
-          count += 1.0;
-        }
+    for (int y = lo.y; y <= hi.y; ++y)
+      for (int x = lo.x; x <= hi.x; ++x) {
+        const vec4 s = imageLoad(source, origin + ivec2(x, y));
+        const bool coloured = s.a > 0.0;
+        sum += mix(vec4(0.0), s, bvec4(coloured));
+        count += coloured ? 1.0 : 0.0;
       }
     if (count > 0.0) {
       v = sum / count;
