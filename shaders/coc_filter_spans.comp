@@ -56,8 +56,11 @@ layout(push_constant) uniform Params {
   float hidden_above_D;  // the real surface hides the plane where it is nearer than this
 } pc;
 
+// A pixel of the plane, 0 outside the image (read clamped, then selected: lavapipe runs both
+// sides of a branch, and this is no dearer).
 vec4 tap(ivec2 p) {
-  return inside(p, pc.size) ? imageLoad(mpi, pc.plane_origin + p) : vec4(0.0);
+  const vec4 t = imageLoad(mpi, pc.plane_origin + clamp(p, ivec2(0), pc.size - 1));
+  return mix(vec4(0.0), t, bvec4(inside(p, pc.size)));
 }
 
 // A pixel that lets less than this through shows nothing of the planes behind (2^-16: below
@@ -73,16 +76,12 @@ int isqrt(int v) {
   return a;
 }
 
-// The sum of the plane's pixels x0..x1 of row y (any x0, x1; outside the image counts 0).
+// The sum of the plane's pixels x0..x1 of row y (a row of the image; any x0 <= x1 + 1): the
+// prefix sums before x1 + 1 and before x0, each clamped into the row's range, with no branch.
 vec4 span(int y, int x0, int x1) {
-  if (y < 0 || y >= pc.size.y) return vec4(0.0);
   const ivec2 range = texelFetch(row_ranges, y).xy;
-  x0 = max(x0, range.x);
-  x1 = min(x1, range.y);
-  if (x0 > x1) return vec4(0.0);
-  vec4 s = imageLoad(prefix, ivec2(x1, y));
-  if (x0 > range.x) s -= imageLoad(prefix, ivec2(x0 - 1, y));
-  return s;
+  return imageLoad(prefix, ivec2(clamp(x1 + 1, range.x, range.y + 1), y)) -
+         imageLoad(prefix, ivec2(clamp(x0, range.x, range.y + 1), y));
 }
 
 // How far the disk of a blur reaches, squared: its last tap's (taps are by distance), plus half
@@ -99,10 +98,10 @@ float distance2_to_colour(ivec2 p, int reach) {
   float d2 = far_away * far_away;
   for (int dy = max(-reach, -p.y); dy <= min(reach, pc.size.y - 1 - p.y); ++dy) {
     const ivec2 range = texelFetch(row_ranges, p.y + dy).xy;
-    if (range.x > range.y) continue;  // no colour in this row
-    const int x = clamp(p.x, range.x, range.y);  // beyond the range: from its end
+    const int x = clamp(p.x, range.x, max(range.x, range.y));  // beyond the range: from its end
     const float along = float(abs(p.x - x)) + imageLoad(row_distance, ivec2(x, p.y + dy)).r;
-    d2 = min(d2, along * along + float(dy * dy));
+    // An empty row ([0, -1]) has no distances: it is selected out, not branched around.
+    d2 = range.x <= range.y ? min(d2, along * along + float(dy * dy)) : d2;
   }
   return d2;
 }
@@ -130,7 +129,7 @@ void main() {
     int d2 = int(round(reach * reach));
     int rows = isqrt(d2);
     vec4 whole = vec4(0.0);
-    for (int dy = -rows; dy <= rows; ++dy) {
+    for (int dy = max(-rows, -p.y); dy <= min(rows, pc.size.y - 1 - p.y); ++dy) {
       int half_width = isqrt(d2 - dy * dy);
       whole += span(p.y + dy, p.x - half_width, p.x + half_width);
     }

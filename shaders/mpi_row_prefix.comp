@@ -1,12 +1,13 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Row prefix sums of one MPI plane, for the spans filter (coc_filter_spans.comp): a disk is a
-// stack of horizontal spans, and with prefix[x] = sum of the row's pixels up to x a span costs
+// stack of horizontal spans, and with prefix[x] = sum of the row's pixels before x a span costs
 // two reads. One invocation sums one row, in order, over the row's occupied tiles only: the
-// range [first, last] of pixels it covers is written beside it (first > last: nothing there),
-// and the filter treats the prefix as 0 before `first` and as prefix[last] after `last`. Summed
-// in order, a run of empty pixels leaves the sum unchanged, so a span over empty pixels sums to
-// exactly 0.
+// range [first, last] of pixels it covers is written beside it ([0, -1]: nothing there), and
+// prefix[first .. last + 1] (so the image is one pixel wider than the plane); the filter clamps
+// its reads into that range, where the prefix is 0 before `first` and the row's sum after
+// `last`. Summed in order, a run of empty pixels leaves the sum unchanged, so a span over empty
+// pixels sums to exactly 0.
 //
 // Beside the sums it writes, per pixel of the range, the distance along the row to the nearest
 // pixel with colour (alpha > 0; at least `far_away` where the row has none), from which the
@@ -37,6 +38,10 @@ void main() {
       last_tile = t;
     }
   int first = first_tile * 16, last = min(last_tile * 16 + 15, pc.size.x - 1);
+  if (first > last) {  // an empty row: its one entry, prefix[0], is 0
+    first = 0;
+    last = -1;
+  }
   row_range[y] = ivec2(first, last);
   // Left to right: the sums, and the distance to the nearest colour at or left of x; then right
   // to left, the nearer of that and the nearest colour right of x.
@@ -44,11 +49,12 @@ void main() {
   float colour_x = -far_away;
   for (int x = first; x <= last; ++x) {
     const vec4 texel = imageLoad(mpi, pc.plane_origin + ivec2(x, y));
-    sum += texel;
     imageStore(prefix, ivec2(x, y), sum);
+    sum += texel;
     if (texel.a > 0.0) colour_x = float(x);
     imageStore(row_distance, ivec2(x, y), vec4(float(x) - colour_x));
   }
+  imageStore(prefix, ivec2(last + 1, y), sum);
   colour_x = 2.0 * far_away;
   for (int x = last; x >= first; --x) {
     const float left = imageLoad(row_distance, ivec2(x, y)).r;

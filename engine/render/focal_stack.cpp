@@ -392,7 +392,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto real_depth = gpu::Image2D::create(
         ctx_, w, h, VK_FORMAT_R32_SFLOAT,
         VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
-    auto row_prefix = gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT,
+    // One pixel wider than a plane: a row's prefix sums run to one past its last pixel.
+    auto row_prefix = gpu::Image2D::create(ctx_, w + 1, h, VK_FORMAT_R32G32B32A32_SFLOAT,
                                            VK_IMAGE_USAGE_STORAGE_BIT);
     auto row_distance =
         gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT);
