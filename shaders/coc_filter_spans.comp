@@ -56,8 +56,8 @@ layout(push_constant) uniform Params {
   float hidden_above_D;  // the real surface hides the plane where it is nearer than this
 } pc;
 
-// A pixel of the plane, 0 outside the image (read clamped, then selected: lavapipe runs both
-// sides of a branch, and this is no dearer).
+// A pixel of the plane, 0 outside the image: read clamped, then selected (lavapipe runs both
+// sides of a branch, so a branch would only add its mask).
 vec4 tap(ivec2 p) {
   const vec4 t = imageLoad(mpi, pc.plane_origin + clamp(p, ivec2(0), pc.size - 1));
   return mix(vec4(0.0), t, bvec4(inside(p, pc.size)));
