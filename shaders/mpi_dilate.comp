@@ -2,10 +2,10 @@
 #extension GL_GOOGLE_include_directive : require
 // Edge dilation, one iteration over one plane: every empty, occluded plane pixel takes the
 // average colour and alpha of the non-empty pixels of its plane within a size x size window;
-// all other pixels are copied. Runs only over the tiles that content can reach in all
-// iterations (mpi_tile_reach.comp, from the occupancy before dilation); the others are empty in
-// both atlases, which are cleared when the MPI is begun. Marks the tiles it fills, so that the
-// occupancy is the dilated MPI's when the filter lists its tiles.
+// all other pixels with anything in them are copied. Runs only over the tiles that content can
+// reach in all iterations (mpi_tile_reach.comp, from the occupancy before dilation); the others
+// are empty in both atlases, which are cleared when the MPI is begun. Marks the tiles it fills,
+// so that the occupancy is the dilated MPI's when the filter lists its tiles.
 #include "mpi_common.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;

@@ -353,11 +353,11 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                                    max_dim, "focal images");
     if (!focal_shape) return focal_shape.error();
     // Two MPI atlases (dilation ping-pongs), the focal atlas and its depth, one plane's row
-    // prefix sums, the primary plane map and the real depth.
+    // prefix sums and row distances, the primary plane map and the real depth.
     const double pixels = double(setup.width_px) * setup.height_px;
     const double focal_cells = focal_shape.value().columns * focal_shape.value().rows;
     const double bytes = pixels * 8.0 * 2.0 * mpi_shape.value().columns * mpi_shape.value().rows +
-                         pixels * 16.0 * (focal_cells + 1.0) + pixels * 4.0 * (focal_cells + 2.0);
+                         pixels * 16.0 * (focal_cells + 1.0) + pixels * 4.0 * (focal_cells + 3.0);
     VkPhysicalDeviceMemoryProperties memory;
     vkGetPhysicalDeviceMemoryProperties(ctx_.physical_device(), &memory);
     double heap = 0;
