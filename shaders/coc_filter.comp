@@ -23,8 +23,9 @@ struct Blur {
   int ring_end;       // taps [full_end, ring_end), the partial ring, have weight ring_weight
   float ring_weight;
   float inv_area;     // 1 / disk_area(radius)
-  float radius;
+  float reach2;       // coc_filter_spans.comp's, as the rest after focal_origin
   ivec2 focal_origin;  // where the focal image starts in its atlas
+  int whole_d2, ring_d2, unused0, unused1;
 };
 layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
 layout(std430, set = 0, binding = 4) readonly buffer TileLists { uint tile_list[]; };

@@ -1,10 +1,11 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // CoC filtering of one MPI plane into its focal images with coc_filter.comp's disk weights, but
-// in O(r) per pixel: the whole rings of a disk (every tap with squared distance <= d2) are, row
-// by row, spans |dx| <= floor(sqrt(d2 - dy^2)), each summed from the plane's row prefix sums
-// (mpi_row_prefix.comp) with two reads; the straddling ring's taps, a handful at one distance,
-// are read one by one with their fractional weight.
+// in O(r) per pixel, from the plane's row prefix sums (mpi_row_prefix.comp) alone: row dy of a
+// disk's whole rings (every tap with squared distance <= d2) is the span
+// |dx| <= floor(sqrt(d2 - dy^2)), two reads; its straddling ring (the taps at the next squared
+// distance, which have a fractional weight) is what the span out to that distance adds, two
+// more reads in the same row.
 //
 // Planes come front to back, each composited "under" what the nearer planes left (the same
 // result as "over" back to front), so that a pixel they have made opaque skips the disk sums of
@@ -19,32 +20,37 @@
 #include "mpi_common.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;
-layout(set = 0, binding = 0, rgba16f) uniform readonly image2D mpi;
-layout(set = 0, binding = 1, rgba32f) uniform image2D focal;
-// The tables are texel buffers, not storage buffers: lavapipe loads a storage-buffer element
-// lane by lane, with a branch per lane, and a texel with one gather.
-layout(set = 0, binding = 2) uniform samplerBuffer taps;  // dx, dy, distance, ring end
-// Per blur two texels: focal_image, full_end, ring_end, ring_weight (the ints as float bits),
-// then inv_area, radius, focal_origin (as float bits); see struct Blur in coc_filter.comp.
-layout(set = 0, binding = 3) uniform samplerBuffer blurs;
+layout(set = 0, binding = 0, rgba32f) uniform image2D focal;
+// The blur table is a texel buffer, not a storage buffer: lavapipe loads a storage-buffer
+// element lane by lane, with a branch per lane, and a texel with one gather. Per blur three
+// texels: focal_image, full_end, ring_end, ring_weight; inv_area, reach2, focal_origin;
+// whole_d2, ring_d2 (the ints as float bits); see struct Blur in coc_filter.comp.
+layout(set = 0, binding = 1) uniform samplerBuffer blurs;
 struct Blur {
-  int full_end;       // taps [0, full_end) have weight 1
-  int ring_end;       // taps [full_end, ring_end), the partial ring, have weight ring_weight
-  float ring_weight;
-  float inv_area;     // 1 / disk_area(radius)
+  float ring_weight;   // of the straddling ring's taps
+  float inv_area;      // 1 / disk_area(radius)
+  // How far the disk reaches, squared, plus half a pixel^2 (so that an integer squared
+  // distance compares safely with it).
+  float reach2;
   ivec2 focal_origin;  // where the focal image starts in its atlas
+  int whole_d2;        // taps out to this squared distance have weight 1
+  int ring_d2;         // the straddling ring's squared distance
 };
 Blur blur_at(int b) {
-  const vec4 t0 = texelFetch(blurs, 2 * b), t1 = texelFetch(blurs, 2 * b + 1);
-  return Blur(floatBitsToInt(t0.y), floatBitsToInt(t0.z), t0.w, t1.x, floatBitsToInt(t1.zw));
+  const vec4 t0 = texelFetch(blurs, 3 * b), t1 = texelFetch(blurs, 3 * b + 1),
+             t2 = texelFetch(blurs, 3 * b + 2);
+  return Blur(t0.w, t1.x, t1.y, floatBitsToInt(t1.zw), floatBitsToInt(t2.x),
+              floatBitsToInt(t2.y));
 }
-layout(std430, set = 0, binding = 4) readonly buffer TileLists { uint tile_list[]; };
-layout(set = 0, binding = 5, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
-layout(set = 0, binding = 6, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
-layout(set = 0, binding = 7, rgba32f) uniform readonly image2D prefix;  // of this plane
-layout(set = 0, binding = 8) uniform isamplerBuffer row_ranges;  // per row: first, last
+layout(std430, set = 0, binding = 2) readonly buffer TileLists { uint tile_list[]; };
+layout(set = 0, binding = 3, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
+layout(set = 0, binding = 4, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
+layout(set = 0, binding = 5, rgba32f) uniform readonly image2D prefix;  // of this plane
+// Per row (x: the row), the range its prefix sums cover: first, last. An image rather than a
+// texel buffer: lavapipe fetches a texel in a function call, and spills every register around it.
+layout(set = 0, binding = 6, rgba32i) uniform readonly iimage2D row_ranges;
 // Of this plane, in its rows' ranges: the distance along the row to the nearest colour.
-layout(set = 0, binding = 9, r32f) uniform readonly image2D row_distance;
+layout(set = 0, binding = 7, r32f) uniform readonly image2D row_distance;
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -55,13 +61,6 @@ layout(push_constant) uniform Params {
   float plane_D;
   float hidden_above_D;  // the real surface hides the plane where it is nearer than this
 } pc;
-
-// A pixel of the plane, 0 outside the image: read clamped, then selected (lavapipe runs both
-// sides of a branch, so a branch would only add its mask).
-vec4 tap(ivec2 p) {
-  const vec4 t = imageLoad(mpi, pc.plane_origin + clamp(p, ivec2(0), pc.size - 1));
-  return mix(vec4(0.0), t, bvec4(inside(p, pc.size)));
-}
 
 // A pixel that lets less than this through shows nothing of the planes behind (2^-16: below
 // what any display or 16-bit image resolves).
@@ -76,19 +75,28 @@ int isqrt(int v) {
   return a;
 }
 
-// The sum of the plane's pixels x0..x1 of row y (a row of the image; any x0 <= x1 + 1): the
-// prefix sums before x1 + 1 and before x0, each clamped into the row's range, with no branch.
-vec4 span(int y, int x0, int x1) {
-  const ivec2 range = texelFetch(row_ranges, y).xy;
-  return imageLoad(prefix, ivec2(clamp(x1 + 1, range.x, range.y + 1), y)) -
-         imageLoad(prefix, ivec2(clamp(x0, range.x, range.y + 1), y));
+// The sum of the plane's pixels x - w .. x + w of row y (a row of the image, whose prefix sums
+// cover `range`), 0 for w = -1: the prefix sums before x + w + 1 and before x - w, each clamped
+// into the row's range, with no branch.
+vec4 span(ivec2 range, int y, int x, int w) {
+  const int end = x + w + 1, begin = min(x - w, end);
+  return imageLoad(prefix, ivec2(clamp(end, range.x, range.y + 1), y)) -
+         imageLoad(prefix, ivec2(clamp(begin, range.x, range.y + 1), y));
 }
 
-// How far the disk of a blur reaches, squared: its last tap's (taps are by distance), plus half
-// a pixel^2 so that an integer squared distance compares safely against a rounded one.
-float reach2_of(Blur blur) {
-  const float reach = texelFetch(taps, blur.ring_end - 1).z;
-  return reach * reach + 0.5;
+// How far a disk of squared radius d2 reaches along a row dy from its centre, given
+// d2 - dy^2: -1 where the row is outside the disk.
+int half_width(int v) {
+  return v < 0 ? -1 : isqrt(max(v, 0));
+}
+
+// Row y of a disk around column x: the span of the whole rings, half width whole_w, plus
+// ring_weight times what the span out to the straddling ring (ring_w) adds, which is that
+// ring's taps in this row.
+vec4 row_sum(int x, int y, int whole_w, int ring_w, float ring_weight) {
+  const ivec2 range = imageLoad(row_ranges, ivec2(y, 0)).xy;
+  const vec4 whole = span(range, y, x, whole_w);
+  return whole + ring_weight * (span(range, y, x, ring_w) - whole);
 }
 
 // The squared distance from p to the nearest colour of the plane if that is at most `reach`
@@ -97,7 +105,7 @@ float reach2_of(Blur blur) {
 float distance2_to_colour(ivec2 p, int reach) {
   float d2 = far_away * far_away;
   for (int dy = max(-reach, -p.y); dy <= min(reach, pc.size.y - 1 - p.y); ++dy) {
-    const ivec2 range = texelFetch(row_ranges, p.y + dy).xy;
+    const ivec2 range = imageLoad(row_ranges, ivec2(p.y + dy, 0)).xy;
     const int x = clamp(p.x, range.x, max(range.x, range.y));  // beyond the range: from its end
     const float along = float(abs(p.x - x)) + imageLoad(row_distance, ivec2(x, p.y + dy)).r;
     // An empty row ([0, -1]) has no distances: it is selected out, not branched around.
@@ -113,30 +121,32 @@ void main() {
   if (!inside(p, pc.size)) return;
   if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
   // A plane's blurs come by ascending radius, so the last reaches furthest.
-  const float widest_reach2 = reach2_of(blur_at(pc.first_blur + pc.blur_count - 1));
+  const float widest_reach2 = texelFetch(blurs, 3 * (pc.first_blur + pc.blur_count - 1) + 1).y;
   const float colour_distance2 = distance2_to_colour(p, int(sqrt(widest_reach2)));
   if (colour_distance2 > widest_reach2) return;
-  for (int b = pc.first_blur; b < pc.first_blur + pc.blur_count; ++b) {
+  // Widest first: the disks that reach the pixel are the first ones, so the loop ends for a
+  // vector once none of its pixels is reached (lavapipe runs the body of a loop, or of an if,
+  // whatever lanes are active: only a loop whose lanes have all left stops costing).
+  for (int b = pc.first_blur + pc.blur_count - 1; b >= pc.first_blur; --b) {
     const Blur blur = blur_at(b);
-    if (colour_distance2 > reach2_of(blur)) continue;
+    if (colour_distance2 > blur.reach2) break;
     // Planes come front to back: what the nearer ones left lets this much through.
-    ivec2 q = blur.focal_origin + p;
-    vec4 front = imageLoad(focal, q);
-    float transmitted = 1.0 - front.a;
+    const ivec2 q = blur.focal_origin + p;
+    const vec4 front = imageLoad(focal, q);
+    const float transmitted = 1.0 - front.a;
     if (transmitted < opaque_below) continue;
-    // The whole rings: every tap out to the last one before full_end (taps are by distance).
-    float reach = texelFetch(taps, blur.full_end - 1).z;
-    int d2 = int(round(reach * reach));
-    int rows = isqrt(d2);
-    vec4 whole = vec4(0.0);
+    // Row by row, the span of the whole rings (every tap out to whole_d2) and the span out to
+    // the straddling ring, whose taps are where the second is wider and weigh ring_weight. One
+    // loop and one sum for both: lavapipe runs every loop's body at least once, whether any
+    // lane needs it or not, and blends every value a loop carries by the lanes still in it.
+    const int rows = isqrt(blur.ring_d2);
+    vec4 sum = vec4(0.0);
     for (int dy = max(-rows, -p.y); dy <= min(rows, pc.size.y - 1 - p.y); ++dy) {
-      int half_width = isqrt(d2 - dy * dy);
-      whole += span(p.y + dy, p.x - half_width, p.x + half_width);
+      const int whole_w = half_width(blur.whole_d2 - dy * dy);
+      const int ring_w = half_width(blur.ring_d2 - dy * dy);
+      sum += row_sum(p.x, p.y + dy, whole_w, ring_w, blur.ring_weight);
     }
-    vec4 ring = vec4(0.0);
-    for (int k = blur.full_end; k < blur.ring_end; ++k)
-      ring += tap(p + ivec2(texelFetch(taps, k).xy));
-    vec4 layer = (whole + blur.ring_weight * ring) * blur.inv_area;
+    const vec4 layer = sum * blur.inv_area;
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
     imageStore(focal, q, front + transmitted * layer);
     float depth = imageLoad(focal_depth, q).r;

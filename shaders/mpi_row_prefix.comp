@@ -18,7 +18,7 @@ layout(local_size_x = 64) in;
 layout(set = 0, binding = 0, rgba16f) uniform readonly image2D mpi;
 layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D prefix;  // one plane
 layout(std430, set = 0, binding = 2) readonly buffer Occupancy { uint occupied[]; };
-layout(std430, set = 0, binding = 3) writeonly buffer RowRanges { ivec2 row_range[]; };
+layout(set = 0, binding = 3, rgba32i) uniform writeonly iimage2D row_ranges;  // (first, last)
 layout(set = 0, binding = 4, r32f) uniform image2D row_distance;  // one plane
 layout(push_constant) uniform Params {
   ivec2 size;
@@ -42,7 +42,7 @@ void main() {
     first = 0;
     last = -1;
   }
-  row_range[y] = ivec2(first, last);
+  imageStore(row_ranges, ivec2(y, 0), ivec4(first, last, 0, 0));
   // Left to right: the sums, and the distance to the nearest colour at or left of x; then right
   // to left, the nearer of that and the nearest colour right of x.
   vec4 sum = vec4(0.0);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <numeric>
 #include <optional>
 
 #include "engine/core/log.h"
@@ -74,11 +75,15 @@ struct AccumulateParams {
   int32_t focal_columns, focal_image;
   float weight;
 };
-// One disk blur of a plane for one focal image (coc_filter.comp's Blur, std430).
+// One disk blur of a plane for one focal image (coc_filter.comp's Blur, std430; three RGBA32F
+// texels for coc_filter_spans.comp).
 struct Blur {
   int32_t focal_image, full_end, ring_end;
-  float ring_weight, inv_area, radius;
+  float ring_weight, inv_area;
+  float reach2;  // the squared distance of the straddling ring, plus half a pixel^2
   glm::ivec2 focal_origin;
+  int32_t whole_d2, ring_d2;  // the squared distances of the last whole ring and of the straddling
+  int32_t unused[2];
 };
 
 constexpr VkBufferUsageFlags storage_and_texels =
@@ -249,9 +254,9 @@ struct FocalStackRenderer::Frame {
   bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
   bool filtered = false;     // this call ran the MPI filter (which writes focal_depth)
   gpu::Buffer occupancy, taps, blurs;
-  // The spans filter reads taps, blurs and row_ranges as texel buffers (lavapipe loads a
-  // storage-buffer element lane by lane, with a branch per lane; a texel with one gather).
-  gpu::BufferView tap_texels, blur_texels, row_range_texels;
+  // The spans filter reads the blur table as a texel buffer (lavapipe loads a storage-buffer
+  // element lane by lane, with a branch per lane; a texel with one gather).
+  gpu::BufferView blur_texels;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
   gpu::Buffer tile_args, tile_list;
   gpu::Buffer dilate_reach, filter_reach;  // per plane, in tiles (mpi_tile_reach.comp)
@@ -266,8 +271,8 @@ struct FocalStackRenderer::Frame {
   // The spans filter's row prefix sums of one plane (reused plane after plane), the distance
   // along the row to the plane's nearest colour and, per row, the pixel range they cover.
   gpu::Image2D row_prefix, row_distance;
-  gpu::Buffer row_ranges;
-  VkDescriptorSet row_prefix_sets[2]{}, spans_sets[2]{};
+  gpu::Image2D row_ranges;
+  VkDescriptorSet row_prefix_sets[2]{}, spans_set{};
   std::map<std::pair<const gpu::ComputePipeline*, VkImageView>, VkDescriptorSet> view_sets;
 
   int planes() const { return setup.settings.mpi_planes; }
@@ -305,10 +310,9 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding mpi_generation[5] = {img, img, img, img, buf};
   const gpu::DescriptorBinding dilate[5] = {img, img, img, buf, buf};
   const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, buf, img, img};
-  const gpu::DescriptorBinding row_prefix[5] = {img, img, buf, buf, img};
+  const gpu::DescriptorBinding row_prefix[5] = {img, img, buf, img, img};
   const auto texels = gpu::texel_buffer();
-  const gpu::DescriptorBinding spans_filter[10] = {img, img, texels, texels, buf,
-                                                   img, img, img,    texels, img};
+  const gpu::DescriptorBinding spans_filter[8] = {img, texels, buf, img, img, img, img, img};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
@@ -397,7 +401,10 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                                            VK_IMAGE_USAGE_STORAGE_BIT);
     auto row_distance =
         gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT);
-    auto row_ranges = gpu::Buffer::create(ctx_, sizeof(int32_t) * 2 * h, storage_and_texels);
+    // Per row the range its prefix sums cover (first, last): one texel per row, read inline
+    // (lavapipe calls a function per texel-buffer fetch, and spills every register around it).
+    auto row_ranges = gpu::Image2D::create(ctx_, h, 1, VK_FORMAT_R32G32B32A32_SINT,
+                                           VK_IMAGE_USAGE_STORAGE_BIT);
     if (!focal_depth) return focal_depth.error();
     if (!real_depth) return real_depth.error();
     if (!row_prefix) return row_prefix.error();
@@ -406,9 +413,6 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     f->row_prefix = std::move(row_prefix.value());
     f->row_distance = std::move(row_distance.value());
     f->row_ranges = std::move(row_ranges.value());
-    auto range_texels = gpu::BufferView::create(ctx_, f->row_ranges, VK_FORMAT_R32G32_SINT);
-    if (!range_texels) return range_texels.error();
-    f->row_range_texels = std::move(range_texels.value());
     f->focal_depth = std::move(focal_depth.value());
     f->real_depth = std::move(real_depth.value());
     const size_t plane_tiles = size_t(f->tiles.x) * f->tiles.y * s.mpi_planes;
@@ -454,21 +458,23 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
           .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_list.handle())
           .update(ctx_, *set);
     }
+    // The spans filter reads the MPI only through its row prefix sums: one set for both.
+    auto sp = spans_filter_.descriptors().allocate();
+    if (!sp) return sp.error();
+    f->spans_set = sp.value();
     for (int i = 0; i < 2; ++i) {
       auto d = dilate_.descriptors().allocate();
       auto k = filter_.descriptors().allocate();
       auto rp = row_prefix_.descriptors().allocate();
-      auto sp = spans_filter_.descriptors().allocate();
-      if (!d || !k || !rp || !sp) return make_error("out of focal-stack descriptor sets");
+      if (!d || !k || !rp) return make_error("out of focal-stack descriptor sets");
       f->dilate_sets[i] = d.value();
       f->filter_sets[i] = k.value();
       f->row_prefix_sets[i] = rp.value();
-      f->spans_sets[i] = sp.value();
       gpu::DescriptorWriter()
           .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
           .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
           .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
-          .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->row_ranges.handle())
+          .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_ranges.view(), VK_IMAGE_LAYOUT_GENERAL)
           .image(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_distance.view(),
                  VK_IMAGE_LAYOUT_GENERAL)
           .update(ctx_, f->row_prefix_sets[i]);
@@ -512,14 +518,18 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   const std::vector<glm::vec4> taps = disk_taps(*std::max_element(widest.begin(), widest.end()));
   f.tap_count = int(taps.size());
   f.blur_table.clear();
+  auto squared = [&](int tap) { return int(std::lround(taps[size_t(tap)].z * taps[size_t(tap)].z)); };
   for (int p = 0; p < s.mpi_planes; ++p) {
-    std::vector<Blur> blurs;
-    for (int i = 0; i < n; ++i) {
+    std::vector<int> by_radius(static_cast<size_t>(n));
+    std::iota(by_radius.begin(), by_radius.end(), 0);
+    std::stable_sort(by_radius.begin(), by_radius.end(), [&](int a, int b) {
+      return radius[size_t(p * n + a)] < radius[size_t(p * n + b)];
+    });
+    for (const int i : by_radius) {
       Blur b{};
       b.focal_image = i;
       b.focal_origin = f.focal_origin(i);
-      b.radius = radius[size_t(p * n + i)];
-      const float area = disk_area_px(b.radius);
+      const float area = disk_area_px(radius[size_t(p * n + i)]);
       b.inv_area = 1.0f / area;
       // Whole rings while they fit in the area, then the straddling ring's fraction.
       int next = 0;
@@ -530,57 +540,53 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         b.ring_end = int(taps[size_t(next)].w);
         b.ring_weight = (area - float(next)) / float(b.ring_end - next);
       }
-      blurs.push_back(b);
+      b.whole_d2 = squared(b.full_end - 1);
+      b.ring_d2 = squared(b.ring_end - 1);
+      b.reach2 = float(b.ring_d2) + 0.5f;
+      f.blur_table.push_back(b);
     }
-    std::stable_sort(blurs.begin(), blurs.end(),
-                     [](const Blur& a, const Blur& b) { return a.radius < b.radius; });
-    f.blur_table.insert(f.blur_table.end(), blurs.begin(), blurs.end());
   }
-  auto tap_buffer =
-      gpu::Buffer::create(ctx_, taps.size() * sizeof(glm::vec4), storage_and_texels);
+  auto tap_buffer = gpu::Buffer::create(ctx_, taps.size() * sizeof(glm::vec4),
+                                        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   auto blur_buffer =
       gpu::Buffer::create(ctx_, f.blur_table.size() * sizeof(Blur), storage_and_texels);
   if (!tap_buffer) return tap_buffer.error();
   if (!blur_buffer) return blur_buffer.error();
   f.taps = std::move(tap_buffer.value());
   f.blurs = std::move(blur_buffer.value());
-  // A Blur is two RGBA32F texels (its ints read back with floatBitsToInt).
-  static_assert(sizeof(Blur) == 2 * sizeof(glm::vec4));
-  if (std::max(taps.size(), 2 * f.blur_table.size()) > props.limits.maxTexelBufferElements)
-    return make_error("focal stack: blurs of up to " +
-                      std::to_string(*std::max_element(widest.begin(), widest.end())) +
-                      " px need more disk taps than the device's texel-buffer size");
-  auto tap_texels = gpu::BufferView::create(ctx_, f.taps, VK_FORMAT_R32G32B32A32_SFLOAT);
+  // A Blur is three RGBA32F texels (its ints read back with floatBitsToInt).
+  static_assert(sizeof(Blur) == 3 * sizeof(glm::vec4));
+  if (3 * f.blur_table.size() > props.limits.maxTexelBufferElements)
+    return make_error("focal stack: " + std::to_string(s.mpi_planes) + " MPI planes x " +
+                      std::to_string(n) + " focal images exceed the device's texel-buffer size");
   auto blur_texels = gpu::BufferView::create(ctx_, f.blurs, VK_FORMAT_R32G32B32A32_SFLOAT);
-  if (!tap_texels) return tap_texels.error();
   if (!blur_texels) return blur_texels.error();
-  f.tap_texels = std::move(tap_texels.value());
   f.blur_texels = std::move(blur_texels.value());
   f.taps.write(taps.data(), taps.size() * sizeof(glm::vec4));
   f.blurs.write(f.blur_table.data(), f.blur_table.size() * sizeof(Blur));
-  // The sorted/naive filter's sets, and the spans filter's: the same images and tile lists,
-  // the tables as texel buffers, and the row prefix sums.
-  for (int i = 0; i < 2; ++i)
-    for (const bool spans : {false, true}) {
-      gpu::DescriptorWriter w;
-      w.image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
-          .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
-          .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
-          .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
-          .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL);
-      if (spans)
-        w.texel_buffer(2, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, f.tap_texels.handle())
-            .texel_buffer(3, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, f.blur_texels.handle())
-            .image(7, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
-            .texel_buffer(8, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                          f.row_range_texels.handle())
-            .image(9, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_distance.view(),
-                   VK_IMAGE_LAYOUT_GENERAL);
-      else
-        w.buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
-            .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle());
-      w.update(ctx_, spans ? f.spans_sets[i] : f.filter_sets[i]);
-    }
+  // The sorted/naive filter's sets, and the spans filter's (the blur table as texels, the row
+  // prefix sums, their ranges and the distances to colour).
+  for (int i = 0; i < 2; ++i) {
+    gpu::DescriptorWriter()
+        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
+        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
+        .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle())
+        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
+        .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
+        .update(ctx_, f.filter_sets[i]);
+  }
+  gpu::DescriptorWriter()
+      .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .texel_buffer(1, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, f.blur_texels.handle())
+      .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
+      .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_ranges.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .image(7, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_distance.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .update(ctx_, f.spans_set);
   // How far content spreads, in tiles: dilation over all its iterations; the filter by the
   // widest blur of each plane.
   std::vector<int32_t> dilate_reach(
@@ -831,7 +837,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   const auto prefix = k.import_image("row_prefix", f.row_prefix.handle(), f.row_prefix.aspect());
   const auto distance =
       k.import_image("row_distance", f.row_distance.handle(), f.row_distance.aspect());
-  const auto ranges = k.import_buffer("row_ranges", f.row_ranges.handle());
+  const auto ranges = k.import_image("row_ranges", f.row_ranges.handle(), f.row_ranges.aspect());
   for (const FilterParams& d : dispatches) {
     if (spans)
       k.add_pass("row_prefix",
@@ -845,20 +851,21 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                    row_prefix_.dispatch(cmd, f.row_prefix_sets[f.result], &r, sizeof r,
                                         uint32_t(f.size.y), 1, 64, 1);
                  });
-    std::vector<gpu::Access> access = {{source, Usage::compute_read},
-                                       {args, Usage::indirect_read},
+    std::vector<gpu::Access> access = {{args, Usage::indirect_read},
                                        {list, Usage::compute_read},
                                        {real_depth, Usage::compute_read},
                                        {focal, Usage::compute_read_write},
                                        {focal_depth, Usage::compute_read_write}};
-    if (spans) {
+    if (spans) {  // the MPI only through its row prefix sums
       access.push_back({prefix, Usage::compute_read});
       access.push_back({distance, Usage::compute_read});
       access.push_back({ranges, Usage::compute_read});
+    } else {
+      access.push_back({source, Usage::compute_read});
     }
     k.add_pass(spans ? "coc_filter_spans" : "coc_filter", access, [&, d, spans](VkCommandBuffer cmd) {
       (spans ? spans_filter_ : filter_)
-          .dispatch_indirect(cmd, spans ? f.spans_sets[f.result] : f.filter_sets[f.result], &d,
+          .dispatch_indirect(cmd, spans ? f.spans_set : f.filter_sets[f.result], &d,
                              sizeof d, f.tile_args.handle(),
                              VkDeviceSize(d.plane) * 4 * sizeof(uint32_t));
     });
