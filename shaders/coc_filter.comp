@@ -28,7 +28,7 @@ struct Blur {
   int whole_d2, ring_d2, unused0, unused1;
 };
 layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
-layout(std430, set = 0, binding = 4) readonly buffer TileLists { uint tile_list[]; };
+layout(set = 0, binding = 4, r32ui) uniform readonly uimageBuffer tile_list;
 layout(set = 0, binding = 5, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
 layout(set = 0, binding = 6, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
 layout(push_constant) uniform Params {
@@ -50,8 +50,8 @@ void main() {
   // Over with an empty layer changes nothing: only the tiles that a kernel of this plane can
   // reach content from are dispatched (mpi_tile_reach.comp), one workgroup each.
   int per_plane = pc.tiles.x * pc.tiles.y;
-  ivec2 p = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]) * 16 +
-            ivec2(gl_LocalInvocationID.xy);
+  const uint tile = imageLoad(tile_list, pc.plane * per_plane + int(gl_WorkGroupID.x)).r;
+  ivec2 p = unpack_tile(tile) * 16 + ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
   if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
   // running: the sum of taps [0, next). A blur's partial ring is summed once and then becomes

@@ -42,7 +42,7 @@ Blur blur_at(int b) {
   return Blur(t0.w, t1.x, t1.y, floatBitsToInt(t1.zw), floatBitsToInt(t2.x),
               floatBitsToInt(t2.y));
 }
-layout(std430, set = 0, binding = 2) readonly buffer TileLists { uint tile_list[]; };
+layout(set = 0, binding = 2, r32ui) uniform readonly uimageBuffer tile_list;
 layout(set = 0, binding = 3, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
 layout(set = 0, binding = 4, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
 layout(set = 0, binding = 5, rgba32f) uniform readonly image2D prefix;  // of this plane
@@ -116,8 +116,8 @@ float distance2_to_colour(ivec2 p, int reach) {
 
 void main() {
   int per_plane = pc.tiles.x * pc.tiles.y;
-  ivec2 p = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]) * 16 +
-            ivec2(gl_LocalInvocationID.xy);
+  const uint tile = imageLoad(tile_list, pc.plane * per_plane + int(gl_WorkGroupID.x)).r;
+  ivec2 p = unpack_tile(tile) * 16 + ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
   if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
   // A plane's blurs come by ascending radius, so the last reaches furthest.

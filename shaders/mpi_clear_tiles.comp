@@ -8,7 +8,7 @@
 layout(local_size_x = 16, local_size_y = 16) in;
 layout(set = 0, binding = 0, rgba16f) uniform writeonly image2D mpi_a;
 layout(set = 0, binding = 1, rgba16f) uniform writeonly image2D mpi_b;
-layout(std430, set = 0, binding = 2) readonly buffer TileLists { uint tile_list[]; };
+layout(set = 0, binding = 2, r32ui) uniform readonly uimageBuffer tile_list;
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -18,8 +18,8 @@ layout(push_constant) uniform Params {
 
 void main() {
   int per_plane = pc.tiles.x * pc.tiles.y;
-  ivec2 p = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]) * 16 +
-            ivec2(gl_LocalInvocationID.xy);
+  const uint tile = imageLoad(tile_list, pc.plane * per_plane + int(gl_WorkGroupID.x)).r;
+  ivec2 p = unpack_tile(tile) * 16 + ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
   ivec2 a = pc.plane_origin + p;
   imageStore(mpi_a, a, vec4(0.0));

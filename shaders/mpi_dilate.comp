@@ -12,7 +12,7 @@ layout(local_size_x = 16, local_size_y = 16) in;
 layout(set = 0, binding = 0, rgba16f) uniform readonly image2D source;
 layout(set = 0, binding = 1, rgba16f) uniform writeonly image2D destination;
 layout(set = 0, binding = 2, r32f) uniform readonly image2D primary_plane;
-layout(std430, set = 0, binding = 3) readonly buffer TileLists { uint tile_list[]; };
+layout(set = 0, binding = 3, r32ui) uniform readonly uimageBuffer tile_list;
 layout(std430, set = 0, binding = 4) writeonly buffer Occupancy { uint occupied[]; };
 layout(push_constant) uniform Params {
   ivec2 size;
@@ -24,8 +24,8 @@ layout(push_constant) uniform Params {
 
 void main() {
   int per_plane = pc.tiles.x * pc.tiles.y;
-  ivec2 tile = unpack_tile(tile_list[pc.plane * per_plane + int(gl_WorkGroupID.x)]);
-  ivec2 p = tile * 16 + ivec2(gl_LocalInvocationID.xy);
+  const uint tile = imageLoad(tile_list, pc.plane * per_plane + int(gl_WorkGroupID.x)).r;
+  ivec2 p = unpack_tile(tile) * 16 + ivec2(gl_LocalInvocationID.xy);
   if (!inside(p, pc.size)) return;
   ivec2 origin = pc.plane_origin;
   vec4 v = imageLoad(source, origin + p);

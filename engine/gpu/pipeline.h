@@ -30,6 +30,9 @@ inline DescriptorBinding storage_buffer() {
 inline DescriptorBinding texel_buffer() {
   return {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
 }
+inline DescriptorBinding storage_texel_buffer() {
+  return {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
+}
 
 // A descriptor set layout plus a pool that hands out sets for it (freed all at once).
 class DescriptorAllocator {

@@ -259,6 +259,9 @@ struct FocalStackRenderer::Frame {
   gpu::BufferView blur_texels;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
   gpu::Buffer tile_args, tile_list;
+  // The tile lists' readers take them as a storage texel buffer, loaded inline and once per
+  // vector (lavapipe loads a storage-buffer element lane by lane).
+  gpu::BufferView tile_texels;
   gpu::Buffer dilate_reach, filter_reach;  // per plane, in tiles (mpi_tile_reach.comp)
   VkDescriptorSet dilate_reach_set{}, filter_reach_set{}, clear_tiles_set{};
   // True when the tile lists hold the last filter pass's, which cover every MPI tile written
@@ -308,15 +311,16 @@ core::Status FocalStackRenderer::init() {
   const auto img = gpu::storage_image();
   const auto buf = gpu::storage_buffer();
   const gpu::DescriptorBinding mpi_generation[5] = {img, img, img, img, buf};
-  const gpu::DescriptorBinding dilate[5] = {img, img, img, buf, buf};
-  const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, buf, img, img};
+  const auto tiles = gpu::storage_texel_buffer();
+  const gpu::DescriptorBinding dilate[5] = {img, img, img, tiles, buf};
+  const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, tiles, img, img};
   const gpu::DescriptorBinding row_prefix[5] = {img, img, buf, img, img};
   const auto texels = gpu::texel_buffer();
-  const gpu::DescriptorBinding spans_filter[8] = {img, texels, buf, img, img, img, img, img};
+  const gpu::DescriptorBinding spans_filter[8] = {img, texels, tiles, img, img, img, img, img};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
-  const gpu::DescriptorBinding clear_tiles[3] = {img, img, buf};
+  const gpu::DescriptorBinding clear_tiles[3] = {img, img, tiles};
   const gpu::ComputePipelineSpec specs[] = {
       {&primary_, shaders::mpi_primary_comp, mpi_generation, sizeof(MpiParams)},
       {&warp_, shaders::mpi_warp_comp, mpi_generation, sizeof(WarpParams)},
@@ -421,8 +425,9 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto tile_args = gpu::Buffer::create(
         ctx_, 4 * sizeof(uint32_t) * size_t(s.mpi_planes),  // x, y, z, pad
         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
-    auto tile_list = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles,
-                                         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    auto tile_list = gpu::Buffer::create(
+        ctx_, sizeof(uint32_t) * plane_tiles,
+        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
     auto dilate_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
                                             VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
     auto filter_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
@@ -436,6 +441,9 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     f->occupancy = std::move(occ.value());
     f->tile_args = std::move(tile_args.value());
     f->tile_list = std::move(tile_list.value());
+    auto tile_texels = gpu::BufferView::create(ctx_, f->tile_list, VK_FORMAT_R32_UINT);
+    if (!tile_texels) return tile_texels.error();
+    f->tile_texels = std::move(tile_texels.value());
     f->dilate_reach = std::move(dilate_reach.value());
     f->filter_reach = std::move(filter_reach.value());
     auto clear_set = clear_tiles_.descriptors().allocate();
@@ -444,7 +452,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     gpu::DescriptorWriter()
         .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[0].view(), VK_IMAGE_LAYOUT_GENERAL)
         .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[1].view(), VK_IMAGE_LAYOUT_GENERAL)
-        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_list.handle())
+        .texel_buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->tile_texels.handle())
         .update(ctx_, f->clear_tiles_set);
     for (auto [set, reach] : {std::pair{&f->dilate_reach_set, &f->dilate_reach},
                               std::pair{&f->filter_reach_set, &f->filter_reach}}) {
@@ -483,7 +491,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
           .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[1 - i].view(), VK_IMAGE_LAYOUT_GENERAL)
           .image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->primary_plane.view(),
                  VK_IMAGE_LAYOUT_GENERAL)
-          .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_list.handle())
+          .texel_buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->tile_texels.handle())
           .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
           .update(ctx_, f->dilate_sets[i]);
     }
@@ -572,7 +580,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
         .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.taps.handle())
         .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.blurs.handle())
-        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
+        .texel_buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f.tile_texels.handle())
         .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
         .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
         .update(ctx_, f.filter_sets[i]);
@@ -580,7 +588,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   gpu::DescriptorWriter()
       .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
       .texel_buffer(1, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, f.blur_texels.handle())
-      .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.tile_list.handle())
+      .texel_buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f.tile_texels.handle())
       .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
