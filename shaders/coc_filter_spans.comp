@@ -21,11 +21,12 @@
 
 layout(local_size_x = 16, local_size_y = 16) in;
 layout(set = 0, binding = 0, rgba32f) uniform image2D focal;
-// The blur table is a texel buffer, not a storage buffer: lavapipe loads a storage-buffer
-// element lane by lane, with a branch per lane, and a texel with one gather. Per blur three
-// texels: focal_image, full_end, ring_end, ring_weight; inv_area, reach2, focal_origin;
-// whole_d2, ring_d2 (the ints as float bits); see struct Blur in coc_filter.comp.
-layout(set = 0, binding = 1) uniform samplerBuffer blurs;
+// The blur table is a storage texel buffer: lavapipe loads a storage-buffer element lane by
+// lane, with a branch per lane, and a uniform texel buffer's in a function call that spills
+// every register around it; this is one inline gather. Per blur three texels: focal_image,
+// full_end, ring_end, ring_weight; inv_area, reach2, focal_origin; whole_d2, ring_d2 (the ints
+// as float bits); see struct Blur in coc_filter.comp.
+layout(set = 0, binding = 1, rgba32f) uniform readonly imageBuffer blurs;
 struct Blur {
   float ring_weight;   // of the straddling ring's taps
   float inv_area;      // 1 / disk_area(radius)
@@ -37,8 +38,8 @@ struct Blur {
   int ring_d2;         // the straddling ring's squared distance
 };
 Blur blur_at(int b) {
-  const vec4 t0 = texelFetch(blurs, 3 * b), t1 = texelFetch(blurs, 3 * b + 1),
-             t2 = texelFetch(blurs, 3 * b + 2);
+  const vec4 t0 = imageLoad(blurs, 3 * b), t1 = imageLoad(blurs, 3 * b + 1),
+             t2 = imageLoad(blurs, 3 * b + 2);
   return Blur(t0.w, t1.x, t1.y, floatBitsToInt(t1.zw), floatBitsToInt(t2.x),
               floatBitsToInt(t2.y));
 }
@@ -121,7 +122,7 @@ void main() {
   if (!inside(p, pc.size)) return;
   if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
   // A plane's blurs come by ascending radius, so the last reaches furthest.
-  const float widest_reach2 = texelFetch(blurs, 3 * (pc.first_blur + pc.blur_count - 1) + 1).y;
+  const float widest_reach2 = imageLoad(blurs, 3 * (pc.first_blur + pc.blur_count - 1) + 1).y;
   const float colour_distance2 = distance2_to_colour(p, int(sqrt(widest_reach2)));
   if (colour_distance2 > widest_reach2) return;
   // Widest first: the disks that reach the pixel are the first ones, so the loop ends for a

@@ -87,7 +87,7 @@ struct Blur {
 };
 
 constexpr VkBufferUsageFlags storage_and_texels =
-    VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
+    VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT;
 
 struct AtlasShape {
   int columns, rows;
@@ -254,8 +254,9 @@ struct FocalStackRenderer::Frame {
   bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
   bool filtered = false;     // this call ran the MPI filter (which writes focal_depth)
   gpu::Buffer occupancy, taps, blurs;
-  // The spans filter reads the blur table as a texel buffer (lavapipe loads a storage-buffer
-  // element lane by lane, with a branch per lane; a texel with one gather).
+  // The spans filter reads the blur table as a storage texel buffer: lavapipe loads a
+  // storage-buffer element lane by lane, with a branch per lane, and fetches from a uniform
+  // texel buffer in a function call that spills every register; this is one inline gather.
   gpu::BufferView blur_texels;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
   gpu::Buffer tile_args, tile_list;
@@ -311,16 +312,15 @@ core::Status FocalStackRenderer::init() {
   const auto img = gpu::storage_image();
   const auto buf = gpu::storage_buffer();
   const gpu::DescriptorBinding mpi_generation[5] = {img, img, img, img, buf};
-  const auto tiles = gpu::storage_texel_buffer();
-  const gpu::DescriptorBinding dilate[5] = {img, img, img, tiles, buf};
-  const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, tiles, img, img};
+  const auto texels = gpu::storage_texel_buffer();
+  const gpu::DescriptorBinding dilate[5] = {img, img, img, texels, buf};
+  const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, texels, img, img};
   const gpu::DescriptorBinding row_prefix[5] = {img, img, buf, img, img};
-  const auto texels = gpu::texel_buffer();
-  const gpu::DescriptorBinding spans_filter[8] = {img, texels, tiles, img, img, img, img, img};
+  const gpu::DescriptorBinding spans_filter[8] = {img, texels, texels, img, img, img, img, img};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
-  const gpu::DescriptorBinding clear_tiles[3] = {img, img, tiles};
+  const gpu::DescriptorBinding clear_tiles[3] = {img, img, texels};
   const gpu::ComputePipelineSpec specs[] = {
       {&primary_, shaders::mpi_primary_comp, mpi_generation, sizeof(MpiParams)},
       {&warp_, shaders::mpi_warp_comp, mpi_generation, sizeof(WarpParams)},
@@ -587,7 +587,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   }
   gpu::DescriptorWriter()
       .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .texel_buffer(1, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, f.blur_texels.handle())
+      .texel_buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f.blur_texels.handle())
       .texel_buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f.tile_texels.handle())
       .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.real_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal_depth.view(), VK_IMAGE_LAYOUT_GENERAL)
