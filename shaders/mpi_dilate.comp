@@ -13,7 +13,7 @@ layout(set = 0, binding = 0, rgba16f) uniform readonly image2D source;
 layout(set = 0, binding = 1, rgba16f) uniform writeonly image2D destination;
 layout(set = 0, binding = 2, r32f) uniform readonly image2D primary_plane;
 layout(set = 0, binding = 3, r32ui) uniform readonly uimageBuffer tile_list;
-layout(std430, set = 0, binding = 4) writeonly buffer Occupancy { uint occupied[]; };
+layout(set = 0, binding = 4, r32ui) uniform writeonly uimageBuffer occupied;
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -44,7 +44,7 @@ void main() {
       }
     if (count > 0.0) {
       v = sum / count;
-      occupied[occupancy_index(pc.plane, p, pc.size)] = 1u;
+      imageStore(occupied, occupancy_index(pc.plane, p, pc.size), uvec4(1u));
     }
   }
   // An empty pixel that stays empty was so in every earlier iteration, and both atlases are

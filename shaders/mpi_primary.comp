@@ -11,7 +11,7 @@ layout(set = 0, binding = 0, rgba32f) uniform readonly image2D view_color;
 layout(set = 0, binding = 1, r32f) uniform readonly image2D view_depth;
 layout(set = 0, binding = 2, rgba16f) uniform writeonly image2D mpi;  // cleared to 0 before
 layout(set = 0, binding = 3, r32f) uniform writeonly image2D primary_plane;
-layout(std430, set = 0, binding = 4) writeonly buffer Occupancy { uint occupied[]; };
+layout(set = 0, binding = 4, r32ui) uniform writeonly uimageBuffer occupied;
 layout(push_constant) uniform Params {
   ivec2 size;
   int columns;
@@ -29,7 +29,7 @@ void main() {
   if (c.a > 0.0 && !isinf(z)) {
     plane = plane_of(z, pc.far_D, pc.step_D, pc.planes);
     imageStore(mpi, atlas_origin(plane, pc.columns, pc.size) + p, c);
-    occupied[occupancy_index(plane, p, pc.size)] = 1u;
+    imageStore(occupied, occupancy_index(plane, p, pc.size), uvec4(1u));
   }
   imageStore(primary_plane, p, vec4(float(plane)));
 }

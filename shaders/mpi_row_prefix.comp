@@ -17,7 +17,7 @@
 layout(local_size_x = 64) in;
 layout(set = 0, binding = 0, rgba16f) uniform readonly image2D mpi;
 layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D prefix;  // one plane
-layout(std430, set = 0, binding = 2) readonly buffer Occupancy { uint occupied[]; };
+layout(set = 0, binding = 2, r32ui) uniform readonly uimageBuffer occupied;
 layout(set = 0, binding = 3, rgba32i) uniform writeonly iimage2D row_ranges;  // (first, last)
 layout(set = 0, binding = 4, r32f) uniform image2D row_distance;  // one plane
 layout(push_constant) uniform Params {
@@ -33,7 +33,7 @@ void main() {
   int row_tiles = (pc.plane * pc.tiles.y + y / 16) * pc.tiles.x;
   int first_tile = pc.tiles.x, last_tile = -1;
   for (int t = 0; t < pc.tiles.x; ++t)
-    if (occupied[row_tiles + t] != 0u) {
+    if (imageLoad(occupied, row_tiles + t).r != 0u) {
       first_tile = min(first_tile, t);
       last_tile = t;
     }

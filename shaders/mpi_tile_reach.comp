@@ -4,7 +4,7 @@
 // workgroup per tile), so empty regions of a plane cost nothing.
 
 layout(local_size_x = 64) in;
-layout(std430, set = 0, binding = 0) readonly buffer Occupancy { uint occupied[]; };
+layout(set = 0, binding = 0, r32ui) uniform readonly uimageBuffer occupied;
 layout(std430, set = 0, binding = 1) readonly buffer Reach { int reach[]; };  // per plane, tiles
 // Per plane a VkDispatchIndirectCommand (x = tile count, set to 0, 1, 1 by the host) + padding.
 layout(std430, set = 0, binding = 2) buffer TileCounts { uint tile_args[]; };
@@ -29,7 +29,7 @@ void main() {
   bool found = false;
   for (int y = lo.y; y <= hi.y && !found; ++y)
     for (int x = lo.x; x <= hi.x && !found; ++x)
-      found = occupied[plane * per_plane + y * pc.tiles.x + x] != 0u;
+      found = imageLoad(occupied, plane * per_plane + y * pc.tiles.x + x).r != 0u;
   if (!found) return;
   uint slot = atomicAdd(tile_args[plane * 4], 1u);
   tile_list[plane * per_plane + int(slot)] = uint(tile.x) | (uint(tile.y) << 16);

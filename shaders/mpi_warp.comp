@@ -14,7 +14,7 @@ layout(set = 0, binding = 0, rgba32f) uniform readonly image2D view_color;
 layout(set = 0, binding = 1, r32f) uniform readonly image2D view_depth;
 layout(set = 0, binding = 2, rgba16f) uniform image2D mpi;
 layout(set = 0, binding = 3, r32f) uniform readonly image2D primary_plane;
-layout(std430, set = 0, binding = 4) writeonly buffer Occupancy { uint occupied[]; };
+layout(set = 0, binding = 4, r32ui) uniform writeonly uimageBuffer occupied;
 layout(push_constant) uniform Params {
   ivec2 size;
   int columns;
@@ -37,6 +37,6 @@ void main() {
   ivec2 target = atlas_origin(plane, pc.columns, pc.size) + p;
   if (imageLoad(mpi, target).a == 0.0) {
     imageStore(mpi, target, c);
-    occupied[occupancy_index(plane, p, pc.size)] = 1u;
+    imageStore(occupied, occupancy_index(plane, p, pc.size), uvec4(1u));
   }
 }

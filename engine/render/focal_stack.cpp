@@ -260,9 +260,10 @@ struct FocalStackRenderer::Frame {
   gpu::BufferView blur_texels;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
   gpu::Buffer tile_args, tile_list;
-  // The tile lists' readers take them as a storage texel buffer, loaded inline and once per
-  // vector (lavapipe loads a storage-buffer element lane by lane).
-  gpu::BufferView tile_texels;
+  // The occupancy and tile lists as storage texel buffers for the passes that load and store
+  // them: lavapipe loads or stores a storage-buffer element lane by lane with a bounds test and a
+  // branch per lane, an image texel with one gather or a cheaper store loop.
+  gpu::BufferView occupancy_texels, tile_texels;
   gpu::Buffer dilate_reach, filter_reach;  // per plane, in tiles (mpi_tile_reach.comp)
   VkDescriptorSet dilate_reach_set{}, filter_reach_set{}, clear_tiles_set{};
   // True when the tile lists hold the last filter pass's, which cover every MPI tile written
@@ -311,15 +312,15 @@ FocalStackRenderer::~FocalStackRenderer() {
 core::Status FocalStackRenderer::init() {
   const auto img = gpu::storage_image();
   const auto buf = gpu::storage_buffer();
-  const gpu::DescriptorBinding mpi_generation[5] = {img, img, img, img, buf};
   const auto texels = gpu::storage_texel_buffer();
-  const gpu::DescriptorBinding dilate[5] = {img, img, img, texels, buf};
+  const gpu::DescriptorBinding mpi_generation[5] = {img, img, img, img, texels};
+  const gpu::DescriptorBinding dilate[5] = {img, img, img, texels, texels};
   const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, texels, img, img};
-  const gpu::DescriptorBinding row_prefix[5] = {img, img, buf, img, img};
+  const gpu::DescriptorBinding row_prefix[5] = {img, img, texels, img, img};
   const gpu::DescriptorBinding spans_filter[8] = {img, texels, texels, img, img, img, img, img};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
-  const gpu::DescriptorBinding tile_reach[4] = {buf, buf, buf, buf};
+  const gpu::DescriptorBinding tile_reach[4] = {texels, buf, buf, buf};
   const gpu::DescriptorBinding clear_tiles[3] = {img, img, texels};
   const gpu::ComputePipelineSpec specs[] = {
       {&primary_, shaders::mpi_primary_comp, mpi_generation, sizeof(MpiParams)},
@@ -420,8 +421,9 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     f->focal_depth = std::move(focal_depth.value());
     f->real_depth = std::move(real_depth.value());
     const size_t plane_tiles = size_t(f->tiles.x) * f->tiles.y * s.mpi_planes;
-    auto occ = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles,
-                                   VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    auto occ = gpu::Buffer::create(
+        ctx_, sizeof(uint32_t) * plane_tiles,
+        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
     auto tile_args = gpu::Buffer::create(
         ctx_, 4 * sizeof(uint32_t) * size_t(s.mpi_planes),  // x, y, z, pad
         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
@@ -439,6 +441,9 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     f->primary_plane = std::move(plane.value());
     f->focal = std::move(focal.value());
     f->occupancy = std::move(occ.value());
+    auto occupancy_texels = gpu::BufferView::create(ctx_, f->occupancy, VK_FORMAT_R32_UINT);
+    if (!occupancy_texels) return occupancy_texels.error();
+    f->occupancy_texels = std::move(occupancy_texels.value());
     f->tile_args = std::move(tile_args.value());
     f->tile_list = std::move(tile_list.value());
     auto tile_texels = gpu::BufferView::create(ctx_, f->tile_list, VK_FORMAT_R32_UINT);
@@ -460,7 +465,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
       if (!allocated) return allocated.error();
       *set = allocated.value();
       gpu::DescriptorWriter()
-          .buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
+          .texel_buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->occupancy_texels.handle())
           .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, reach->handle())
           .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_args.handle())
           .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_list.handle())
@@ -481,7 +486,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
       gpu::DescriptorWriter()
           .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
           .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
-          .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
+          .texel_buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->occupancy_texels.handle())
           .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_ranges.view(), VK_IMAGE_LAYOUT_GENERAL)
           .image(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->row_distance.view(),
                  VK_IMAGE_LAYOUT_GENERAL)
@@ -492,7 +497,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
           .image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->primary_plane.view(),
                  VK_IMAGE_LAYOUT_GENERAL)
           .texel_buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->tile_texels.handle())
-          .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->occupancy.handle())
+          .texel_buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->occupancy_texels.handle())
           .update(ctx_, f->dilate_sets[i]);
     }
     frame_ = std::move(f);
@@ -633,7 +638,7 @@ VkDescriptorSet FocalStackRenderer::view_set(gpu::ComputePipeline& pipeline, Vie
     } else {  // mpi_primary / mpi_warp
       w.image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[0].view(), VK_IMAGE_LAYOUT_GENERAL);
       w.image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.primary_plane.view(), VK_IMAGE_LAYOUT_GENERAL);
-      w.buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f.occupancy.handle());
+      w.texel_buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f.occupancy_texels.handle());
     }
   }
   w.update(ctx_, set.value());
