@@ -23,7 +23,7 @@ struct Blur {
   int ring_end;       // taps [full_end, ring_end), the partial ring, have weight ring_weight
   float ring_weight;
   float inv_area;     // 1 / disk_area(radius)
-  float reach2;       // coc_filter_spans.comp's, as the rest after focal_origin
+  float reach2;        // for coc_filter_spans.comp, as whole_d2 and ring_d2
   ivec2 focal_origin;  // where the focal image starts in its atlas
   int whole_d2, ring_d2, unused0, unused1;
 };

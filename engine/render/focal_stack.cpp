@@ -80,9 +80,9 @@ struct AccumulateParams {
 struct Blur {
   int32_t focal_image, full_end, ring_end;
   float ring_weight, inv_area;
-  float reach2;  // the squared distance of the straddling ring, plus half a pixel^2
+  float reach2;  // the straddling ring's squared distance plus half a pixel^2 (spans filter)
   glm::ivec2 focal_origin;
-  int32_t whole_d2, ring_d2;  // the squared distances of the last whole ring and of the straddling
+  int32_t whole_d2, ring_d2;  // squared distances: the last whole ring's, the straddling ring's
   int32_t unused[2];
 };
 
@@ -407,7 +407,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto row_distance =
         gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT);
     // Per row the range its prefix sums cover (first, last): one texel per row, read inline
-    // (lavapipe calls a function per texel-buffer fetch, and spills every register around it).
+    // (lavapipe fetches from a uniform texel buffer in a function call, and spills every live
+    // register around it).
     auto row_ranges = gpu::Image2D::create(ctx_, h, 1, VK_FORMAT_R32G32B32A32_SINT,
                                            VK_IMAGE_USAGE_STORAGE_BIT);
     if (!focal_depth) return focal_depth.error();
@@ -531,7 +532,10 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   const std::vector<glm::vec4> taps = disk_taps(*std::max_element(widest.begin(), widest.end()));
   f.tap_count = int(taps.size());
   f.blur_table.clear();
-  auto squared = [&](int tap) { return int(std::lround(taps[size_t(tap)].z * taps[size_t(tap)].z)); };
+  auto squared_distance = [&](int tap) {
+    const float d = taps[size_t(tap)].z;
+    return int(std::lround(d * d));
+  };
   for (int p = 0; p < s.mpi_planes; ++p) {
     std::vector<int> by_radius(static_cast<size_t>(n));
     std::iota(by_radius.begin(), by_radius.end(), 0);
@@ -553,8 +557,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         b.ring_end = int(taps[size_t(next)].w);
         b.ring_weight = (area - float(next)) / float(b.ring_end - next);
       }
-      b.whole_d2 = squared(b.full_end - 1);
-      b.ring_d2 = squared(b.ring_end - 1);
+      b.whole_d2 = squared_distance(b.full_end - 1);
+      b.ring_d2 = squared_distance(b.ring_end - 1);
       b.reach2 = float(b.ring_d2) + 0.5f;
       f.blur_table.push_back(b);
     }
