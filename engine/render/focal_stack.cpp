@@ -422,6 +422,13 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     f->focal_depth = std::move(focal_depth.value());
     f->real_depth = std::move(real_depth.value());
     const size_t plane_tiles = size_t(f->tiles.x) * f->tiles.y * s.mpi_planes;
+    // The occupancy and tile lists are read as texel buffers: one texel per tile of each plane.
+    if (plane_tiles > props.limits.maxTexelBufferElements)
+      return make_error("focal stack: " + std::to_string(s.mpi_planes) + " MPI planes of " +
+                        std::to_string(w) + "x" + std::to_string(h) + " px have " +
+                        std::to_string(plane_tiles) + " tiles, more than the device's " +
+                        "texel-buffer size (" +
+                        std::to_string(props.limits.maxTexelBufferElements) + ")");
     auto occ = gpu::Buffer::create(
         ctx_, sizeof(uint32_t) * plane_tiles,
         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
