@@ -23,9 +23,9 @@ struct Blur {
   int ring_end;       // taps [full_end, ring_end), the partial ring, have weight ring_weight
   float ring_weight;
   float inv_area;     // 1 / disk_area(radius)
-  float reach2;        // for coc_filter_spans.comp, as whole_d2 and ring_d2
+  int ring_d2;        // for coc_filter_spans.comp, as whole_d2
   ivec2 focal_origin;  // where the focal image starts in its atlas
-  int whole_d2, ring_d2, unused0, unused1;
+  int whole_d2, unused0, unused1, unused2;
 };
 layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
 layout(set = 0, binding = 4, r32ui) uniform readonly uimageBuffer tile_list;

@@ -24,31 +24,32 @@ layout(set = 0, binding = 0, rgba32f) uniform image2D focal;
 // The blur table is a storage texel buffer: lavapipe loads a storage-buffer element lane by
 // lane, with a branch per lane, and a uniform texel buffer's in a function call that spills
 // every register around it; this is one inline gather. Per blur three texels: focal_image,
-// full_end, ring_end, ring_weight; inv_area, reach2, focal_origin; whole_d2, ring_d2 (the ints
-// as float bits); see struct Blur in coc_filter.comp.
+// full_end, ring_end, ring_weight; inv_area, ring_d2, focal_origin; whole_d2 (the ints as float
+// bits); see struct Blur in coc_filter.comp.
 layout(set = 0, binding = 1, rgba32f) uniform readonly imageBuffer blurs;
 struct Blur {
   float ring_weight;   // of the straddling ring's taps
   float inv_area;      // 1 / disk_area(radius)
-  // How far the disk reaches, squared, plus half a pixel^2 (so that an integer squared
-  // distance compares safely with it).
-  float reach2;
+  int ring_d2;         // the straddling ring's squared distance: how far the disk reaches
   ivec2 focal_origin;  // where the focal image starts in its atlas
   int whole_d2;        // taps out to this squared distance have weight 1
-  int ring_d2;         // the straddling ring's squared distance
 };
 Blur blur_at(int b) {
   const vec4 t0 = imageLoad(blurs, 3 * b), t1 = imageLoad(blurs, 3 * b + 1),
              t2 = imageLoad(blurs, 3 * b + 2);
-  return Blur(t0.w, t1.x, t1.y, floatBitsToInt(t1.zw), floatBitsToInt(t2.x),
-              floatBitsToInt(t2.y));
+  return Blur(t0.w, t1.x, floatBitsToInt(t1.y), floatBitsToInt(t1.zw), floatBitsToInt(t2.x));
+}
+// How far a disk reaches, squared, plus half a pixel^2, so that an integer squared distance
+// compares safely with it.
+float reach2_of(int ring_d2) {
+  return float(ring_d2) + 0.5;
 }
 layout(set = 0, binding = 2, r32ui) uniform readonly uimageBuffer tile_list;
 layout(set = 0, binding = 3, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
 layout(set = 0, binding = 4, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
 layout(set = 0, binding = 5, rgba32f) uniform readonly image2D prefix;  // of this plane
 // Per row (x: the row), the range its prefix sums cover: first, last. An image rather than a
-// texel buffer: lavapipe fetches a texel in a function call, and spills every register around it.
+// uniform texel buffer, which lavapipe fetches in a function call that spills every register.
 layout(set = 0, binding = 6, rgba32i) uniform readonly iimage2D row_ranges;
 // Of this plane, in its rows' ranges: the distance along the row to the nearest colour.
 layout(set = 0, binding = 7, r32f) uniform readonly image2D row_distance;
@@ -122,7 +123,8 @@ void main() {
   if (!inside(p, pc.size)) return;
   if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
   // A plane's blurs come by ascending radius, so the last reaches furthest.
-  const float widest_reach2 = imageLoad(blurs, 3 * (pc.first_blur + pc.blur_count - 1) + 1).y;
+  const int widest = pc.first_blur + pc.blur_count - 1;
+  const float widest_reach2 = reach2_of(floatBitsToInt(imageLoad(blurs, 3 * widest + 1).y));
   const float colour_distance2 = distance2_to_colour(p, int(sqrt(widest_reach2)));
   if (colour_distance2 > widest_reach2) return;
   // Widest first: the disks that reach the pixel are the first ones, so the loop ends for a
@@ -130,7 +132,7 @@ void main() {
   // whatever lanes are active: only a loop whose lanes have all left stops costing).
   for (int b = pc.first_blur + pc.blur_count - 1; b >= pc.first_blur; --b) {
     const Blur blur = blur_at(b);
-    if (colour_distance2 > blur.reach2) break;
+    if (colour_distance2 > reach2_of(blur.ring_d2)) break;
     // Planes come front to back: what the nearer ones left lets this much through.
     const ivec2 q = blur.focal_origin + p;
     const vec4 front = imageLoad(focal, q);

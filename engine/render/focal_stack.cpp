@@ -80,10 +80,10 @@ struct AccumulateParams {
 struct Blur {
   int32_t focal_image, full_end, ring_end;
   float ring_weight, inv_area;
-  float reach2;  // the straddling ring's squared distance plus half a pixel^2 (spans filter)
+  int32_t ring_d2;  // the straddling ring's squared distance (spans filter)
   glm::ivec2 focal_origin;
-  int32_t whole_d2, ring_d2;  // squared distances: the last whole ring's, the straddling ring's
-  int32_t unused[2];
+  int32_t whole_d2;  // the last whole ring's squared distance (spans filter)
+  int32_t unused[3];
 };
 
 constexpr VkBufferUsageFlags storage_and_texels =
@@ -254,16 +254,13 @@ struct FocalStackRenderer::Frame {
   bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
   bool filtered = false;     // this call ran the MPI filter (which writes focal_depth)
   gpu::Buffer occupancy, taps, blurs;
-  // The spans filter reads the blur table as a storage texel buffer: lavapipe loads a
-  // storage-buffer element lane by lane, with a branch per lane, and fetches from a uniform
-  // texel buffer in a function call that spills every register; this is one inline gather.
-  gpu::BufferView blur_texels;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
   gpu::Buffer tile_args, tile_list;
-  // The occupancy and tile lists as storage texel buffers for the passes that load and store
-  // them: lavapipe loads or stores a storage-buffer element lane by lane with a bounds test and a
-  // branch per lane, an image texel with one gather or a cheaper store loop.
-  gpu::BufferView occupancy_texels, tile_texels;
+  // The blur table, occupancy and tile lists as storage texel buffers for the passes that read
+  // or mark them: lavapipe loads or stores a storage-buffer element lane by lane, with a bounds
+  // test and a branch per lane, and fetches from a uniform texel buffer in a function call that
+  // spills every live register; a storage texel is one inline gather, or a cheaper store loop.
+  gpu::BufferView blur_texels, occupancy_texels, tile_texels;
   gpu::Buffer dilate_reach, filter_reach;  // per plane, in tiles (mpi_tile_reach.comp)
   VkDescriptorSet dilate_reach_set{}, filter_reach_set{}, clear_tiles_set{};
   // True when the tile lists hold the last filter pass's, which cover every MPI tile written
@@ -429,15 +426,11 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                         std::to_string(plane_tiles) + " tiles, more than the device's " +
                         "texel-buffer size (" +
                         std::to_string(props.limits.maxTexelBufferElements) + ")");
-    auto occ = gpu::Buffer::create(
-        ctx_, sizeof(uint32_t) * plane_tiles,
-        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
+    auto occ = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, storage_and_texels);
     auto tile_args = gpu::Buffer::create(
         ctx_, 4 * sizeof(uint32_t) * size_t(s.mpi_planes),  // x, y, z, pad
         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
-    auto tile_list = gpu::Buffer::create(
-        ctx_, sizeof(uint32_t) * plane_tiles,
-        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
+    auto tile_list = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, storage_and_texels);
     auto dilate_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
                                             VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
     auto filter_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
@@ -566,7 +559,6 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
       }
       b.whole_d2 = squared_distance(b.full_end - 1);
       b.ring_d2 = squared_distance(b.ring_end - 1);
-      b.reach2 = float(b.ring_d2) + 0.5f;
       f.blur_table.push_back(b);
     }
   }
