@@ -15,7 +15,7 @@
 
 layout(local_size_x = 16, local_size_y = 16) in;
 layout(set = 0, binding = 0, rgba16f) uniform readonly image2D mpi;
-layout(set = 0, binding = 1, rgba32f) uniform image2D focal;
+layout(set = 0, binding = 1, rgba16f) uniform image2D focal;
 layout(std430, set = 0, binding = 2) readonly buffer Taps { vec4 taps[]; };  // dx, dy, ...
 struct Blur {
   int focal_image;

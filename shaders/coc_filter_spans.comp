@@ -20,7 +20,7 @@
 #include "mpi_common.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;
-layout(set = 0, binding = 0, rgba32f) uniform image2D focal;
+layout(set = 0, binding = 0, rgba16f) uniform image2D focal;
 // The blur table is a storage texel buffer: lavapipe loads a storage-buffer element lane by
 // lane, with a branch per lane, and a uniform texel buffer's in a function call that spills
 // every register around it; this is one inline gather. Per blur three texels: focal_image,

@@ -28,9 +28,13 @@ using gpu::Usage;
 namespace {
 constexpr int tile_px = 16;  // the passes and the occupancy work in 16x16 tiles
 // The MPI atlases hold half floats: premultiplied colours and alpha in 0-1 keep 11 bits, more
-// than the 8 of the images they come from, at half the memory (the focal atlas, which sums the
-// planes, keeps 32 bits; eval render: PSNR within 0.01 dB of 32-bit atlases).
+// than the 8 of the images they come from, at half the memory (eval render: PSNR within 0.01 dB
+// of 32-bit atlases).
 constexpr VkFormat mpi_format = VK_FORMAT_R16G16B16A16_SFLOAT;
+// The focal atlas too, though it sums the planes: a display shows 8 or 10 bits, and a half float
+// below 1 is within 1/2048 of the float it rounds. Every pass that writes it stores half the
+// bits (lavapipe stores a texel in one loop per 32 bits) and a frame clears half the memory.
+constexpr VkFormat focal_format = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkImageUsageFlags atlas_usage =
     VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
 
@@ -249,6 +253,8 @@ struct FocalStackRenderer::Frame {
   AtlasShape mpi_shape{}, focal_shape{};
   glm::ivec2 size{0}, tiles{0};
   gpu::Image2D mpi[2], primary_plane, focal;
+  // RGBA32F atlas like focal, for the ground truth (accumulation of views); made on demand.
+  gpu::Image2D accumulation;
   gpu::Image2D focal_depth;  // R32F atlas like focal: alpha-weighted diopters
   gpu::Image2D real_depth;   // R32F, diopters of the real surface (zero: nothing real)
   bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
@@ -359,11 +365,13 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                                    max_dim, "focal images");
     if (!focal_shape) return focal_shape.error();
     // Two MPI atlases (dilation ping-pongs), the focal atlas and its depth, one plane's row
-    // prefix sums and row distances, the primary plane map and the real depth.
+    // prefix sums and row distances, the primary plane map and the real depth (not the ground
+    // truth's accumulation atlas, which only `eval render` makes).
     const double pixels = double(setup.width_px) * setup.height_px;
     const double focal_cells = focal_shape.value().columns * focal_shape.value().rows;
-    const double bytes = pixels * 8.0 * 2.0 * mpi_shape.value().columns * mpi_shape.value().rows +
-                         pixels * 16.0 * (focal_cells + 1.0) + pixels * 4.0 * (focal_cells + 3.0);
+    const double mpi_cells = mpi_shape.value().columns * mpi_shape.value().rows;
+    const double bytes = pixels * (8.0 * 2.0 * mpi_cells + 8.0 * focal_cells + 16.0 +
+                                   4.0 * (focal_cells + 3.0));
     VkPhysicalDeviceMemoryProperties memory;
     vkGetPhysicalDeviceMemoryProperties(ctx_.physical_device(), &memory);
     double heap = 0;
@@ -391,7 +399,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     }
     auto plane = gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT);
     auto focal = gpu::Image2D::create(ctx_, w * f->focal_shape.columns, h * f->focal_shape.rows,
-                                      VK_FORMAT_R32G32B32A32_SFLOAT, atlas_usage);
+                                      focal_format, atlas_usage);
     auto focal_depth =
         gpu::Image2D::create(ctx_, w * f->focal_shape.columns, h * f->focal_shape.rows,
                              VK_FORMAT_R32_SFLOAT, atlas_usage);
@@ -632,7 +640,7 @@ VkDescriptorSet FocalStackRenderer::view_set(gpu::ComputePipeline& pipeline, Vie
   gpu::DescriptorWriter w;
   w.image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, view.color->view(), VK_IMAGE_LAYOUT_GENERAL);
   if (&pipeline == &accumulate_) {
-    w.image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.focal.view(), VK_IMAGE_LAYOUT_GENERAL);
+    w.image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.accumulation.view(), VK_IMAGE_LAYOUT_GENERAL);
   } else {
     w.image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, view.depth->view(), VK_IMAGE_LAYOUT_GENERAL);
     if (&pipeline == &ddc_) {
@@ -923,14 +931,14 @@ core::Status FocalStackRenderer::ddc(Frame& f, ViewImages view, FocalStackTiming
   return core::ok_status();
 }
 
-core::Result<RenderedFocalStack> FocalStackRenderer::finish(Frame& f, FocalStackTimings t) {
+core::Result<RenderedFocalStack> FocalStackRenderer::finish(Frame& f, const gpu::Image2D& atlas,
+                                                            FocalStackTimings t) {
   RenderedFocalStack out;
   out.gpu = t;
-  auto atlas = gpu::download(ctx_, f.focal, VK_IMAGE_LAYOUT_GENERAL);
-  if (!atlas) return atlas.error();
-  auto images =
-      split_atlas(atlas.value(), f.focal_images(), f.focal_shape.columns, f.size.x, f.size.y);
-  out.stack.images = std::move(images);
+  auto images = gpu::download(ctx_, atlas, VK_IMAGE_LAYOUT_GENERAL);
+  if (!images) return images.error();
+  out.stack.images =
+      split_atlas(images.value(), f.focal_images(), f.focal_shape.columns, f.size.x, f.size.y);
   out.stack.focus_D = f.setup.focus_D;
   if (f.filtered) {
     auto depth = gpu::download(ctx_, f.focal_depth, VK_IMAGE_LAYOUT_GENERAL);
@@ -991,7 +999,7 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_views(std::span<cons
     if (!s) return s.error();
   }
   if (auto s = dilate_and_filter(f, t); !s) return s.error();
-  return finish(f, t);
+  return finish(f, f.focal, t);
 }
 
 core::Result<RenderedFocalStack> FocalStackRenderer::render_ddc(const HostView& view,
@@ -1004,7 +1012,7 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_ddc(const HostView& 
   if (!images) return images.error();
   FocalStackTimings t;
   if (auto s = ddc(f, images.value(), t); !s) return s.error();
-  return finish(f, t);
+  return finish(f, f.focal, t);
 }
 
 core::Result<RenderedFocalStack> FocalStackRenderer::render(
@@ -1061,7 +1069,7 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render(scene::Scene& scene,
       t.views_ms = raster.value().gpu_ms;
       if (auto s = ddc(f, {raster.value().color, raster.value().linear_depth}, t); !s)
         return s.error();
-      return finish(f, t);
+      return finish(f, f.focal, t);
     }
     case scene::FocalStackMethod::accum:
       return render_accum(scene, assets, centre, f);
@@ -1081,7 +1089,7 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render(scene::Scene& scene,
     if (!s) return s.error();
   }
   if (auto s = dilate_and_filter(f, t); !s) return s.error();
-  return finish(f, t);
+  return finish(f, f.focal, t);
 }
 
 std::vector<glm::vec2> aperture_grid(double aperture_m, int grid) {
@@ -1101,12 +1109,19 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_accum(scene::Scene& 
                                                                   const ViewCamera& centre,
                                                                   Frame& f) {
   FocalStackTimings t;
+  if (f.accumulation.handle() == VK_NULL_HANDLE) {
+    auto a = gpu::Image2D::create(ctx_, f.focal.width(), f.focal.height(),
+                                  VK_FORMAT_R32G32B32A32_SFLOAT, atlas_usage);
+    if (!a) return a.error();
+    f.accumulation = std::move(a.value());
+  }
   {
     gpu::FrameGraph g;
-    const auto focal = g.import_image("focal", f.focal.handle(), f.focal.aspect());
-    g.add_pass("clear", {{focal, Usage::transfer_dst}},
-               [&](VkCommandBuffer cmd) { clear_image(cmd, f.focal); });
-    g.mark_output(focal, Usage::compute_read_write);
+    const auto accumulation =
+        g.import_image("accumulation", f.accumulation.handle(), f.accumulation.aspect());
+    g.add_pass("clear", {{accumulation, Usage::transfer_dst}},
+               [&](VkCommandBuffer cmd) { clear_image(cmd, f.accumulation); });
+    g.mark_output(accumulation, Usage::compute_read_write);
     auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
     if (!ms) return ms.error();
   }
@@ -1129,13 +1144,14 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_accum(scene::Scene& 
       const VkDescriptorSet set = view_set(accumulate_, view, f);
       gpu::FrameGraph g;
       const auto color = import_general(g, "view_color", *view.color);
-      const auto focal = import_general(g, "focal", f.focal);
-      g.add_pass("accumulate", {{color, Usage::compute_read}, {focal, Usage::compute_read_write}},
+      const auto accumulation = import_general(g, "accumulation", f.accumulation);
+      g.add_pass("accumulate",
+                 {{color, Usage::compute_read}, {accumulation, Usage::compute_read_write}},
                  [&](VkCommandBuffer cmd) {
                    accumulate_.dispatch(cmd, set, &params, sizeof params, uint32_t(f.size.x),
                                         uint32_t(f.size.y), 8, 8);
                  });
-      g.mark_output(focal, Usage::compute_read_write);
+      g.mark_output(accumulation, Usage::compute_read_write);
       auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
       if (!ms) return ms.error();
       t.views_ms += ms.value();
@@ -1144,7 +1160,7 @@ core::Result<RenderedFocalStack> FocalStackRenderer::render_accum(scene::Scene& 
                        " views");
     }
   }
-  return finish(f, t);
+  return finish(f, f.accumulation, t);
 }
 
 }  // namespace mrfs::render

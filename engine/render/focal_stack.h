@@ -160,7 +160,10 @@ class FocalStackRenderer {
                              FocalStackTimings& t);
   core::Status dilate_and_filter(Frame& f, FocalStackTimings& t);
   core::Status ddc(Frame& f, ViewImages view, FocalStackTimings& t);
-  core::Result<RenderedFocalStack> finish(Frame& f, FocalStackTimings t);
+  // Downloads the focal images from `atlas` (the focal atlas, or the ground truth's
+  // accumulation).
+  core::Result<RenderedFocalStack> finish(Frame& f, const gpu::Image2D& atlas,
+                                          FocalStackTimings t);
 
   core::Result<RenderedFocalStack> render_mpi(scene::Scene& scene, scene::AssetCache& assets,
                                               const ViewCamera& camera,

@@ -45,6 +45,10 @@ FocalStackRenderer& focal_renderer() { return *renderers().focal; }
 // The MPI atlases hold half floats; the reference rounds to them too, but a device may round
 // toward zero where it rounds to nearest: one half-float step of a value below 1 apart.
 constexpr double half_step = 1.0 / 1024.0;
+// The focal images are half floats too, rounded (toward zero on lavapipe: up to 1/2048 below 1)
+// at every plane composited into a pixel, two layers here, on top of the float rounding of the
+// disk sums.
+constexpr double focal_tolerance = half_step + 1e-4;
 
 FocalStackSetup small_setup() {
   FocalStackSetup s;
@@ -238,8 +242,8 @@ TEST(FocalStack, SortedAndNaiveFilteringMatchTheCpuReference) {
   const image::FocalStack cpu = test::reference_filter(sorted.value().mpi, setup);
   ASSERT_EQ(sorted.value().stack.size(), setup.focus_D.size());
   for (size_t i = 0; i < cpu.size(); ++i) {
-    EXPECT_LT(max_difference(sorted.value().stack.images[i], cpu.images[i]), 1e-4) << i;
-    EXPECT_LT(max_difference(naive.value().stack.images[i], cpu.images[i]), 1e-4) << i;
+    EXPECT_LT(max_difference(sorted.value().stack.images[i], cpu.images[i]), focal_tolerance) << i;
+    EXPECT_LT(max_difference(naive.value().stack.images[i], cpu.images[i]), focal_tolerance) << i;
     EXPECT_EQ(sorted.value().stack.focus_D[i], setup.focus_D[i]);
   }
   EXPECT_GT(sorted.value().gpu.filter_ms, 0.0);
@@ -247,7 +251,7 @@ TEST(FocalStack, SortedAndNaiveFilteringMatchTheCpuReference) {
 }
 
 // The spans filter sums each disk row by row from prefix sums: the same weights as the
-// reference's tap loop, in another order (tolerance: float rounding of the row sums).
+// reference's tap loop, in another order.
 TEST(FocalStack, SpansFilteringMatchesTheCpuReference) {
   FocalStackSetup setup = small_setup();
   setup.keep_mpi = true;
@@ -262,7 +266,7 @@ TEST(FocalStack, SpansFilteringMatchesTheCpuReference) {
     const image::FocalStack cpu = test::reference_filter(spans.value().mpi, setup);
     ASSERT_EQ(spans.value().stack.size(), focus.size());
     for (size_t i = 0; i < cpu.size(); ++i) {
-      EXPECT_LT(max_difference(spans.value().stack.images[i], cpu.images[i]), 1e-4) << i;
+      EXPECT_LT(max_difference(spans.value().stack.images[i], cpu.images[i]), focal_tolerance) << i;
       EXPECT_GT(nonempty(spans.value().stack.images[i]), size_t(100)) << i;
     }
   }
@@ -280,7 +284,7 @@ TEST(FocalStack, SortedFilteringOfElevenFocalImagesMatchesTheCpuReference) {
   const image::FocalStack cpu = test::reference_filter(sorted.value().mpi, setup);
   ASSERT_EQ(sorted.value().stack.size(), size_t(11));
   for (size_t i = 0; i < cpu.size(); ++i)
-    EXPECT_LT(max_difference(sorted.value().stack.images[i], cpu.images[i]), 1e-4) << i;
+    EXPECT_LT(max_difference(sorted.value().stack.images[i], cpu.images[i]), focal_tolerance) << i;
   test::expect_no_validation_errors();
 }
 
@@ -291,7 +295,7 @@ TEST(FocalStack, DdcMatchesTheCpuReference) {
   ASSERT_TRUE(gpu) << gpu.error().message;
   const image::FocalStack cpu = test::reference_ddc(view, setup);
   for (size_t i = 0; i < cpu.size(); ++i)
-    EXPECT_LT(max_difference(gpu.value().stack.images[i], cpu.images[i]), 1e-4) << i;
+    EXPECT_LT(max_difference(gpu.value().stack.images[i], cpu.images[i]), focal_tolerance) << i;
   test::expect_no_validation_errors();
 }
 
