@@ -31,6 +31,9 @@ layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
 layout(set = 0, binding = 4, r32ui) uniform readonly uimageBuffer tile_list;
 layout(set = 0, binding = 5, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
 layout(set = 0, binding = 6, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
+// Whether to keep focal_depth (FocalStackSetup::keep_depth): a constant, so that the pipeline
+// without it has none of its code (lavapipe runs both sides of a branch, masked).
+layout(constant_id = 0) const bool write_depth = true;
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -72,7 +75,9 @@ void main() {
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
     ivec2 q = blur.focal_origin + p;
     imageStore(focal, q, layer + (1.0 - layer.a) * imageLoad(focal, q));
-    float behind = imageLoad(focal_depth, q).r;
-    imageStore(focal_depth, q, vec4(layer.a * pc.plane_D + (1.0 - layer.a) * behind));
+    if (write_depth) {
+      float behind = imageLoad(focal_depth, q).r;
+      imageStore(focal_depth, q, vec4(layer.a * pc.plane_D + (1.0 - layer.a) * behind));
+    }
   }
 }

@@ -47,6 +47,9 @@ float reach2_of(int ring_d2) {
 layout(set = 0, binding = 2, r32ui) uniform readonly uimageBuffer tile_list;
 layout(set = 0, binding = 3, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
 layout(set = 0, binding = 4, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
+// Whether to keep focal_depth (FocalStackSetup::keep_depth): a constant, so that the pipeline
+// without it has none of its code (lavapipe runs both sides of a branch, masked).
+layout(constant_id = 0) const bool write_depth = true;
 layout(set = 0, binding = 5, rgba32f) uniform readonly image2D prefix;  // of this plane
 // Per row (x: the row), the range its prefix sums cover: first, last. An image rather than a
 // uniform texel buffer, which lavapipe fetches in a function call that spills every register.
@@ -152,7 +155,9 @@ void main() {
     const vec4 layer = sum * blur.inv_area;
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
     imageStore(focal, q, front + transmitted * layer);
-    float depth = imageLoad(focal_depth, q).r;
-    imageStore(focal_depth, q, vec4(depth + transmitted * layer.a * pc.plane_D));
+    if (write_depth) {
+      float depth = imageLoad(focal_depth, q).r;
+      imageStore(focal_depth, q, vec4(depth + transmitted * layer.a * pc.plane_D));
+    }
   }
 }

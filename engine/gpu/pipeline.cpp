@@ -299,7 +299,8 @@ core::Result<double> run_graph_timed(Context& ctx, FrameGraph& graph,
 core::Status create_compute_pipelines(Context& ctx, std::span<const ComputePipelineSpec> specs,
                                       uint32_t max_sets) {
   for (const ComputePipelineSpec& s : specs) {
-    auto p = ComputePipeline::create(ctx, s.spirv, s.bindings, s.push_constant_bytes, max_sets);
+    auto p = ComputePipeline::create(ctx, s.spirv, s.bindings, s.push_constant_bytes, max_sets,
+                                     s.specialization);
     if (!p) return p.error();
     *s.pipeline = std::move(p.value());
   }

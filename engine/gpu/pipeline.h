@@ -120,6 +120,7 @@ struct ComputePipelineSpec {
   std::span<const uint32_t> spirv;
   std::span<const DescriptorBinding> bindings;
   uint32_t push_constant_bytes;
+  std::span<const int32_t> specialization = {};  // constant_id 0, 1, ...
 };
 // Creates each spec's pipeline (with max_sets descriptor sets); the first failure is returned.
 core::Status create_compute_pipelines(Context& ctx, std::span<const ComputePipelineSpec> specs,

@@ -258,7 +258,7 @@ struct FocalStackRenderer::Frame {
   gpu::Image2D focal_depth;  // R32F atlas like focal: alpha-weighted diopters
   gpu::Image2D real_depth;   // R32F, diopters of the real surface (zero: nothing real)
   bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
-  bool filtered = false;     // this call ran the MPI filter (which writes focal_depth)
+  bool filtered = false;     // this call ran the MPI filter (which writes focal_depth if kept)
   gpu::Buffer occupancy, taps, blurs;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
   gpu::Buffer tile_args, tile_list;
@@ -325,6 +325,7 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {texels, buf, buf, buf};
   const gpu::DescriptorBinding clear_tiles[3] = {img, img, texels};
+  const int32_t without_depth[1] = {0};  // the filters' write_depth
   const gpu::ComputePipelineSpec specs[] = {
       {&primary_, shaders::mpi_primary_comp, mpi_generation, sizeof(MpiParams)},
       {&warp_, shaders::mpi_warp_comp, mpi_generation, sizeof(WarpParams)},
@@ -332,6 +333,10 @@ core::Status FocalStackRenderer::init() {
       {&filter_, shaders::coc_filter_comp, filter, sizeof(FilterParams)},
       {&row_prefix_, shaders::mpi_row_prefix_comp, row_prefix, sizeof(RowPrefixParams)},
       {&spans_filter_, shaders::coc_filter_spans_comp, spans_filter, sizeof(FilterParams)},
+      {&filter_without_depth_, shaders::coc_filter_comp, filter, sizeof(FilterParams),
+       without_depth},
+      {&spans_filter_without_depth_, shaders::coc_filter_spans_comp, spans_filter,
+       sizeof(FilterParams), without_depth},
       {&ddc_, shaders::ddc_comp, ddc, sizeof(DdcParams)},
       {&accumulate_, shaders::accumulate_comp, accumulate, sizeof(AccumulateParams)},
       {&tile_reach_, shaders::mpi_tile_reach_comp, tile_reach, sizeof(TileReachParams)},
@@ -691,7 +696,7 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
   g.add_pass("clear_focal", {{focal, Usage::transfer_dst}, {focal_depth, Usage::transfer_dst}},
              [&](VkCommandBuffer cmd) {
                clear_image(cmd, f.focal);
-               clear_image(cmd, f.focal_depth);
+               if (f.setup.keep_depth) clear_image(cmd, f.focal_depth);
              });
   if (by_tiles) {
     const auto args = g.import_buffer("tile_args", f.tile_args.handle());
@@ -862,6 +867,9 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   const auto distance =
       k.import_image("row_distance", f.row_distance.handle(), f.row_distance.aspect());
   const auto ranges = k.import_image("row_ranges", f.row_ranges.handle(), f.row_ranges.aspect());
+  gpu::ComputePipeline& filter =
+      f.setup.keep_depth ? (spans ? spans_filter_ : filter_)
+                         : (spans ? spans_filter_without_depth_ : filter_without_depth_);
   for (const FilterParams& d : dispatches) {
     if (spans)
       k.add_pass("row_prefix",
@@ -887,12 +895,12 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
     } else {
       access.push_back({source, Usage::compute_read});
     }
-    k.add_pass(spans ? "coc_filter_spans" : "coc_filter", access, [&, d, spans](VkCommandBuffer cmd) {
-      (spans ? spans_filter_ : filter_)
-          .dispatch_indirect(cmd, spans ? f.spans_set : f.filter_sets[f.result], &d,
-                             sizeof d, f.tile_args.handle(),
-                             VkDeviceSize(d.plane) * 4 * sizeof(uint32_t));
-    });
+    k.add_pass(spans ? "coc_filter_spans" : "coc_filter", access,
+               [&, d, spans](VkCommandBuffer cmd) {
+                 filter.dispatch_indirect(cmd, spans ? f.spans_set : f.filter_sets[f.result], &d,
+                                          sizeof d, f.tile_args.handle(),
+                                          VkDeviceSize(d.plane) * 4 * sizeof(uint32_t));
+               });
   }
   k.mark_output(focal, Usage::compute_read_write);
   k.mark_output(focal_depth, Usage::compute_read_write);
@@ -940,7 +948,7 @@ core::Result<RenderedFocalStack> FocalStackRenderer::finish(Frame& f, const gpu:
   out.stack.images =
       split_atlas(images.value(), f.focal_images(), f.focal_shape.columns, f.size.x, f.size.y);
   out.stack.focus_D = f.setup.focus_D;
-  if (f.filtered) {
+  if (f.filtered && f.setup.keep_depth) {
     auto depth = gpu::download(ctx_, f.focal_depth, VK_IMAGE_LAYOUT_GENERAL);
     if (!depth) return depth.error();
     out.depth_D =

@@ -69,6 +69,9 @@ struct FocalStackSetup {
   std::vector<double> focus_D;  // one per focal image
   scene::FocalStackSettings settings;
   bool keep_mpi = false;  // download the dilated MPI into RenderedFocalStack::mpi
+  // The MPI methods' alpha-weighted diopters (RenderedFocalStack::depth_D), which mixing
+  // needs in every mode but `over`; without them the filter writes only the colour.
+  bool keep_depth = true;
   // The real world's depth in diopters (1 channel, width x height; 0 = far), for the mixing:
   // MPI methods composite no plane at a pixel where the real surface is nearer than the plane
   // by more than half a plane spacing. Empty: nothing real occludes.
@@ -177,6 +180,8 @@ class FocalStackRenderer {
   Renderer& renderer_;
   gpu::ComputePipeline primary_, warp_, dilate_, tile_reach_, clear_tiles_, filter_,
       row_prefix_, spans_filter_, ddc_, accumulate_;
+  // The filters without the depth (FocalStackSetup::keep_depth false), on the same sets.
+  gpu::ComputePipeline filter_without_depth_, spans_filter_without_depth_;
   gpu::TimestampQueries timestamps_;
   std::unique_ptr<Frame> frame_;
   gpu::Image2D host_color_[8], host_depth_[8];  // render_views / render_ddc inputs

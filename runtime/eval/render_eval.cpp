@@ -42,6 +42,9 @@ core::Result<render::FocalStackSetup> scene_setup(scene::Scene& s, int width, in
   if (!setup) return setup.error();
   setup.value().settings.method = method;
   setup.value().settings.filter = filter;
+  // Composited "over" the capture here (mr_frames), so no depth: the stacks are timed as DDC's,
+  // which has none.
+  setup.value().keep_depth = false;
   return setup;
 }
 

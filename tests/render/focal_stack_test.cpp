@@ -273,6 +273,32 @@ TEST(FocalStack, SpansFilteringMatchesTheCpuReference) {
   test::expect_no_validation_errors();
 }
 
+// Without the depth (FocalStackSetup::keep_depth false), the filters write the same colours
+// and no depth; with it, every focal image has its depth.
+TEST(FocalStack, TheFiltersKeepTheDepthOnlyWhereAsked) {
+  FocalStackSetup setup = small_setup();
+  const auto views = five_views(setup);
+  for (auto filter : {scene::CocFilter::spans, scene::CocFilter::sorted}) {
+    setup.settings.filter = filter;
+    setup.keep_depth = true;
+    auto with = focal_renderer().render_views(views, setup);
+    ASSERT_TRUE(with) << with.error().message;
+    setup.keep_depth = false;
+    auto without = focal_renderer().render_views(views, setup);
+    ASSERT_TRUE(without) << without.error().message;
+    ASSERT_EQ(with.value().depth_D.size(), setup.focus_D.size());
+    EXPECT_TRUE(without.value().depth_D.empty());
+    for (size_t i = 0; i < setup.focus_D.size(); ++i) {
+      EXPECT_EQ(max_difference(with.value().stack.images[i], without.value().stack.images[i]), 0.0)
+          << i;
+      double depth_sum = 0;
+      for (float d : with.value().depth_D[i].pixels) depth_sum += d;
+      EXPECT_GT(depth_sum, 0.0) << i;
+    }
+  }
+  test::expect_no_validation_errors();
+}
+
 TEST(FocalStack, SortedFilteringOfElevenFocalImagesMatchesTheCpuReference) {
   FocalStackSetup setup = small_setup();
   setup.keep_mpi = true;
