@@ -51,9 +51,10 @@ layout(set = 0, binding = 4, r32f) uniform image2D focal_depth;  // alpha * D, a
 // without it has none of its code (lavapipe runs both sides of a branch, masked).
 layout(constant_id = 0) const bool write_depth = true;
 layout(set = 0, binding = 5, rgba32f) uniform readonly image2D prefix;  // of this plane
-// Per row (x: the row), the range its prefix sums cover: first, last. An image rather than a
-// uniform texel buffer, which lavapipe fetches in a function call that spills every register.
-layout(set = 0, binding = 6, rgba32i) uniform readonly iimage2D row_ranges;
+// Per row (x: the row), the range its prefix sums cover, first | (last + 1) << 16
+// (mpi_row_prefix.comp). An image rather than a uniform texel buffer, which lavapipe fetches in
+// a function call that spills every register.
+layout(set = 0, binding = 6, r32ui) uniform readonly uimage2D row_ranges;
 // Of this plane, in its rows' ranges: the distance along the row to the nearest colour.
 layout(set = 0, binding = 7, r32f) uniform readonly image2D row_distance;
 layout(push_constant) uniform Params {
@@ -80,13 +81,19 @@ int isqrt(int v) {
   return a;
 }
 
+// Row y's range of pixels with prefix sums: first, and one past the last (equal: none).
+ivec2 row_range(int y) {
+  const uint packed = imageLoad(row_ranges, ivec2(y, 0)).r;
+  return ivec2(packed & 0xffffu, packed >> 16);
+}
+
 // The sum of the plane's pixels x - w .. x + w of row y (a row of the image, whose prefix sums
 // cover `range`), 0 for w = -1: the prefix sums before x + w + 1 and before x - w, each clamped
 // into the row's range, with no branch.
 vec4 span(ivec2 range, int y, int x, int w) {
   const int end = x + w + 1, begin = min(x - w, end);
-  return imageLoad(prefix, ivec2(clamp(end, range.x, range.y + 1), y)) -
-         imageLoad(prefix, ivec2(clamp(begin, range.x, range.y + 1), y));
+  return imageLoad(prefix, ivec2(clamp(end, range.x, range.y), y)) -
+         imageLoad(prefix, ivec2(clamp(begin, range.x, range.y), y));
 }
 
 // How far a disk of squared radius d2 reaches along a row dy from its centre, given
@@ -99,7 +106,7 @@ int half_width(int v) {
 // ring_weight times what the span out to the straddling ring (ring_w) adds, which is that
 // ring's taps in this row.
 vec4 row_sum(int x, int y, int whole_w, int ring_w, float ring_weight) {
-  const ivec2 range = imageLoad(row_ranges, ivec2(y, 0)).xy;
+  const ivec2 range = row_range(y);
   const vec4 whole = span(range, y, x, whole_w);
   return whole + ring_weight * (span(range, y, x, ring_w) - whole);
 }
@@ -110,11 +117,12 @@ vec4 row_sum(int x, int y, int whole_w, int ring_w, float ring_weight) {
 float distance2_to_colour(ivec2 p, int reach) {
   float d2 = far_away * far_away;
   for (int dy = max(-reach, -p.y); dy <= min(reach, pc.size.y - 1 - p.y); ++dy) {
-    const ivec2 range = imageLoad(row_ranges, ivec2(p.y + dy, 0)).xy;
-    const int x = clamp(p.x, range.x, max(range.x, range.y));  // beyond the range: from its end
+    const ivec2 range = row_range(p.y + dy);
+    // beyond the range: from its end
+    const int x = clamp(p.x, range.x, max(range.x, range.y - 1));
     const float along = float(abs(p.x - x)) + imageLoad(row_distance, ivec2(x, p.y + dy)).r;
-    // An empty row ([0, -1]) has no distances: it is selected out, not branched around.
-    d2 = range.x <= range.y ? min(d2, along * along + float(dy * dy)) : d2;
+    // An empty row has no distances: it is selected out, not branched around.
+    d2 = range.x < range.y ? min(d2, along * along + float(dy * dy)) : d2;
   }
   return d2;
 }

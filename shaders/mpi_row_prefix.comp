@@ -3,8 +3,9 @@
 // Row prefix sums of one MPI plane, for the spans filter (coc_filter_spans.comp): a disk is a
 // stack of horizontal spans, and with prefix[x] = sum of the row's pixels before x a span costs
 // two reads. One invocation sums one row, in order, over the row's occupied tiles only: the
-// range [first, last] of pixels it covers is written beside it ([0, -1]: nothing there), and
-// prefix[first .. last + 1] (so the image is one pixel wider than the plane); the filter clamps
+// range [first, last] of pixels it covers is written beside it (as first | (last + 1) << 16;
+// 0: nothing there), and prefix[first .. last + 1] (so the image is one pixel wider than the
+// plane); the filter clamps
 // its reads into that range, where the prefix is 0 before `first` and the row's sum after
 // `last`. Summed in order, a run of empty pixels leaves the sum unchanged, so a span over empty
 // pixels sums to exactly 0.
@@ -18,7 +19,8 @@ layout(local_size_x = 64) in;
 layout(set = 0, binding = 0, rgba16f) uniform readonly image2D mpi;
 layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D prefix;  // one plane
 layout(set = 0, binding = 2, r32ui) uniform readonly uimageBuffer occupied;
-layout(set = 0, binding = 3, rgba32i) uniform writeonly iimage2D row_ranges;  // (first, last)
+// One 32-bit texel per row, which costs a quarter of an RGBA32 one to store and to load.
+layout(set = 0, binding = 3, r32ui) uniform writeonly uimage2D row_ranges;
 layout(set = 0, binding = 4, r32f) uniform image2D row_distance;  // one plane
 layout(push_constant) uniform Params {
   ivec2 size;
@@ -42,7 +44,7 @@ void main() {
     first = 0;
     last = -1;
   }
-  imageStore(row_ranges, ivec2(y, 0), ivec4(first, last, 0, 0));
+  imageStore(row_ranges, ivec2(y, 0), uvec4(uint(first) | uint(last + 1) << 16));
   // Left to right: the sums, and the distance to the nearest colour at or left of x; then right
   // to left, the nearer of that and the nearest colour right of x.
   vec4 sum = vec4(0.0);

@@ -214,6 +214,9 @@ core::Status validate(const FocalStackSetup& setup) {
   if (setup.width_px < 1 || setup.height_px < 1)
     return make_error("focal stack resolution must be at least 1x1, got " +
                       std::to_string(setup.width_px) + "x" + std::to_string(setup.height_px));
+  if (setup.width_px > 65535)  // the spans filter's row ranges pack two 16-bit columns
+    return make_error("focal stack width must be at most 65535 px, got " +
+                      std::to_string(setup.width_px));
   if (!(setup.lens.aperture_m > 0) || !std::isfinite(setup.lens.aperture_m))
     return make_error("RigCamera.aperture_mm must be positive for a focal stack, got " +
                       std::to_string(setup.lens.aperture_m * 1000.0));
@@ -416,10 +419,10 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                                            VK_IMAGE_USAGE_STORAGE_BIT);
     auto row_distance =
         gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT);
-    // Per row the range its prefix sums cover (first, last): one texel per row, read inline
-    // (lavapipe fetches from a uniform texel buffer in a function call, and spills every live
-    // register around it).
-    auto row_ranges = gpu::Image2D::create(ctx_, h, 1, VK_FORMAT_R32G32B32A32_SINT,
+    // Per row the range its prefix sums cover (first, last + 1, 16 bits each): one texel per
+    // row, read inline (lavapipe fetches from a uniform texel buffer in a function call, and
+    // spills every live register around it).
+    auto row_ranges = gpu::Image2D::create(ctx_, h, 1, VK_FORMAT_R32_UINT,
                                            VK_IMAGE_USAGE_STORAGE_BIT);
     if (!focal_depth) return focal_depth.error();
     if (!real_depth) return real_depth.error();

@@ -454,6 +454,11 @@ TEST(FocalStack, BadInputGetsAClearError) {
   ASSERT_FALSE(e6);
   EXPECT_NE(e6.error().message.find("focal images: 2000 images"), std::string::npos)
       << e6.error().message;
+  auto e7 = r.render(s, assets, scene::Eye::left, ok, 70000, 10);
+  ASSERT_FALSE(e7);
+  EXPECT_NE(e7.error().message.find("width must be at most 65535 px, got 70000"),
+            std::string::npos)
+      << e7.error().message;
   test::expect_no_validation_errors();
 }
 
