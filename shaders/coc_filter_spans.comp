@@ -23,9 +23,9 @@ layout(local_size_x = 16, local_size_y = 16) in;
 layout(set = 0, binding = 0, rgba16f) uniform image2D focal;
 // The blur table is a storage texel buffer: lavapipe loads a storage-buffer element lane by
 // lane, with a branch per lane, and a uniform texel buffer's in a function call that spills
-// every register around it; this is one inline gather. Per blur three texels: focal_image,
-// full_end, ring_end, ring_weight; inv_area, ring_d2, focal_origin; whole_d2 (the ints as float
-// bits); see struct Blur in coc_filter.comp.
+// every register around it; this is one inline gather. Per blur three texels, of which this
+// filter reads two: ring_weight, inv_area, ring_d2, whole_d2; focal_origin, ... (the ints as
+// float bits); see struct Blur in coc_filter.comp.
 layout(set = 0, binding = 1, rgba32f) uniform readonly imageBuffer blurs;
 struct Blur {
   float ring_weight;   // of the straddling ring's taps
@@ -35,9 +35,8 @@ struct Blur {
   int whole_d2;        // taps out to this squared distance have weight 1
 };
 Blur blur_at(int b) {
-  const vec4 t0 = imageLoad(blurs, 3 * b), t1 = imageLoad(blurs, 3 * b + 1),
-             t2 = imageLoad(blurs, 3 * b + 2);
-  return Blur(t0.w, t1.x, floatBitsToInt(t1.y), floatBitsToInt(t1.zw), floatBitsToInt(t2.x));
+  const vec4 t0 = imageLoad(blurs, 3 * b), t1 = imageLoad(blurs, 3 * b + 1);
+  return Blur(t0.x, t0.y, floatBitsToInt(t0.z), floatBitsToInt(t1.xy), floatBitsToInt(t0.w));
 }
 // How far a disk reaches, squared, plus half a pixel^2, so that an integer squared distance
 // compares safely with it.
@@ -135,7 +134,7 @@ void main() {
   if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
   // A plane's blurs come by ascending radius, so the last reaches furthest.
   const int widest = pc.first_blur + pc.blur_count - 1;
-  const float widest_reach2 = reach2_of(floatBitsToInt(imageLoad(blurs, 3 * widest + 1).y));
+  const float widest_reach2 = reach2_of(floatBitsToInt(imageLoad(blurs, 3 * widest).z));
   const float colour_distance2 = distance2_to_colour(p, int(sqrt(widest_reach2)));
   if (colour_distance2 > widest_reach2) return;
   // Widest first: the disks that reach the pixel are the first ones, so the loop ends for a

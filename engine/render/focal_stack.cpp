@@ -81,12 +81,14 @@ struct AccumulateParams {
 };
 // One disk blur of a plane for one focal image (coc_filter.comp's Blur, std430; three RGBA32F
 // texels for coc_filter_spans.comp).
+// What the spans filter reads comes first: it loads the first two of a Blur's three RGBA32
+// texels only.
 struct Blur {
-  int32_t focal_image, full_end, ring_end;
   float ring_weight, inv_area;
-  int32_t ring_d2;  // the straddling ring's squared distance (spans filter)
-  glm::ivec2 focal_origin;
+  int32_t ring_d2;   // the straddling ring's squared distance (spans filter)
   int32_t whole_d2;  // the last whole ring's squared distance (spans filter)
+  glm::ivec2 focal_origin;
+  int32_t focal_image, full_end, ring_end;
   int32_t unused[3];
 };
 
