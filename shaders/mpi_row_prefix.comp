@@ -5,10 +5,9 @@
 // two reads. One invocation sums one row, in order, over the row's occupied tiles only: the
 // range [first, last] of pixels it covers is written beside it (as first | (last + 1) << 16;
 // 0: nothing there), and prefix[first .. last + 1] (so the image is one pixel wider than the
-// plane); the filter clamps
-// its reads into that range, where the prefix is 0 before `first` and the row's sum after
-// `last`. Summed in order, a run of empty pixels leaves the sum unchanged, so a span over empty
-// pixels sums to exactly 0.
+// plane); the filter clamps its reads into that range, where the prefix is 0 before `first`
+// and the row's sum after `last`. Summed in order, a run of empty pixels leaves the sum
+// unchanged, so a span over empty pixels sums to exactly 0.
 //
 // Beside the sums it writes, per pixel of the range, the distance along the row to the nearest
 // pixel with colour (alpha > 0; at least `far_away` where the row has none), from which the

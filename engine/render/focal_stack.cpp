@@ -80,9 +80,7 @@ struct AccumulateParams {
   float weight;
 };
 // One disk blur of a plane for one focal image (coc_filter.comp's Blur, std430; three RGBA32F
-// texels for coc_filter_spans.comp).
-// What the spans filter reads comes first: it loads the first two of a Blur's three RGBA32
-// texels only.
+// texels for coc_filter_spans.comp, which reads only the first two: its fields come first).
 struct Blur {
   float ring_weight, inv_area;
   int32_t ring_d2;   // the straddling ring's squared distance (spans filter)
