@@ -156,7 +156,10 @@ void main() {
     vec4 sum = vec4(0.0);
     for (int dy = max(-rows, -p.y); dy <= min(rows, pc.size.y - 1 - p.y); ++dy) {
       const int whole_w = half_width(blur.whole_d2 - dy * dy);
-      const int ring_w = half_width(blur.ring_d2 - dy * dy);
+      // No lattice distance lies between whole_d2 and ring_d2, so the ring reaches at most one
+      // pixel further along the row: a test instead of a second square root.
+      const int next = whole_w + 1;
+      const int ring_w = next * next + dy * dy <= blur.ring_d2 ? next : whole_w;
       sum += row_sum(p.x, p.y + dy, whole_w, ring_w, blur.ring_weight);
     }
     const vec4 layer = sum * blur.inv_area;
