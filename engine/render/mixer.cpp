@@ -53,6 +53,8 @@ const char* mix_mode_name(scene::MixMode mode) {
   return "?";
 }
 
+bool mix_uses_depth(scene::MixMode mode) { return mode != scene::MixMode::over; }
+
 std::vector<float> psf_normalizers(double max_radius_px) {
   const int steps = int(std::ceil(std::max(0.0, max_radius_px - 0.5) * radius_steps_per_px)) + 1;
   std::vector<float> inv(static_cast<size_t>(steps));
@@ -92,7 +94,7 @@ core::Status validate(const MixInputs& in, scene::MixMode mode) {
                         std::to_string(c.images[i].channels) + ", not RGB(A) of the rendered " +
                         std::to_string(w) + "x" + std::to_string(h));
   }
-  if (mode == scene::MixMode::over) return core::ok_status();
+  if (!mix_uses_depth(mode)) return core::ok_status();
   if (!in.virtual_depth_D || in.virtual_depth_D->size() != r.size())
     return make_error(
         "mixing with real depth needs the virtual depth of every focal image (an MPI method: "
@@ -175,7 +177,7 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   const image::FocalStack& r = *in.rendered;
   const int w = r.images[0].width, h = r.images[0].height, n = int(r.size());
   if (auto s = ensure_images(w, h, n); !s) return s.error();
-  const bool uses_depth = mode != scene::MixMode::over;
+  const bool uses_depth = mix_uses_depth(mode);
   const image::Image none(w, h, 1);
   const std::vector<image::Image> no_depths(size_t(n), none);
   if (auto s = gpu::upload(ctx_, rendered_, stack_vertically(r.images, true), VK_IMAGE_LAYOUT_GENERAL);

@@ -68,5 +68,7 @@ class Mixer {
 };
 
 const char* mix_mode_name(scene::MixMode mode);
+// Whether the mode needs the real and the virtual depth (every mode but `over`).
+bool mix_uses_depth(scene::MixMode mode);
 
 }  // namespace mrfs::render

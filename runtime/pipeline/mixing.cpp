@@ -131,8 +131,8 @@ core::Result<MrStack> mix_mr_stack(const MixPasses& passes, scene::Scene& s,
   fitted.focus_D = focus;
   auto setup = render::focal_stack_setup(s, eye, focus_D, width, height);
   if (!setup) return setup.error();
-  setup.value().keep_depth = out.settings.mix != scene::MixMode::over;  // see Mixer::mix
-  if (out.settings.mix != scene::MixMode::over) {
+  setup.value().keep_depth = render::mix_uses_depth(out.settings.mix);
+  if (setup.value().keep_depth) {
     if (known_real) {
       out.real = *known_real;
       out.real.gpu_ms = 0;  // made, and timed, by the earlier call
