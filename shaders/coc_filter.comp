@@ -20,14 +20,13 @@ layout(std430, set = 0, binding = 2) readonly buffer Taps { vec4 taps[]; };  // 
 struct Blur {
   float ring_weight;
   float inv_area;      // 1 / disk_area(radius)
-  int reach_d2;        // for coc_filter_spans.comp, as are whole_d2 and the spans
+  int ring_d2;         // for coc_filter_spans.comp, as whole_d2
   int whole_d2;
   ivec2 focal_origin;  // where the focal image starts in its atlas
-  int span_begin, span_end;
+  int focal_image;
   int full_end;        // taps [0, full_end) have weight 1
   int ring_end;        // taps [full_end, ring_end), the partial ring, have weight ring_weight
-  int focal_image;
-  int unused;
+  int unused0, unused1, unused2;
 };
 layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
 layout(set = 0, binding = 4, r32ui) uniform readonly uimageBuffer tile_list;

@@ -1,11 +1,11 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // CoC filtering of one MPI plane into its focal images with coc_filter.comp's disk weights, but
-// in O(r) per pixel, from the plane's row prefix sums (mpi_row_prefix.comp) alone: a disk is a
-// list of weighted row spans |dx| <= w of row dy (add_disk_spans in focal_stack.cpp), each two
-// reads. A row of the whole rings is one span of weight 1; a row that also holds taps of the
-// straddling ring (whose weight is fractional) is two, the whole rings' span and the span one
-// wider, weighted so that they sum to both (most rows hold none of the ring's few taps).
+// in O(r) per pixel, from the plane's row prefix sums (mpi_row_prefix.comp) alone: row dy of a
+// disk's whole rings (every tap with squared distance <= d2) is the span
+// |dx| <= floor(sqrt(d2 - dy^2)), two reads; its straddling ring (the taps at the next squared
+// distance, which have a fractional weight) is what the span out to that distance adds, two
+// more reads in the same row.
 //
 // Planes come front to back, each composited "under" what the nearer planes left (the same
 // result as "over" back to front), so that a pixel they have made opaque skips the disk sums of
@@ -24,26 +24,24 @@ layout(set = 0, binding = 0, rgba16f) uniform image2D focal;
 // The blur table is a storage texel buffer: lavapipe loads a storage-buffer element lane by
 // lane, with a branch per lane, and a uniform texel buffer's in a function call that spills
 // every register around it; this is one inline gather. Per blur three texels, of which this
-// filter reads two: ring_weight, inv_area, reach_d2, whole_d2; focal_origin, span_begin,
-// span_end (the ints as float bits); see struct Blur in coc_filter.comp.
+// filter reads two: ring_weight, inv_area, ring_d2, whole_d2; focal_origin, ... (the ints as
+// float bits); see struct Blur in coc_filter.comp.
 layout(set = 0, binding = 1, rgba32f) uniform readonly imageBuffer blurs;
 struct Blur {
   float ring_weight;   // of the straddling ring's taps
   float inv_area;      // 1 / disk_area(radius)
-  int reach_d2;        // the squared distance of its last tap with weight: how far it reaches
+  int ring_d2;         // the straddling ring's squared distance: how far the disk reaches
   ivec2 focal_origin;  // where the focal image starts in its atlas
-  int span_begin;      // its rows, spans [span_begin, span_end) of the span list
-  int span_end;
+  int whole_d2;        // taps out to this squared distance have weight 1
 };
 Blur blur_at(int b) {
   const vec4 t0 = imageLoad(blurs, 3 * b), t1 = imageLoad(blurs, 3 * b + 1);
-  return Blur(t0.x, t0.y, floatBitsToInt(t0.z), floatBitsToInt(t1.xy), floatBitsToInt(t1.z),
-              floatBitsToInt(t1.w));
+  return Blur(t0.x, t0.y, floatBitsToInt(t0.z), floatBitsToInt(t1.xy), floatBitsToInt(t0.w));
 }
 // How far a disk reaches, squared, plus half a pixel^2, so that an integer squared distance
 // compares safely with it.
-float reach2_of(int reach_d2) {
-  return float(reach_d2) + 0.5;
+float reach2_of(int ring_d2) {
+  return float(ring_d2) + 0.5;
 }
 layout(set = 0, binding = 2, r32ui) uniform readonly uimageBuffer tile_list;
 layout(set = 0, binding = 3, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
@@ -58,10 +56,6 @@ layout(set = 0, binding = 5, rgba32f) uniform readonly image2D prefix;  // of th
 layout(set = 0, binding = 6, r32ui) uniform readonly uimage2D row_ranges;
 // Of this plane, in its rows' ranges: the distance along the row to the nearest colour.
 layout(set = 0, binding = 7, r32f) uniform readonly image2D row_distance;
-// The blurs' rows (add_disk_spans in focal_stack.cpp): per span, dy + 2048 in bits 0-11, the
-// half width in bits 12-23, and from bit 24 its weight: 0 whole (1), 1 the ring's
-// (ring_weight), 2 the rest (1 - ring_weight).
-layout(set = 0, binding = 8, r32ui) uniform readonly uimageBuffer span_list;
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -76,6 +70,14 @@ layout(push_constant) uniform Params {
 // A pixel that lets less than this through shows nothing of the planes behind (2^-16: below
 // what any display or 16-bit image resolves).
 const float opaque_below = 1.0 / 65536.0;
+
+// floor(sqrt(v)) for 0 <= v < 2^24, exactly: rounded, a float's square root (within half of
+// the root even where the device's sqrt is not exact) is the root's floor or one more, so one
+// step down corrects it (a select, not a loop: lavapipe runs a loop as long as any lane does).
+int isqrt(int v) {
+  const int a = int(sqrt(float(v)) + 0.5);
+  return a * a > v ? a - 1 : a;
+}
 
 // Row y's range of pixels with prefix sums: first, and one past the last (equal: none).
 ivec2 row_range(int y) {
@@ -92,20 +94,19 @@ vec4 span(ivec2 range, int y, int x, int w) {
          imageLoad(prefix, ivec2(clamp(begin, range.x, range.y), y));
 }
 
-// The disk of `blur` around p: the sum of its weighted row spans. A row outside the image has
-// no colour: an empty range, which clamps both reads to the same texel.
-vec4 disk_sum(ivec2 p, Blur blur) {
-  vec4 sum = vec4(0.0);
-  for (int s = blur.span_begin; s < blur.span_end; ++s) {
-    const uint packed = imageLoad(span_list, s).r;
-    const int y = p.y + int(packed & 0xfffu) - 2048, w = int((packed >> 12) & 0xfffu);
-    const uint kind = packed >> 24;
-    const float weight = kind == 0u ? 1.0 : (kind == 1u ? blur.ring_weight : 1.0 - blur.ring_weight);
-    const int row = clamp(y, 0, pc.size.y - 1);
-    const ivec2 range = row == y ? row_range(row) : ivec2(0);
-    sum += weight * span(range, row, p.x, w);
-  }
-  return sum;
+// How far a disk of squared radius d2 reaches along a row dy from its centre, given
+// d2 - dy^2: -1 where the row is outside the disk.
+int half_width(int v) {
+  return v < 0 ? -1 : isqrt(max(v, 0));
+}
+
+// Row y of a disk around column x: the span of the whole rings, half width whole_w, plus
+// ring_weight times what the span out to the straddling ring (ring_w) adds, which is that
+// ring's taps in this row.
+vec4 row_sum(int x, int y, int whole_w, int ring_w, float ring_weight) {
+  const ivec2 range = row_range(y);
+  const vec4 whole = span(range, y, x, whole_w);
+  return whole + ring_weight * (span(range, y, x, ring_w) - whole);
 }
 
 // The squared distance from p to the nearest colour of the plane if that is at most `reach`
@@ -140,13 +141,27 @@ void main() {
   // whatever lanes are active: only a loop whose lanes have all left stops costing).
   for (int b = pc.first_blur + pc.blur_count - 1; b >= pc.first_blur; --b) {
     const Blur blur = blur_at(b);
-    if (colour_distance2 > reach2_of(blur.reach_d2)) break;
+    if (colour_distance2 > reach2_of(blur.ring_d2)) break;
     // Planes come front to back: what the nearer ones left lets this much through.
     const ivec2 q = blur.focal_origin + p;
     const vec4 front = imageLoad(focal, q);
     const float transmitted = 1.0 - front.a;
     if (transmitted < opaque_below) continue;
-    const vec4 layer = disk_sum(p, blur) * blur.inv_area;
+    // Row by row, the span of the whole rings (every tap out to whole_d2) and the span out to
+    // the straddling ring, whose taps are where the second is wider and weigh ring_weight. One
+    // loop and one sum for both: lavapipe runs every loop's body at least once, whether any
+    // lane needs it or not, and blends every value a loop carries by the lanes still in it.
+    const int rows = isqrt(blur.ring_d2);
+    vec4 sum = vec4(0.0);
+    for (int dy = max(-rows, -p.y); dy <= min(rows, pc.size.y - 1 - p.y); ++dy) {
+      const int whole_w = half_width(blur.whole_d2 - dy * dy);
+      // No lattice distance lies between whole_d2 and ring_d2, so the ring reaches at most one
+      // pixel further along the row: a test instead of a second square root.
+      const int next = whole_w + 1;
+      const int ring_w = next * next + dy * dy <= blur.ring_d2 ? next : whole_w;
+      sum += row_sum(p.x, p.y + dy, whole_w, ring_w, blur.ring_weight);
+    }
+    const vec4 layer = sum * blur.inv_area;
     if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
     imageStore(focal, q, front + transmitted * layer);
     if (write_depth) {

@@ -83,42 +83,12 @@ struct AccumulateParams {
 // texels for coc_filter_spans.comp, which reads only the first two: its fields come first).
 struct Blur {
   float ring_weight, inv_area;
-  int32_t reach_d2;  // the squared distance of the last tap with weight (spans filter)
-  int32_t whole_d2;  // the last whole ring's squared distance
+  int32_t ring_d2;   // the straddling ring's squared distance (spans filter)
+  int32_t whole_d2;  // the last whole ring's squared distance (spans filter)
   glm::ivec2 focal_origin;
-  int32_t span_begin, span_end;  // its row spans, [begin, end) of the span list (spans filter)
-  int32_t full_end, ring_end, focal_image;
-  int32_t unused;
+  int32_t focal_image, full_end, ring_end;
+  int32_t unused[3];
 };
-
-// The spans filter's disk rows, one 32-bit texel each: dy + span_dy_bias (12 bits), the half
-// width (12 bits) and which weight the span takes (SpanWeight).
-constexpr int span_dy_bias = 2048, span_field_max = 4095;
-enum SpanWeight : uint32_t { whole_weight = 0, ring_weight = 1, rest_of_ring_weight = 2 };
-
-// A disk blur's rows as spans |dx| <= w of row dy. A row without taps of the straddling ring is
-// one span of weight 1; a row with them (at dx = +-(w + 1)) is that span with weight
-// 1 - ring_weight plus the span one wider with ring_weight, which sum to the whole rings' taps
-// with weight 1 and the ring's with ring_weight. A ring of weight 0 adds nothing.
-void add_disk_spans(const Blur& b, std::vector<uint32_t>& spans) {
-  auto isqrt = [](int v) {
-    int a = int(std::sqrt(double(v)));
-    while (a * a > v) --a;
-    while ((a + 1) * (a + 1) <= v) ++a;
-    return a;
-  };
-  auto add = [&](int dy, int w, SpanWeight weight) {
-    spans.push_back(uint32_t(dy + span_dy_bias) | uint32_t(w) << 12 | uint32_t(weight) << 24);
-  };
-  const bool ring = b.ring_weight > 0.0f;
-  const int rows = isqrt(b.reach_d2);
-  for (int dy = -rows; dy <= rows; ++dy) {
-    const int w = dy * dy <= b.whole_d2 ? isqrt(b.whole_d2 - dy * dy) : -1;
-    const bool ring_row = ring && (w + 1) * (w + 1) + dy * dy == b.reach_d2;
-    if (w >= 0) add(dy, w, ring_row ? rest_of_ring_weight : whole_weight);
-    if (ring_row) add(dy, w + 1, ring_weight);
-  }
-}
 
 constexpr VkBufferUsageFlags storage_and_texels =
     VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT;
@@ -292,14 +262,14 @@ struct FocalStackRenderer::Frame {
   gpu::Image2D real_depth;   // R32F, diopters of the real surface (zero: nothing real)
   bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
   bool filtered = false;     // this call ran the MPI filter (which writes focal_depth if kept)
-  gpu::Buffer occupancy, taps, blurs, spans;  // spans: the blurs' rows (spans filter)
+  gpu::Buffer occupancy, taps, blurs;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
   gpu::Buffer tile_args, tile_list;
   // The blur table, occupancy and tile lists as storage texel buffers for the passes that read
   // or mark them: lavapipe loads or stores a storage-buffer element lane by lane, with a bounds
   // test and a branch per lane, and fetches from a uniform texel buffer in a function call that
   // spills every live register; a storage texel is one inline gather, or a cheaper store loop.
-  gpu::BufferView blur_texels, span_texels, occupancy_texels, tile_texels;
+  gpu::BufferView blur_texels, occupancy_texels, tile_texels;
   gpu::Buffer dilate_reach, filter_reach;  // per plane, in tiles (mpi_tile_reach.comp)
   VkDescriptorSet dilate_reach_set{}, filter_reach_set{}, clear_tiles_set{};
   // True when the tile lists hold the last filter pass's, which cover every MPI tile written
@@ -353,8 +323,7 @@ core::Status FocalStackRenderer::init() {
   const gpu::DescriptorBinding dilate[5] = {img, img, img, texels, texels};
   const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, texels, img, img};
   const gpu::DescriptorBinding row_prefix[5] = {img, img, texels, img, img};
-  const gpu::DescriptorBinding spans_filter[9] = {img, texels, texels, img, img,
-                                                  img, img,    img,    texels};
+  const gpu::DescriptorBinding spans_filter[8] = {img, texels, texels, img, img, img, img, img};
   const gpu::DescriptorBinding ddc[4] = {img, img, img, buf};
   const gpu::DescriptorBinding accumulate[2] = {img, img};
   const gpu::DescriptorBinding tile_reach[4] = {texels, buf, buf, buf};
@@ -576,17 +545,14 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
       radius[size_t(p * n + i)] = r;
       widest[size_t(p)] = std::max(widest[size_t(p)], r);
     }
-  // The disks reach at most 1.5 px beyond the widest radius (disk_taps), which the span list's
-  // 12-bit rows must hold.
+  // The tap list grows with the widest radius squared: 2048 px is 13 M taps (210 MB).
   const double widest_px = *std::max_element(widest.begin(), widest.end());
-  if (widest_px + 1.5 > double(span_field_max - span_dy_bias))
+  if (widest_px > 2048.0)
     return make_error("focal stack: a circle of confusion of " + std::to_string(widest_px) +
-                      " px radius is wider than the filters support (" +
-                      std::to_string(span_field_max - span_dy_bias - 2) + " px)");
+                      " px radius is wider than the filters support (2048 px)");
   const std::vector<glm::vec4> taps = disk_taps(widest_px);
   f.tap_count = int(taps.size());
   f.blur_table.clear();
-  std::vector<uint32_t> spans;  // every blur's rows, for the spans filter
   auto squared_distance = [&](int tap) {
     const float d = taps[size_t(tap)].z;
     return int(std::lround(d * d));
@@ -613,10 +579,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         b.ring_weight = (area - float(next)) / float(b.ring_end - next);
       }
       b.whole_d2 = squared_distance(b.full_end - 1);
-      b.reach_d2 = b.ring_weight > 0.0f ? squared_distance(b.ring_end - 1) : b.whole_d2;
-      b.span_begin = int32_t(spans.size());
-      add_disk_spans(b, spans);
-      b.span_end = int32_t(spans.size());
+      // A ring of weight 0 (a disk of area 1) adds nothing: the disk ends at the whole rings.
+      b.ring_d2 = b.ring_weight > 0.0f ? squared_distance(b.ring_end - 1) : b.whole_d2;
       f.blur_table.push_back(b);
     }
   }
@@ -624,31 +588,22 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                                         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   auto blur_buffer =
       gpu::Buffer::create(ctx_, f.blur_table.size() * sizeof(Blur), storage_and_texels);
-  auto span_buffer = gpu::Buffer::create(ctx_, spans.size() * sizeof(uint32_t),
-                                         VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
   if (!tap_buffer) return tap_buffer.error();
   if (!blur_buffer) return blur_buffer.error();
-  if (!span_buffer) return span_buffer.error();
   f.taps = std::move(tap_buffer.value());
   f.blurs = std::move(blur_buffer.value());
-  f.spans = std::move(span_buffer.value());
   // A Blur is three RGBA32F texels (its ints read back with floatBitsToInt).
   static_assert(sizeof(Blur) == 3 * sizeof(glm::vec4));
-  if (3 * f.blur_table.size() > props.limits.maxTexelBufferElements ||
-      spans.size() > props.limits.maxTexelBufferElements)
+  if (3 * f.blur_table.size() > props.limits.maxTexelBufferElements)
     return make_error("focal stack: " + std::to_string(s.mpi_planes) + " MPI planes x " +
                       std::to_string(n) + " focal images exceed the device's texel-buffer size");
   auto blur_texels = gpu::BufferView::create(ctx_, f.blurs, VK_FORMAT_R32G32B32A32_SFLOAT);
-  auto span_texels = gpu::BufferView::create(ctx_, f.spans, VK_FORMAT_R32_UINT);
   if (!blur_texels) return blur_texels.error();
-  if (!span_texels) return span_texels.error();
   f.blur_texels = std::move(blur_texels.value());
-  f.span_texels = std::move(span_texels.value());
   f.taps.write(taps.data(), taps.size() * sizeof(glm::vec4));
   f.blurs.write(f.blur_table.data(), f.blur_table.size() * sizeof(Blur));
-  f.spans.write(spans.data(), spans.size() * sizeof(uint32_t));
   // The sorted/naive filter's sets, and the spans filter's (the blur table as texels, the row
-  // prefix sums, their ranges, the distances to colour and the blurs' rows).
+  // prefix sums, their ranges and the distances to colour).
   for (int i = 0; i < 2; ++i) {
     gpu::DescriptorWriter()
         .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.mpi[i].view(), VK_IMAGE_LAYOUT_GENERAL)
@@ -669,7 +624,6 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
       .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_prefix.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(6, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_ranges.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(7, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f.row_distance.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .texel_buffer(8, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f.span_texels.handle())
       .update(ctx_, f.spans_set);
   // How far content spreads, in tiles: dilation over all its iterations; the filter by the
   // widest blur of each plane.

@@ -459,11 +459,11 @@ TEST(FocalStack, BadInputGetsAClearError) {
   EXPECT_NE(e7.error().message.find("width must be at most 65535 px, got 70000"),
             std::string::npos)
       << e7.error().message;
-  // A 20 m aperture blurs by thousands of pixels, more than the spans filter's rows can hold.
+  // A 20 m aperture blurs by thousands of pixels: more taps than the filters can hold.
   Scene wide_open = plane_scene(0.5f, 20000.0f, scene::FocalStackMethod::five);
   auto e8 = r.render(wide_open, assets, scene::Eye::left, ok);
   ASSERT_FALSE(e8);
-  EXPECT_NE(e8.error().message.find("px radius is wider than the filters support (2045 px)"),
+  EXPECT_NE(e8.error().message.find("px radius is wider than the filters support (2048 px)"),
             std::string::npos)
       << e8.error().message;
   test::expect_no_validation_errors();
