@@ -109,18 +109,28 @@ vec4 row_sum(int x, int y, int whole_w, int ring_w, float ring_weight) {
   return whole + ring_weight * (span(range, y, x, ring_w) - whole);
 }
 
+// The distance from p to the nearest colour of its row, y (far_away or more where it has none).
+float distance_along_row(ivec2 p, int y) {
+  const ivec2 range = row_range(y);
+  // beyond the range: from its end
+  const int x = clamp(p.x, range.x, max(range.x, range.y - 1));
+  const float along = float(abs(p.x - x)) + imageLoad(row_distance, ivec2(x, y)).r;
+  // An empty row has no distances: it is selected out, not branched around.
+  return range.x < range.y ? along : far_away;
+}
+
 // The squared distance from p to the nearest colour of the plane if that is at most `reach`
 // pixels, else more: the nearest over the rows within reach, each from its distance along the
-// row (whole pixels, so the result is exact).
+// row (whole pixels, so the result is exact). No colour further up or down than the nearest
+// of p's own row can be nearer than that one, so the search stops there: at once for a pixel
+// with colour.
 float distance2_to_colour(ivec2 p, int reach) {
-  float d2 = far_away * far_away;
-  for (int dy = max(-reach, -p.y); dy <= min(reach, pc.size.y - 1 - p.y); ++dy) {
-    const ivec2 range = row_range(p.y + dy);
-    // beyond the range: from its end
-    const int x = clamp(p.x, range.x, max(range.x, range.y - 1));
-    const float along = float(abs(p.x - x)) + imageLoad(row_distance, ivec2(x, p.y + dy)).r;
-    // An empty row has no distances: it is selected out, not branched around.
-    d2 = range.x < range.y ? min(d2, along * along + float(dy * dy)) : d2;
+  const float own = distance_along_row(p, p.y);
+  const int rows = min(reach, int(own));
+  float d2 = own * own;
+  for (int dy = max(-rows, -p.y); dy <= min(rows, pc.size.y - 1 - p.y); ++dy) {
+    const float along = distance_along_row(p, p.y + dy);
+    d2 = min(d2, along * along + float(dy * dy));
   }
   return d2;
 }
