@@ -126,7 +126,8 @@ std::vector<VerbSpec> make_specs() {
         {"--size", "WxH", "stack size"},
         {"--focal-images", "N", "focal images"},
         {"--focus-range", "NEAR:FAR", "diopters"},
-        {"--accum-grid", "N", "ground truth views per side of the aperture (default 31)"}}},
+        {"--accum-grid", "N", "ground truth views per side of the aperture (default 31)"},
+        {"--timing-runs", "N", "runs per timed method, medians reported (default 3)"}}},
       {"display", "<capture dir | stack.exr>",
        "Decomposes the focal stack onto the panels of a layered display whose volume follows "
        "the gaze, frame by frame; writes the panels, what the eye sees, frames.json and "

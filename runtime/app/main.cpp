@@ -221,6 +221,8 @@ int cmd_eval_render(const Args& a) {
   if (!parse_count(a, "--focal-images", o.focal_images))
     return fail("--focal-images: expected a count");
   if (!parse_count(a, "--accum-grid", o.accum_grid)) return fail("--accum-grid: expected a count");
+  if (!parse_count(a, "--timing-runs", o.timing_runs))
+    return fail("--timing-runs: expected a count");
   if (a.options.count("--focus-range")) {
     const std::string range = a.options.at("--focus-range");
     const size_t colon = range.find(':');

@@ -103,6 +103,39 @@ core::Result<render::RenderedFocalStack> run_method(Renderers& r, scene::Scene& 
   if (accum_grid > 0) setup.value().settings.accum_grid = accum_grid;
   return r.focal->render(s, assets, scene::Eye::left, setup.value());
 }
+
+// The median over runs of one timing field.
+template <typename Field>
+double median_of(const std::vector<render::FocalStackTimings>& runs, Field field) {
+  std::vector<double> v;
+  for (const auto& t : runs) v.push_back(field(t));
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// run_method `runs` times (at least once): the first run's images with each stage's median
+// time, so that one slow or fast run (lavapipe shares the CPU with everything else) does not
+// decide a ratio.
+core::Result<render::RenderedFocalStack> run_timed(Renderers& r, scene::Scene& s,
+                                                   scene::AssetCache& assets, int width,
+                                                   int height, const std::vector<double>& focus,
+                                                   FocalStackMethod method, CocFilter filter,
+                                                   int runs) {
+  auto first = run_method(r, s, assets, width, height, focus, method, filter);
+  if (!first) return first.error();
+  std::vector<render::FocalStackTimings> timings = {first.value().gpu};
+  for (int i = 1; i < runs; ++i) {
+    auto again = run_method(r, s, assets, width, height, focus, method, filter);
+    if (!again) return again.error();
+    timings.push_back(again.value().gpu);
+  }
+  render::FocalStackTimings& t = first.value().gpu;
+  t.views_ms = median_of(timings, [](const auto& x) { return x.views_ms; });
+  t.mpi_ms = median_of(timings, [](const auto& x) { return x.mpi_ms; });
+  t.dilate_ms = median_of(timings, [](const auto& x) { return x.dilate_ms; });
+  t.filter_ms = median_of(timings, [](const auto& x) { return x.filter_ms; });
+  return first;
+}
 }  // namespace
 
 core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions& o) {
@@ -119,6 +152,7 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
                       {"focus_D", focus},
                       {"accum_grid", o.accum_grid},
                       {"accum_views", 0},
+                      {"timing_runs", o.timing_runs},
                       {"metric_space", "sRGB-encoded composite over the capture frame"},
                       {"scenes", ordered_json::array()}};
   std::string table = "| scene | metric | DDC | Five | Stereo |\n|---|---|---|---|---|\n";
@@ -161,8 +195,8 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
          {std::pair{FocalStackMethod::ddc, "ddc"}, std::pair{FocalStackMethod::five, "five"},
           std::pair{FocalStackMethod::stereo, "stereo"}}) {
       core::log_info(std::string("eval render: ") + name + ": " + method_name);
-      auto sorted =
-          run_method(r, s, assets, o.width_px, o.height_px, focus, method, CocFilter::sorted);
+      auto sorted = run_timed(r, s, assets, o.width_px, o.height_px, focus, method,
+                              CocFilter::sorted, o.timing_runs);
       if (!sorted) return make_error(path.string() + ": " + sorted.error().message);
       frames_of[method_name] = mr_frames(sorted.value().stack, backgrounds.value());
       const Quality q = quality(frames_of[method_name], truth_frames);
@@ -175,12 +209,12 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
       if (method == FocalStackMethod::ddc) {
         m["ms_filter"] = sorted.value().gpu.filter_ms;
       } else {
-        auto naive =
-            run_method(r, s, assets, o.width_px, o.height_px, focus, method, CocFilter::naive);
+        auto naive = run_timed(r, s, assets, o.width_px, o.height_px, focus, method,
+                               CocFilter::naive, o.timing_runs);
         if (!naive) return make_error(path.string() + ": " + naive.error().message);
         // The spans filter: the same disks summed row by row; its quality next to the paper's.
-        auto spans =
-            run_method(r, s, assets, o.width_px, o.height_px, focus, method, CocFilter::spans);
+        auto spans = run_timed(r, s, assets, o.width_px, o.height_px, focus, method,
+                               CocFilter::spans, o.timing_runs);
         if (!spans) return make_error(path.string() + ": " + spans.error().message);
         const Quality qs = quality(mr_frames(spans.value().stack, backgrounds.value()), truth_frames);
         m["psnr_spans"] = qs.psnr;
@@ -312,12 +346,7 @@ core::Result<std::string> bench_render(gpu::Context& ctx, const RenderBenchOptio
       core::log_info(std::string("bench render: ") + c.name + " run " + std::to_string(i + 1) +
                      "/" + std::to_string(o.frames));
     }
-    auto median = [&](auto field) {
-      std::vector<double> v;
-      for (const auto& t : runs) v.push_back(field(t));
-      std::sort(v.begin(), v.end());
-      return v[v.size() / 2];
-    };
+    auto median = [&](auto field) { return median_of(runs, field); };
     const auto memory = gpu::memory_stats();
     doc["methods"].push_back(
         {{"name", c.name},

@@ -21,13 +21,15 @@ struct RenderEvalOptions {
   double near_D = 4.0;
   double far_D = 0.67;
   int accum_grid = 31;  // ground truth: grid x grid views over the aperture's bounding square
+  int timing_runs = 3;  // runs per timed method; each stage's median is reported
 };
 
 // Returns the JSON document (also written to options.json):
 // {"scenes": [{"name", "methods": {"ddc": {psnr, ssim, ms_views, ms_filter},
 //                                  "five"/"stereo": {psnr, ssim, ms_views, ms_naive, ms_sorted}}}]}
 // PSNR / SSIM compare sRGB-encoded composites over the capture frame nearest each focus
-// distance, averaged over the focal images; times are GPU milliseconds (timestamp queries).
+// distance, averaged over the focal images; times are GPU milliseconds (timestamp queries),
+// each stage's median over timing_runs runs, a stack's time the sum of its stages'.
 core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions& options);
 
 struct RenderBenchOptions {

@@ -208,8 +208,8 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
   ASSERT_EQ(test::run_command(
                 "MRFS_VALIDATION=1 " +
                     mrfs("eval render " + (dir / "content/eval/scene_b_perforated.mrscene").string() +
-                         " --size 128x76 --focal-images 3 --accum-grid 5 --json " + json.string() +
-                         " --report " + report.string()),
+                         " --size 128x76 --focal-images 3 --accum-grid 5 --timing-runs 2 --json " +
+                         json.string() + " --report " + report.string()),
                 out),
             0)
       << out;
@@ -219,6 +219,7 @@ TEST(Cli, EvalRenderWritesTheTableJsonAndReport) {
   ASSERT_EQ(doc["scenes"].size(), 1u);
   EXPECT_EQ(doc["scenes"][0]["name"], "scene_b_perforated");
   EXPECT_EQ(doc["focus_D"].size(), 3u);
+  EXPECT_EQ(int(doc["timing_runs"]), 2);
   const auto& methods = doc["scenes"][0]["methods"];
   for (const char* m : {"ddc", "five", "stereo"}) {
     ASSERT_TRUE(methods.contains(m)) << m;
