@@ -284,9 +284,10 @@ core::Result<std::string> eval_render(gpu::Context& ctx, const RenderEvalOptions
         " D; ground truth: accumulation over " + std::to_string(int(doc["accum_views"])) +
         " views (grid " + std::to_string(o.accum_grid) +
         ") each composited over the capture frame nearest its focus. PSNR/SSIM on sRGB "
-        "values, averaged over the focal images. Times: GPU ms (timestamp queries), all-in-focus "
-        "views + focal stack (naive / sorted / spans CoC filtering; the PSNR and SSIM rows "
-        "are the sorted filter's, the paper's).\n\n" +
+        "values, averaged over the focal images. Times: GPU ms (timestamp queries), each stage "
+        "the median of " + std::to_string(o.timing_runs) + " runs, all-in-focus views + focal "
+        "stack (naive / sorted / spans CoC filtering; the PSNR and SSIM rows are the sorted "
+        "filter's, the paper's).\n\n" +
         table +
         "\nThe paper (RTX 2080Ti, its own scenes): PSNR DDC 25.3-35.3 dB, ours 32.1-42.5 dB; "
         "SSIM DDC 0.889-0.984, ours 0.965-0.996.\n\n" +
