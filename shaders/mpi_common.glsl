@@ -1,10 +1,14 @@
 // Shared by the focal-stack passes. An atlas holds the planes (or focal images) of a stack side
 // by side in one 2D image: image i sits at column i % columns, row i / columns.
 
-// Where image image_index starts in the atlas; passes compute it once per invocation (integer
-// division is slow on CPU implementations such as lavapipe).
+// Where image image_index (below 2^20) starts in the atlas, once per invocation. Without an
+// integer division, which CPU implementations such as lavapipe run lane by lane (eight
+// divisions a vector where the index varies, as a pixel's plane does): (i + 0.5) / columns is
+// at least 0.5 / columns from any integer, far more than a float division's error, so its
+// integer part is i / columns.
 ivec2 atlas_origin(int image_index, int columns, ivec2 size) {
-  return ivec2(image_index % columns, image_index / columns) * size;
+  const int row = int((float(image_index) + 0.5) / float(columns));
+  return ivec2(image_index - row * columns, row) * size;
 }
 
 // The index of the 16x16 tile holding pixel p of a plane in an occupancy buffer (one uint per
