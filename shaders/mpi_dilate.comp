@@ -11,7 +11,7 @@
 layout(local_size_x = 16, local_size_y = 16) in;
 layout(set = 0, binding = 0, rgba16f) uniform readonly image2D source;
 layout(set = 0, binding = 1, rgba16f) uniform writeonly image2D destination;
-layout(set = 0, binding = 2, r32f) uniform readonly image2D primary_plane;
+layout(set = 0, binding = 2, rg32f) uniform readonly image2D primary_plane;  // in r
 layout(set = 0, binding = 3, r32ui) uniform readonly uimageBuffer tile_list;
 layout(set = 0, binding = 4, r32ui) uniform writeonly uimageBuffer occupied;
 layout(push_constant) uniform Params {

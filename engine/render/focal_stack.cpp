@@ -373,13 +373,13 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                                    max_dim, "focal images");
     if (!focal_shape) return focal_shape.error();
     // Two MPI atlases (dilation ping-pongs), the focal atlas and its depth, one plane's row
-    // prefix sums and row distances, the primary plane map and the real depth (not the ground
-    // truth's accumulation atlas, which only `eval render` makes).
+    // prefix sums (16 bytes a pixel) and row distances, the primary plane map (8) and the real
+    // depth (not the ground truth's accumulation atlas, which only `eval render` makes).
     const double pixels = double(setup.width_px) * setup.height_px;
     const double focal_cells = focal_shape.value().columns * focal_shape.value().rows;
     const double mpi_cells = mpi_shape.value().columns * mpi_shape.value().rows;
-    const double bytes = pixels * (8.0 * 2.0 * mpi_cells + 8.0 * focal_cells + 16.0 +
-                                   4.0 * (focal_cells + 3.0));
+    const double bytes = pixels * (8.0 * 2.0 * mpi_cells + 8.0 * focal_cells + 16.0 + 8.0 +
+                                   4.0 * (focal_cells + 2.0));
     VkPhysicalDeviceMemoryProperties memory;
     vkGetPhysicalDeviceMemoryProperties(ctx_.physical_device(), &memory);
     double heap = 0;
@@ -405,7 +405,11 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
       if (!a) return a.error();
       m = std::move(a.value());
     }
-    auto plane = gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT);
+    // The primary surface's plane per pixel, in r alone: an RG32F texel rather than an R32F one
+    // because llvmpipe loads a 32-bit texel with a vector gather (slow on AMD CPUs: a third of
+    // the warp's time where it reads the plane at the warped pixel) and a 64-bit one lane by lane.
+    auto plane = gpu::Image2D::create(ctx_, w, h, VK_FORMAT_R32G32_SFLOAT,
+                                      VK_IMAGE_USAGE_STORAGE_BIT);
     auto focal = gpu::Image2D::create(ctx_, w * f->focal_shape.columns, h * f->focal_shape.rows,
                                       focal_format, atlas_usage);
     auto focal_depth =
