@@ -30,7 +30,7 @@ struct Blur {
 };
 layout(std430, set = 0, binding = 3) readonly buffer Blurs { Blur blurs[]; };
 layout(set = 0, binding = 4, r32ui) uniform readonly uimageBuffer tile_list;
-layout(set = 0, binding = 5, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
+layout(set = 0, binding = 5, rg32f) uniform readonly image2D real_depth;  // r: D; 0: far or none
 layout(set = 0, binding = 6, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
 // Whether to keep focal_depth (FocalStackSetup::keep_depth): a constant, so that the pipeline
 // without it has none of its code (lavapipe runs both sides of a branch, masked).

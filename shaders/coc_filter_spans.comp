@@ -44,7 +44,7 @@ float reach2_of(int ring_d2) {
   return float(ring_d2) + 0.5;
 }
 layout(set = 0, binding = 2, r32ui) uniform readonly uimageBuffer tile_list;
-layout(set = 0, binding = 3, r32f) uniform readonly image2D real_depth;  // D; 0: far or none
+layout(set = 0, binding = 3, rg32f) uniform readonly image2D real_depth;  // r: D; 0: far or none
 layout(set = 0, binding = 4, r32f) uniform image2D focal_depth;  // alpha * D, atlas as `focal`
 // Whether to keep focal_depth (FocalStackSetup::keep_depth): a constant, so that the pipeline
 // without it has none of its code (lavapipe runs both sides of a branch, masked).

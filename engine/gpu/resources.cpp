@@ -209,6 +209,8 @@ int channels_of(VkFormat format) {
       return 1;
     case VK_FORMAT_D32_SFLOAT:
       return 1;
+    case VK_FORMAT_R32G32_SFLOAT:
+      return 2;
     case VK_FORMAT_R32G32B32A32_SFLOAT:
       return 4;
     case VK_FORMAT_R16G16B16A16_SFLOAT:

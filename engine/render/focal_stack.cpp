@@ -259,7 +259,7 @@ struct FocalStackRenderer::Frame {
   // RGBA32F atlas like focal, for the ground truth (accumulation of views); made on demand.
   gpu::Image2D accumulation;
   gpu::Image2D focal_depth;  // R32F atlas like focal: alpha-weighted diopters
-  gpu::Image2D real_depth;   // R32F, diopters of the real surface (zero: nothing real)
+  gpu::Image2D real_depth;   // RG32F, r: diopters of the real surface (zero: nothing real)
   bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
   bool filtered = false;     // this call ran the MPI filter (which writes focal_depth if kept)
   gpu::Buffer occupancy, taps, blurs;
@@ -373,13 +373,13 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                                    max_dim, "focal images");
     if (!focal_shape) return focal_shape.error();
     // Two MPI atlases (dilation ping-pongs), the focal atlas and its depth, one plane's row
-    // prefix sums (16 bytes a pixel) and row distances, the primary plane map (8) and the real
-    // depth (not the ground truth's accumulation atlas, which only `eval render` makes).
+    // prefix sums (16 bytes a pixel) and row distances, the primary plane map and the real
+    // depth (8 each; not the ground truth's accumulation atlas, which only `eval render` makes).
     const double pixels = double(setup.width_px) * setup.height_px;
     const double focal_cells = focal_shape.value().columns * focal_shape.value().rows;
     const double mpi_cells = mpi_shape.value().columns * mpi_shape.value().rows;
-    const double bytes = pixels * (8.0 * 2.0 * mpi_cells + 8.0 * focal_cells + 16.0 + 8.0 +
-                                   4.0 * (focal_cells + 2.0));
+    const double bytes = pixels * (8.0 * 2.0 * mpi_cells + 8.0 * focal_cells + 16.0 + 2 * 8.0 +
+                                   4.0 * (focal_cells + 1.0));
     VkPhysicalDeviceMemoryProperties memory;
     vkGetPhysicalDeviceMemoryProperties(ctx_.physical_device(), &memory);
     double heap = 0;
@@ -415,8 +415,10 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto focal_depth =
         gpu::Image2D::create(ctx_, w * f->focal_shape.columns, h * f->focal_shape.rows,
                              VK_FORMAT_R32_SFLOAT, atlas_usage);
+    // In r alone, as RG32F for the primary plane's reason (above): the filters read it at
+    // every pixel of every plane.
     auto real_depth = gpu::Image2D::create(
-        ctx_, w, h, VK_FORMAT_R32_SFLOAT,
+        ctx_, w, h, VK_FORMAT_R32G32_SFLOAT,
         VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
     // One pixel wider than a plane: a row's prefix sums run to one past its last pixel.
     auto row_prefix = gpu::Image2D::create(ctx_, w + 1, h, VK_FORMAT_R32G32B32A32_SFLOAT,
@@ -530,11 +532,11 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   // uploaded once for as long as no call gives one.
   if (!setup.real_depth_D.empty() || !f.real_depth_is_zero) {
     const bool zero = setup.real_depth_D.empty();
-    const image::Image zeros = zero ? image::Image(setup.width_px, setup.height_px, 1)
-                                    : image::Image();
-    if (auto st = gpu::upload(ctx_, f.real_depth, zero ? zeros : setup.real_depth_D,
-                              VK_IMAGE_LAYOUT_GENERAL);
-        !st)
+    image::Image depth(setup.width_px, setup.height_px, 2);  // r: the depth; g: unused
+    if (!zero)
+      for (size_t i = 0; i < setup.real_depth_D.pixels.size(); ++i)
+        depth.pixels[2 * i] = setup.real_depth_D.pixels[i];
+    if (auto st = gpu::upload(ctx_, f.real_depth, depth, VK_IMAGE_LAYOUT_GENERAL); !st)
       return st.error();
     f.real_depth_is_zero = zero;
   }
