@@ -179,6 +179,12 @@ core::Result<std::unique_ptr<Context>> Context::create(const ContextOptions& opt
   features12.pNext = &features13;
   VkPhysicalDeviceFeatures2 features{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
   features.features.independentBlend = VK_TRUE;  // colour written, linear depth kept apart
+  // The focal-stack passes declare RG32F storage images (SPIR-V StorageImageExtendedFormats,
+  // which Vulkan allows without the feature; R32G32_SFLOAT storage is required of every
+  // device). Enabled where offered, for drivers that still tie the capability to it.
+  VkPhysicalDeviceFeatures supported{};
+  vkGetPhysicalDeviceFeatures(ctx->physical_device_, &supported);
+  features.features.shaderStorageImageExtendedFormats = supported.shaderStorageImageExtendedFormats;
   features.pNext = &features12;
   VkDeviceCreateInfo device_info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   device_info.pNext = &features;
