@@ -261,6 +261,7 @@ struct FocalStackRenderer::Frame {
   gpu::Image2D focal_depth;  // R32F atlas like focal: alpha-weighted diopters
   gpu::Image2D real_depth;   // RG32F, r: diopters of the real surface (zero: nothing real)
   bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
+  image::Image real_depth_host;     // real_depth's texels on the host, kept for the next call
   bool filtered = false;     // this call ran the MPI filter (which writes focal_depth if kept)
   gpu::Buffer occupancy, taps, blurs;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
@@ -532,10 +533,10 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   // uploaded once for as long as no call gives one.
   if (!setup.real_depth_D.empty() || !f.real_depth_is_zero) {
     const bool zero = setup.real_depth_D.empty();
-    image::Image depth(setup.width_px, setup.height_px, 2);  // r: the depth; g: unused
-    if (!zero)
-      for (size_t i = 0; i < setup.real_depth_D.pixels.size(); ++i)
-        depth.pixels[2 * i] = setup.real_depth_D.pixels[i];
+    image::Image& depth = f.real_depth_host;  // r: the depth; g: unused (a Frame has one size)
+    if (depth.empty()) depth = image::Image(setup.width_px, setup.height_px, 2);
+    for (size_t i = 0; i < depth.pixels.size() / 2; ++i)
+      depth.pixels[2 * i] = zero ? 0.0f : setup.real_depth_D.pixels[i];
     if (auto st = gpu::upload(ctx_, f.real_depth, depth, VK_IMAGE_LAYOUT_GENERAL); !st)
       return st.error();
     f.real_depth_is_zero = zero;
