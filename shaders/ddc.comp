@@ -6,7 +6,7 @@
 
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D view_color;
-layout(set = 0, binding = 1, r32f) uniform readonly image2D view_depth;
+layout(set = 0, binding = 1, rg32f) uniform readonly image2D view_depth;  // metres in r
 layout(set = 0, binding = 2, rgba16f) uniform writeonly image2D focal;
 // dx, dy, distance, index one past the last tap of this tap's ring
 layout(std430, set = 0, binding = 3) readonly buffer Taps { vec4 taps[]; };

@@ -8,7 +8,7 @@
 
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D view_color;
-layout(set = 0, binding = 1, r32f) uniform readonly image2D view_depth;
+layout(set = 0, binding = 1, rg32f) uniform readonly image2D view_depth;  // metres in r
 layout(set = 0, binding = 2, rgba16f) uniform writeonly image2D mpi;  // cleared to 0 before
 // The plane in r; RG32F only to be loaded lane by lane (see FocalStackRenderer::frame_for).
 layout(set = 0, binding = 3, rg32f) uniform writeonly image2D primary_plane;

@@ -41,6 +41,16 @@ Image resize_cover(const Image& src, int width, int height) {
                   0.5f * (src.height - scale * height));
 }
 
+Image first_channels(const Image& src, int channels) {
+  if (src.channels == channels) return src;
+  Image out(src.width, src.height, channels, 0.0f);
+  const int kept = std::min(channels, src.channels);
+  for (int y = 0; y < src.height; ++y)
+    for (int x = 0; x < src.width; ++x)
+      for (int c = 0; c < kept; ++c) out.at(x, y, c) = src.at(x, y, c);
+  return out;
+}
+
 Image to_rgba(const Image& src) {
   if (src.channels == 4) return src;
   const bool grey = src.channels < 3;

@@ -47,6 +47,10 @@ Image resize_cover(const Image& src, int width, int height);
 // fourth are dropped.
 Image to_rgba(const Image& src);
 
+// The first `channels` channels of src; channels that src lacks are 0 (a GPU format can need
+// more than an image holds).
+Image first_channels(const Image& src, int channels);
+
 // Premultiplied RGBA composited "over" a background of the same size (its first three
 // channels): RGB, linear.
 Image over(const Image& premultiplied, const Image& background);

@@ -992,9 +992,11 @@ core::Result<FocalStackRenderer::ViewImages> FocalStackRenderer::upload_view(siz
     return make_error("view " + std::to_string(slot) +
                       " must be RGBA colour and 1-channel depth of " +
                       std::to_string(setup.width_px) + "x" + std::to_string(setup.height_px));
+  // The depth in r of an RG32F image, as the rasterizer leaves it (renderer.cpp says why).
+  const image::Image depth = image::first_channels(view.depth, 2);
   for (auto [target, host, format] :
        {std::tuple{&host_color_[slot], &view.color, VK_FORMAT_R32G32B32A32_SFLOAT},
-        std::tuple{&host_depth_[slot], &view.depth, VK_FORMAT_R32_SFLOAT}}) {
+        std::tuple{&host_depth_[slot], &depth, VK_FORMAT_R32G32_SFLOAT}}) {
     if (target->width() != uint32_t(host->width) || target->height() != uint32_t(host->height)) {
       auto img = gpu::Image2D::create(ctx_, uint32_t(host->width), uint32_t(host->height), format,
                                       VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);

@@ -13,7 +13,10 @@ using gpu::check;
 
 namespace {
 constexpr VkFormat color_format = VK_FORMAT_R32G32B32A32_SFLOAT;
-constexpr VkFormat linear_depth_format = VK_FORMAT_R32_SFLOAT;
+// The depth in r; RG32F rather than R32F because the focal-stack passes read it per pixel, and
+// lavapipe loads a 32-bit texel with a vector gather (slow on some CPUs), a 64-bit one lane by
+// lane (the MPI warps took a third less time).
+constexpr VkFormat linear_depth_format = VK_FORMAT_R32G32_SFLOAT;
 // Ids as floats: exact up to 2^24 draws a view, and read back like every other target.
 constexpr VkFormat entity_id_format = VK_FORMAT_R32_SFLOAT;
 constexpr VkFormat depth_format = VK_FORMAT_D32_SFLOAT;
@@ -546,7 +549,7 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
   out.color = std::move(c.value());
   auto d = gpu::download(ctx_, t.linear_depth, VK_IMAGE_LAYOUT_GENERAL);
   if (!d) return d.error();
-  out.depth = std::move(d.value());
+  out.depth = image::first_channels(d.value(), 1);
   return out;
 }
 

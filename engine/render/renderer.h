@@ -38,7 +38,7 @@ struct Light {
 // compute passes read them as storage images. Valid until the next rasterize() at that size.
 struct RasterTargets {
   const gpu::Image2D* color;         // RGBA32F premultiplied
-  const gpu::Image2D* linear_depth;  // R32F metres, +inf where nothing was drawn
+  const gpu::Image2D* linear_depth;  // RG32F: r in metres, +inf where nothing was drawn
   double gpu_ms = 0;
 };
 
