@@ -348,6 +348,18 @@ core::Result<std::string> bench_render(gpu::Context& ctx, const RenderBenchOptio
                      "/" + std::to_string(o.frames));
     }
     auto median = [&](auto field) { return median_of(runs, field); };
+    // Every frame's stages too: lavapipe shares the CPU, and the spread tells how far a median
+    // can be trusted.
+    ordered_json per_frame = {{"ms_mpi", ordered_json::array()},
+                              {"ms_dilate", ordered_json::array()},
+                              {"ms_filter", ordered_json::array()},
+                              {"ms_stack", ordered_json::array()}};
+    for (const auto& t : runs) {
+      per_frame["ms_mpi"].push_back(t.mpi_ms);
+      per_frame["ms_dilate"].push_back(t.dilate_ms);
+      per_frame["ms_filter"].push_back(t.filter_ms);
+      per_frame["ms_stack"].push_back(t.stack_ms());
+    }
     const auto memory = gpu::memory_stats();
     doc["methods"].push_back(
         {{"name", c.name},
@@ -359,7 +371,8 @@ core::Result<std::string> bench_render(gpu::Context& ctx, const RenderBenchOptio
          {"ms_filter", median([](const auto& t) { return t.filter_ms; })},
          {"ms_stack", median([](const auto& t) { return t.stack_ms(); })},
          {"peak_gpu_mib", double(memory.peak_allocated_bytes) / 1048576.0},
-         {"focal_stack_gpu_mib", double(memory.peak_allocated_bytes - before) / 1048576.0}});
+         {"focal_stack_gpu_mib", double(memory.peak_allocated_bytes - before) / 1048576.0},
+         {"per_frame", per_frame}});
   }
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);

@@ -364,7 +364,7 @@ TEST(Cli, BenchRenderReportsEveryMethodWithPeakMemory) {
                 "MRFS_VALIDATION=1 " +
                     mrfs("bench render " +
                          (test::source_dir() / "content/eval/scene_a_slats.mrscene").string() +
-                         " --frames 1 --size 64x40 --focal-images 3 --json " +
+                         " --frames 2 --size 64x40 --focal-images 3 --json " +
                          (dir / "bench.json").string()),
                 out),
             0)
@@ -376,6 +376,11 @@ TEST(Cli, BenchRenderReportsEveryMethodWithPeakMemory) {
   for (const auto& m : doc["methods"]) {
     EXPECT_GT(double(m["ms_stack"]), 0.0) << m["name"];
     EXPECT_GT(double(m["peak_gpu_mib"]), 0.0) << m["name"];
+    // Each frame's time, of which the median (of two: the slower) is the one reported.
+    const auto& frames = m["per_frame"]["ms_stack"];
+    ASSERT_EQ(frames.size(), 2u) << m["name"];
+    EXPECT_DOUBLE_EQ(double(m["ms_stack"]), std::max(double(frames[0]), double(frames[1])));
+    EXPECT_EQ(m["per_frame"]["ms_filter"].size(), 2u) << m["name"];
   }
   EXPECT_EQ(doc["methods"][1]["name"], "five_sorted");
   EXPECT_EQ(doc["methods"][3]["name"], "five_spans");
