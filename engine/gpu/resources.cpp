@@ -2,6 +2,7 @@
 
 #include <glm/gtc/packing.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstring>
@@ -279,51 +280,144 @@ core::Status upload_bytes(Context& ctx, Image2D& target, std::span<const uint8_t
   });
 }
 
+namespace {
+// Writes `count` values as texels of `format` (floats, halves or 8-bit) at `texels`.
+void encode_texels(VkFormat format, const float* values, size_t count, uint8_t* texels) {
+  if (is_8bit(format)) {
+    for (size_t i = 0; i < count; ++i)
+      texels[i] = uint8_t(std::lround(std::clamp(values[i], 0.0f, 1.0f) * 255.0f));
+  } else if (is_half(format)) {
+    auto* halves = reinterpret_cast<uint16_t*>(texels);
+    for (size_t i = 0; i < count; ++i) halves[i] = glm::packHalf1x16(values[i]);
+  } else {
+    std::memcpy(texels, values, count * sizeof(float));
+  }
+}
+
+// Reads `count` values from texels of a float or half `format`.
+void decode_texels(VkFormat format, const uint8_t* texels, size_t count, float* values) {
+  if (is_half(format)) {
+    const auto* halves = reinterpret_cast<const uint16_t*>(texels);
+    for (size_t i = 0; i < count; ++i) values[i] = glm::unpackHalf1x16(halves[i]);
+  } else {
+    std::memcpy(values, texels, count * sizeof(float));
+  }
+}
+
+core::Status check_cells(const Image2D& atlas, AtlasCells c, const char* what) {
+  const int rows = c.columns < 1 ? 0 : (c.count + c.columns - 1) / c.columns;
+  if (c.count < 1 || c.columns < 1 || c.width < 1 || c.height < 1 ||
+      int64_t(std::min(c.count, c.columns)) * c.width > int64_t(atlas.width()) ||
+      int64_t(rows) * c.height > int64_t(atlas.height()))
+    return make_error(std::string(what) + ": " + std::to_string(c.count) + " cells of " +
+                      std::to_string(c.width) + "x" + std::to_string(c.height) + ", " +
+                      std::to_string(c.columns) + " a row, do not fit a GPU image of " +
+                      std::to_string(atlas.width()) + "x" + std::to_string(atlas.height()));
+  return core::ok_status();
+}
+
+// Cell i's copy region: its texels lie tightly packed in the staging buffer, cell after cell.
+VkBufferImageCopy cell_copy(const Image2D& atlas, AtlasCells c, int i) {
+  VkBufferImageCopy region{};
+  region.bufferOffset = VkDeviceSize(i) * c.width * c.height * texel_bytes(atlas.format());
+  region.imageSubresource = {atlas.aspect(), 0, 0, 1};
+  region.imageOffset = {(i % c.columns) * c.width, (i / c.columns) * c.height, 0};
+  region.imageExtent = {uint32_t(c.width), uint32_t(c.height), 1};
+  return region;
+}
+}  // namespace
+
 core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
                     VkImageLayout final_layout) {
-  const int channels = channels_of(target.format());
-  if (channels == 0 || pixels.channels != channels || pixels.width != int(target.width()) ||
-      pixels.height != int(target.height()))
+  if (channels_of(target.format()) == 0 || pixels.channels != channels_of(target.format()) ||
+      pixels.width != int(target.width()) || pixels.height != int(target.height()))
     return make_error("upload: host image shape does not match the GPU image");
-  if (is_8bit(target.format())) {
-    std::vector<uint8_t> bytes(pixels.pixels.size());
-    for (size_t i = 0; i < bytes.size(); ++i)
-      bytes[i] = uint8_t(std::lround(std::clamp(pixels.pixels[i], 0.0f, 1.0f) * 255.0f));
-    return upload_bytes(ctx, target, bytes, final_layout);
+  return upload_atlas(ctx, target, {&pixels, 1}, 1, final_layout);
+}
+
+core::Status upload_atlas(Context& ctx, Image2D& target, std::span<const image::Image> images,
+                          int columns, VkImageLayout final_layout) {
+  const int channels = channels_of(target.format());
+  if (channels == 0) return make_error("upload: the GPU image's format is not one the host writes");
+  if (images.empty()) return make_error("upload: no images");
+  const AtlasCells cells{int(images.size()), columns, images[0].width, images[0].height};
+  for (const image::Image& img : images)
+    if (img.width != cells.width || img.height != cells.height || img.channels < 1)
+      return make_error("upload: the images of an atlas must all be " +
+                        std::to_string(cells.width) + "x" + std::to_string(cells.height));
+  if (auto s = check_cells(target, cells, "upload"); !s) return s;
+  const size_t texel = texel_bytes(target.format());
+  const size_t cell_bytes = size_t(cells.width) * cells.height * texel;
+  auto staging = Buffer::create(ctx, cell_bytes * images.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+  if (!staging) return staging.error();
+  auto* texels = static_cast<uint8_t*>(staging.value().mapped());
+  std::vector<float> row(size_t(cells.width) * channels);
+  std::vector<VkBufferImageCopy> regions;
+  for (int i = 0; i < cells.count; ++i) {
+    const image::Image& img = images[size_t(i)];
+    for (int y = 0; y < cells.height; ++y) {
+      image::convert_pixels(&img.pixels[img.index(0, y, 0)], img.channels, row.data(), channels,
+                            size_t(cells.width));
+      encode_texels(target.format(), row.data(), row.size(),
+                    texels + size_t(i) * cell_bytes + size_t(y) * cells.width * texel);
+    }
+    regions.push_back(cell_copy(target, cells, i));
   }
-  if (is_half(target.format())) {
-    std::vector<uint16_t> halves(pixels.pixels.size());
-    for (size_t i = 0; i < halves.size(); ++i) halves[i] = glm::packHalf1x16(pixels.pixels[i]);
-    const auto* bytes = reinterpret_cast<const uint8_t*>(halves.data());
-    return upload_bytes(ctx, target, {bytes, halves.size() * sizeof(uint16_t)}, final_layout);
-  }
-  const auto* first = reinterpret_cast<const uint8_t*>(pixels.pixels.data());
-  return upload_bytes(ctx, target, {first, pixels.pixels.size() * sizeof(float)}, final_layout);
+  return ctx.submit_and_wait([&](VkCommandBuffer cmd) {
+    transition(cmd, target, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
+    vkCmdCopyBufferToImage(cmd, staging.value().handle(), target.handle(),
+                           VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, uint32_t(regions.size()),
+                           regions.data());
+    transition(cmd, target, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, final_layout);
+  });
 }
 
 core::Result<image::Image> download(Context& ctx, const Image2D& source, VkImageLayout layout) {
-  const int channels = channels_of(source.format());
-  if (channels == 0 || is_8bit(source.format()))
+  auto images = download_atlas(ctx, source, layout,
+                               {1, 1, int(source.width()), int(source.height())},
+                               channels_of(source.format()));
+  if (!images) return images.error();
+  return std::move(images.value()[0]);
+}
+
+core::Result<std::vector<image::Image>> download_atlas(Context& ctx, const Image2D& source,
+                                                       VkImageLayout layout, AtlasCells cells,
+                                                       int channels) {
+  const int texel_channels = channels_of(source.format());
+  if (texel_channels == 0 || is_8bit(source.format()))
     return make_error("download: only float images can be read back");
-  image::Image out(int(source.width()), int(source.height()), channels);
-  const size_t bytes = size_t(source.width()) * source.height() * texel_bytes(source.format());
-  auto staging = Buffer::create(ctx, bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  if (channels < 1 || channels > 4)
+    return make_error("download: " + std::to_string(channels) + " channels asked for");
+  if (auto s = check_cells(source, cells, "download"); !s) return s.error();
+  const size_t texel = texel_bytes(source.format());
+  const size_t cell_bytes = size_t(cells.width) * cells.height * texel;
+  auto staging = Buffer::create(ctx, cell_bytes * size_t(cells.count),
+                                VK_BUFFER_USAGE_TRANSFER_DST_BIT);
   if (!staging) return staging.error();
-  const VkBufferImageCopy region = whole_image_copy(source);
+  std::vector<VkBufferImageCopy> regions;
+  for (int i = 0; i < cells.count; ++i) regions.push_back(cell_copy(source, cells, i));
   auto status = ctx.submit_and_wait([&](VkCommandBuffer cmd) {
     if (layout != VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL)
       transition(cmd, source, layout, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
     vkCmdCopyImageToBuffer(cmd, source.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                           staging.value().handle(), 1, &region);
+                           staging.value().handle(), uint32_t(regions.size()), regions.data());
     if (layout != VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL)
       transition(cmd, source, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, layout);
   });
   if (!status) return status.error();
-  if (is_half(source.format())) {
-    const auto* halves = static_cast<const uint16_t*>(staging.value().mapped());
-    for (size_t i = 0; i < out.pixels.size(); ++i) out.pixels[i] = glm::unpackHalf1x16(halves[i]);
-  } else {
-    std::memcpy(out.pixels.data(), staging.value().mapped(), bytes);
+  const auto* texels = static_cast<const uint8_t*>(staging.value().mapped());
+  std::vector<float> row(size_t(cells.width) * texel_channels);
+  std::vector<image::Image> out;
+  for (int i = 0; i < cells.count; ++i) {
+    image::Image img(cells.width, cells.height, channels);
+    for (int y = 0; y < cells.height; ++y) {
+      decode_texels(source.format(),
+                    texels + size_t(i) * cell_bytes + size_t(y) * cells.width * texel, row.size(),
+                    row.data());
+      image::convert_pixels(row.data(), texel_channels, &img.pixels[img.index(0, y, 0)],
+                            channels, size_t(cells.width));
+    }
+    out.push_back(std::move(img));
   }
   return out;
 }

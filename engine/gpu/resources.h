@@ -111,6 +111,26 @@ core::Status upload_bytes(Context& ctx, Image2D& target, std::span<const uint8_t
 // Copies the image (currently in `layout`, left in it) back to host pixels.
 core::Result<image::Image> download(Context& ctx, const Image2D& source, VkImageLayout layout);
 
+// Equally sized images side by side in one GPU image (an atlas): image i fills the cell at
+// column i % columns, row i / columns.
+struct AtlasCells {
+  int count = 0;
+  int columns = 1;
+  int width = 0, height = 0;  // of a cell
+};
+
+// Copies each image into its cell of `target` (cells the images' size, `columns` a row),
+// converted to the format's channels by image::convert_pixels, and leaves it in final_layout:
+// one staging copy, without an atlas on the host.
+core::Status upload_atlas(Context& ctx, Image2D& target, std::span<const image::Image> images,
+                          int columns, VkImageLayout final_layout);
+
+// The images in the cells of `source` (currently in `layout`, left in it), each converted to
+// `channels` channels by image::convert_pixels, without an atlas on the host.
+core::Result<std::vector<image::Image>> download_atlas(Context& ctx, const Image2D& source,
+                                                       VkImageLayout layout, AtlasCells cells,
+                                                       int channels);
+
 // A whole-image layout transition with full memory dependencies, for one-off setup work
 // outside the frame graph.
 void transition(VkCommandBuffer cmd, const Image2D& image, VkImageLayout from, VkImageLayout to);

@@ -41,39 +41,35 @@ Image resize_cover(const Image& src, int width, int height) {
                   0.5f * (src.height - scale * height));
 }
 
-Image first_channels(const Image& src, int channels) {
-  if (src.channels == channels) return src;
-  Image out(src.width, src.height, channels, 0.0f);
-  const int kept = std::min(channels, src.channels);
-  for (int y = 0; y < src.height; ++y)
-    for (int x = 0; x < src.width; ++x)
-      for (int c = 0; c < kept; ++c) out.at(x, y, c) = src.at(x, y, c);
-  return out;
-}
-
-Image to_rgba(const Image& src) {
-  if (src.channels == 4) return src;
-  const bool grey = src.channels < 3;
-  const bool has_alpha = src.channels == 2 || src.channels > 4;  // extra channels are dropped
-  const int alpha = src.channels == 2 ? 1 : 3;
-  Image out(src.width, src.height, 4, 1.0f);
-  for (int y = 0; y < src.height; ++y)
-    for (int x = 0; x < src.width; ++x) {
-      for (int c = 0; c < 3; ++c) out.at(x, y, c) = src.at(x, y, grey ? 0 : c);
-      if (has_alpha) out.at(x, y, 3) = src.at(x, y, alpha);
+void convert_pixels(const float* in, int in_channels, float* out, int out_channels,
+                    size_t count) {
+  if (in_channels == out_channels) {
+    std::copy(in, in + count * size_t(in_channels), out);
+    return;
+  }
+  const bool grey_to_colour = in_channels < 3 && out_channels >= 3;
+  for (size_t i = 0; i < count; ++i, in += in_channels, out += out_channels)
+    for (int c = 0; c < out_channels; ++c) {
+      if (grey_to_colour)
+        out[c] = c < 3 ? in[0] : (in_channels == 2 ? in[1] : 1.0f);
+      else if (c < in_channels)
+        out[c] = in[c];
+      else
+        out[c] = c == 3 ? 1.0f : 0.0f;  // RGB to RGBA: opaque; else a channel it lacks
     }
+}
+
+Image with_channels(const Image& src, int channels) {
+  if (src.channels == channels) return src;
+  Image out(src.width, src.height, channels);
+  convert_pixels(src.pixels.data(), src.channels, out.pixels.data(), channels,
+                 size_t(src.width) * src.height);
   return out;
 }
 
-Image to_rgb(const Image& src) {
-  if (src.channels == 3) return src;
-  const bool grey = src.channels < 3;
-  Image out(src.width, src.height, 3);
-  for (int y = 0; y < src.height; ++y)
-    for (int x = 0; x < src.width; ++x)
-      for (int c = 0; c < 3; ++c) out.at(x, y, c) = src.at(x, y, grey ? 0 : c);
-  return out;
-}
+Image to_rgba(const Image& src) { return with_channels(src, 4); }
+
+Image to_rgb(const Image& src) { return with_channels(src, 3); }
 
 Image over(const Image& premultiplied, const Image& background) {
   MRFS_ASSERT(premultiplied.channels == 4 && background.channels >= 3 &&

@@ -43,13 +43,18 @@ Image resize_bilinear(const Image& src, int width, int height);
 // background keeps its aspect ratio when the render has another one.
 Image resize_cover(const Image& src, int width, int height);
 
+// `count` pixels of in_channels floats each, written to `out` with out_channels each: a grey
+// image (1 or 2 channels) as R = G = B for 3 or 4 channels; a missing alpha of RGBA is 1 (or
+// the grey image's second channel); otherwise the first channels, and 0 for the ones the input
+// lacks. The conversions below, and the GPU uploads and downloads, all go through it.
+void convert_pixels(const float* in, int in_channels, float* out, int out_channels, size_t count);
+
+// The image with `channels` channels, converted by convert_pixels.
+Image with_channels(const Image& src, int channels);
+
 // The image as RGBA: grey is replicated to R, G, B; a missing alpha is 1; channels after the
 // fourth are dropped.
 Image to_rgba(const Image& src);
-
-// The first `channels` channels of src; channels that src lacks are 0 (a GPU format can need
-// more than an image holds).
-Image first_channels(const Image& src, int channels);
 
 // Premultiplied RGBA composited "over" a background of the same size (its first three
 // channels): RGB, linear.

@@ -121,14 +121,6 @@ core::Result<AtlasShape> atlas_shape(int images, int width, int height, uint32_t
   return *best;
 }
 
-std::vector<image::Image> split_atlas(const image::Image& atlas, int count, int columns, int width,
-                                      int height) {
-  std::vector<image::Image> out;
-  for (int i = 0; i < count; ++i)
-    out.push_back(image::crop(atlas, (i % columns) * width, (i / columns) * height, width, height));
-  return out;
-}
-
 }  // namespace
 
 bool has_visible_content(scene::Scene& scene) {
@@ -959,21 +951,21 @@ core::Result<RenderedFocalStack> FocalStackRenderer::finish(Frame& f, const gpu:
                                                             FocalStackTimings t) {
   RenderedFocalStack out;
   out.gpu = t;
-  auto images = gpu::download(ctx_, atlas, VK_IMAGE_LAYOUT_GENERAL);
+  const gpu::AtlasCells focal_cells{f.focal_images(), f.focal_shape.columns, f.size.x, f.size.y};
+  auto images = gpu::download_atlas(ctx_, atlas, VK_IMAGE_LAYOUT_GENERAL, focal_cells, 4);
   if (!images) return images.error();
-  out.stack.images =
-      split_atlas(images.value(), f.focal_images(), f.focal_shape.columns, f.size.x, f.size.y);
+  out.stack.images = std::move(images.value());
   out.stack.focus_D = f.setup.focus_D;
   if (f.filtered && f.setup.keep_depth) {
-    auto depth = gpu::download(ctx_, f.focal_depth, VK_IMAGE_LAYOUT_GENERAL);
+    auto depth = gpu::download_atlas(ctx_, f.focal_depth, VK_IMAGE_LAYOUT_GENERAL, focal_cells, 1);
     if (!depth) return depth.error();
-    out.depth_D =
-        split_atlas(depth.value(), f.focal_images(), f.focal_shape.columns, f.size.x, f.size.y);
+    out.depth_D = std::move(depth.value());
   }
   if (f.setup.keep_mpi) {
-    auto mpi = gpu::download(ctx_, f.mpi[f.result], VK_IMAGE_LAYOUT_GENERAL);
+    auto mpi = gpu::download_atlas(ctx_, f.mpi[f.result], VK_IMAGE_LAYOUT_GENERAL,
+                                   {f.planes(), f.mpi_shape.columns, f.size.x, f.size.y}, 4);
     if (!mpi) return mpi.error();
-    out.mpi = split_atlas(mpi.value(), f.planes(), f.mpi_shape.columns, f.size.x, f.size.y);
+    out.mpi = std::move(mpi.value());
     const auto* marks = static_cast<const uint32_t*>(f.occupancy.mapped());
     out.occupancy.assign(marks, marks + size_t(f.tiles.x) * f.tiles.y * f.planes());
   }
@@ -993,7 +985,7 @@ core::Result<FocalStackRenderer::ViewImages> FocalStackRenderer::upload_view(siz
                       " must be RGBA colour and 1-channel depth of " +
                       std::to_string(setup.width_px) + "x" + std::to_string(setup.height_px));
   // The depth in r of an RG32F image, as the rasterizer leaves it (renderer.cpp says why).
-  const image::Image depth = image::first_channels(view.depth, 2);
+  const image::Image depth = image::with_channels(view.depth, 2);
   for (auto [target, host, format] :
        {std::tuple{&host_color_[slot], &view.color, VK_FORMAT_R32G32B32A32_SFLOAT},
         std::tuple{&host_depth_[slot], &depth, VK_FORMAT_R32G32_SFLOAT}}) {

@@ -28,14 +28,6 @@ struct MixParams {
   int32_t reach;
 };
 
-// Images of one size on top of each other, as one atlas (RGBA or one channel, as given).
-image::Image stack_vertically(const std::vector<image::Image>& images, bool rgba) {
-  if (!rgba) return image::tile(images, 1, 0, 0.0f);
-  std::vector<image::Image> converted;
-  for (const image::Image& img : images) converted.push_back(image::to_rgba(img));
-  return image::tile(converted, 1, 0, 0.0f);
-}
-
 // The whole-pixel reach of the widest PSF of any real pixel (depths lo_D..hi_D) at focus_D.
 int psf_reach(const optics::LensModel& lens, float lo_D, float hi_D, double focus_D) {
   const double defocus = std::max(std::abs(lo_D - focus_D), std::abs(hi_D - focus_D));
@@ -180,17 +172,15 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   const bool uses_depth = mix_uses_depth(mode);
   const image::Image none(w, h, 1);
   const std::vector<image::Image> no_depths(size_t(n), none);
-  if (auto s = gpu::upload(ctx_, rendered_, stack_vertically(r.images, true), VK_IMAGE_LAYOUT_GENERAL);
-      !s)
+  // The stacks go one image below the other (RGBA: the capture's RGB gets alpha 1).
+  if (auto s = gpu::upload_atlas(ctx_, rendered_, r.images, 1, VK_IMAGE_LAYOUT_GENERAL); !s)
     return s.error();
   // The captured stack goes straight into the output: pixels without virtual content keep it.
-  if (auto s = gpu::upload(ctx_, mixed_, stack_vertically(in.captured->images, true),
-                           VK_IMAGE_LAYOUT_GENERAL);
+  if (auto s = gpu::upload_atlas(ctx_, mixed_, in.captured->images, 1, VK_IMAGE_LAYOUT_GENERAL);
       !s)
     return s.error();
-  if (auto s = gpu::upload(ctx_, virtual_depth_,
-                           stack_vertically(uses_depth ? *in.virtual_depth_D : no_depths, false),
-                           VK_IMAGE_LAYOUT_GENERAL);
+  if (auto s = gpu::upload_atlas(ctx_, virtual_depth_, uses_depth ? *in.virtual_depth_D : no_depths,
+                                 1, VK_IMAGE_LAYOUT_GENERAL);
       !s)
     return s.error();
   if (auto s = gpu::upload(ctx_, real_depth_, uses_depth ? *in.real_depth_D : none,
@@ -278,12 +268,11 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   g.mark_output(mixed, Usage::compute_read_write);
   auto ms = gpu::run_graph_timed(ctx_, g, timestamps_);
   if (!ms) return ms.error();
-  auto atlas = gpu::download(ctx_, mixed_, VK_IMAGE_LAYOUT_GENERAL);
-  if (!atlas) return atlas.error();
+  auto images = gpu::download_atlas(ctx_, mixed_, VK_IMAGE_LAYOUT_GENERAL, {n, 1, w, h}, 3);
+  if (!images) return images.error();
   MixedStack out;
   out.gpu_ms = ms.value();
-  for (int i = 0; i < n; ++i)
-    out.stack.images.push_back(image::to_rgb(image::crop(atlas.value(), 0, i * h, w, h)));
+  out.stack.images = std::move(images.value());
   out.stack.focus_D = r.focus_D;
   return out;
 }

@@ -549,7 +549,7 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
   out.color = std::move(c.value());
   auto d = gpu::download(ctx_, t.linear_depth, VK_IMAGE_LAYOUT_GENERAL);
   if (!d) return d.error();
-  out.depth = image::first_channels(d.value(), 1);
+  out.depth = image::with_channels(d.value(), 1);
   return out;
 }
 

@@ -40,6 +40,51 @@ TEST(Device, UploadAndDownloadRoundTrip) {
   test::expect_no_validation_errors();
 }
 
+// Three RGB images into a 2-column RGBA atlas (a cell left empty), and back as RGB and RGBA, in
+// float and half texels: each lands in its own cell, gets alpha 1, and comes back as it was.
+TEST(Device, AtlasUploadAndDownloadPlaceEachImageInItsCell) {
+  Context& ctx = test::gpu_context();
+  const int w = 12, h = 7;
+  std::vector<image::Image> rgb;
+  for (int i = 0; i < 3; ++i) {
+    image::Image img(w, h, 3);
+    for (size_t k = 0; k < img.pixels.size(); ++k) img.pixels[k] = float(i * 1000 + int(k)) / 4096.0f;
+    rgb.push_back(img);
+  }
+  for (VkFormat f : {VK_FORMAT_R32G32B32A32_SFLOAT, VK_FORMAT_R16G16B16A16_SFLOAT}) {
+    auto atlas = Image2D::create(ctx, 2 * w, 2 * h, f,
+                                 VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT);
+    ASSERT_TRUE(atlas) << atlas.error().message;
+    ASSERT_TRUE(upload_atlas(ctx, atlas.value(), rgb, 2, VK_IMAGE_LAYOUT_GENERAL));
+    const float step = f == VK_FORMAT_R16G16B16A16_SFLOAT ? 1.0f / 1024.0f : 0.0f;
+    auto back = download_atlas(ctx, atlas.value(), VK_IMAGE_LAYOUT_GENERAL, {3, 2, w, h}, 3);
+    ASSERT_TRUE(back) << back.error().message;
+    ASSERT_EQ(back.value().size(), 3u);
+    for (int i = 0; i < 3; ++i)
+      for (size_t k = 0; k < rgb[size_t(i)].pixels.size(); ++k)
+        ASSERT_NEAR(back.value()[size_t(i)].pixels[k], rgb[size_t(i)].pixels[k], step)
+            << "image " << i << " value " << k;
+    // The whole atlas: image 1 is the top-right cell, image 2 the bottom-left one, with alpha 1.
+    auto whole = download(ctx, atlas.value(), VK_IMAGE_LAYOUT_GENERAL);
+    ASSERT_TRUE(whole) << whole.error().message;
+    EXPECT_NEAR(whole.value().at(w + 3, 2, 1), rgb[1].at(3, 2, 1), step);
+    EXPECT_NEAR(whole.value().at(5, h + 4, 0), rgb[2].at(5, 4, 0), step);
+    EXPECT_EQ(whole.value().at(w + 3, 2, 3), 1.0f);
+  }
+  // Cells that do not fit, and images of another size, are errors that say so.
+  auto small = Image2D::create(ctx, w, h, VK_FORMAT_R32_SFLOAT,
+                               VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT);
+  ASSERT_TRUE(small) << small.error().message;
+  auto too_many = upload_atlas(ctx, small.value(), rgb, 1, VK_IMAGE_LAYOUT_GENERAL);
+  ASSERT_FALSE(too_many);
+  EXPECT_NE(too_many.error().message.find("do not fit"), std::string::npos)
+      << too_many.error().message;
+  const std::vector<image::Image> mixed_sizes = {image::Image(w, h, 1), image::Image(w, 3, 1)};
+  EXPECT_FALSE(upload_atlas(ctx, small.value(), mixed_sizes, 1, VK_IMAGE_LAYOUT_GENERAL));
+  EXPECT_FALSE(download_atlas(ctx, small.value(), VK_IMAGE_LAYOUT_GENERAL, {2, 1, w, h}, 1));
+  test::expect_no_validation_errors();
+}
+
 // C++ reference of shaders/composite.comp: out = c + (1 - c.a) * bg, alpha 1.
 image::Image composite_reference(const image::Image& c, const image::Image& bg) {
   image::Image out(c.width, c.height, 4, 1.0f);

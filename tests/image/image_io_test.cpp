@@ -281,6 +281,18 @@ TEST(Image, ToRgbaExpandsGreyAndAddsOpaqueAlpha) {
       << "the fourth channel is alpha; the fifth is dropped";
 }
 
+TEST(Image, WithChannelsKeepsTheFirstChannelsAndPadsWithZero) {
+  Image grey_alpha(1, 1, 2), rgba(1, 1, 4);
+  grey_alpha.pixels = {0.25f, 0.5f};
+  rgba.pixels = {0.1f, 0.2f, 0.3f, 0.4f};
+  EXPECT_EQ(with_channels(grey_alpha, 4).pixels, (std::vector<float>{0.25f, 0.25f, 0.25f, 0.5f}));
+  EXPECT_EQ(with_channels(grey_alpha, 3).pixels, (std::vector<float>{0.25f, 0.25f, 0.25f}));
+  EXPECT_EQ(with_channels(rgba, 3).pixels, (std::vector<float>{0.1f, 0.2f, 0.3f}));
+  EXPECT_EQ(with_channels(rgba, 1).pixels, (std::vector<float>{0.1f}));
+  EXPECT_EQ(with_channels(Image(1, 1, 1, 2.0f), 2).pixels, (std::vector<float>{2.0f, 0.0f}))
+      << "a depth in r of a two-channel GPU format";
+}
+
 }  // namespace
 }  // namespace mrfs::image
 
