@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "engine/core/log.h"
+#include "engine/gpu/resources.h"
 
 namespace mrfs::gpu {
 using core::make_error;
@@ -215,10 +216,12 @@ Context::~Context() {
     // Destroying a device with work in flight is undefined, and waiting may never end: the
     // device is left to the process's exit.
     core::log_warning(device_name_ + ": the lost device still has unfinished work; not destroyed");
+    (void)staging_.release();  // the unfinished work may still copy through it
     return;
   }
   if (device_) {
     vkDeviceWaitIdle(device_);
+    staging_.reset();
     if (unfinished_) vkDestroyFence(device_, unfinished_, nullptr);
     if (command_pool_) vkDestroyCommandPool(device_, command_pool_, nullptr);
     vkDestroyDevice(device_, nullptr);

@@ -17,6 +17,8 @@
 
 namespace mrfs::gpu {
 
+class Buffer;
+
 struct ContextOptions {
   // Enables VK_LAYER_KHRONOS_validation; creation fails if the layer is missing. Defaults to
   // the environment variable MRFS_VALIDATION=1.
@@ -69,6 +71,12 @@ class Context {
   // Index of a memory type allowed by type_bits with all of the properties, or UINT32_MAX.
   uint32_t find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags properties) const;
 
+  // The host-visible buffer that uploads and downloads copy through, at least `bytes` long. It
+  // is kept from call to call (and grows): on a CPU device, fresh memory of a focal stack's
+  // size costs a page fault per page, every frame. Valid until the next call; like the command
+  // pool behind submit_and_wait, for one thread at a time.
+  core::Result<Buffer*> staging_buffer(VkDeviceSize bytes);
+
  private:
   Context() = default;
   static VKAPI_ATTR VkBool32 VKAPI_CALL on_validation_message(
@@ -85,6 +93,7 @@ class Context {
   std::chrono::nanoseconds submit_timeout_ = std::chrono::seconds(120);
   std::atomic<bool> lost_ = false;
   VkFence unfinished_ = VK_NULL_HANDLE;  // the submission that timed out (kept until it ends)
+  std::unique_ptr<Buffer> staging_;
   VkPhysicalDeviceMemoryProperties memory_properties_{};
   std::string device_name_;
   bool cpu_device_ = false;

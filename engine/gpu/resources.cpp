@@ -268,16 +268,27 @@ core::Status upload_bytes(Context& ctx, Image2D& target, std::span<const uint8_t
   if (channels_of(target.format()) == 0 || bytes.size() != expected)
     return make_error("upload: " + std::to_string(bytes.size()) + " bytes for a GPU image of " +
                       std::to_string(expected));
-  auto staging = Buffer::create(ctx, bytes.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+  auto staging = ctx.staging_buffer(bytes.size());
   if (!staging) return staging.error();
-  staging.value().write(bytes.data(), bytes.size());
+  staging.value()->write(bytes.data(), bytes.size());
   const VkBufferImageCopy region = whole_image_copy(target);
   return ctx.submit_and_wait([&](VkCommandBuffer cmd) {
     transition(cmd, target, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
-    vkCmdCopyBufferToImage(cmd, staging.value().handle(), target.handle(),
+    vkCmdCopyBufferToImage(cmd, staging.value()->handle(), target.handle(),
                            VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
     transition(cmd, target, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, final_layout);
   });
+}
+
+core::Result<Buffer*> Context::staging_buffer(VkDeviceSize bytes) {
+  if (!staging_ || staging_->size() < bytes) {
+    staging_.reset();  // freed before its successor is made: both can be a stack's size
+    auto buffer = Buffer::create(
+        *this, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+    if (!buffer) return buffer.error();
+    staging_ = std::make_unique<Buffer>(std::move(buffer.value()));
+  }
+  return staging_.get();
 }
 
 namespace {
@@ -348,9 +359,9 @@ core::Status upload_atlas(Context& ctx, Image2D& target, std::span<const image::
   if (auto s = check_cells(target, cells, "upload"); !s) return s;
   const size_t texel = texel_bytes(target.format());
   const size_t cell_bytes = size_t(cells.width) * cells.height * texel;
-  auto staging = Buffer::create(ctx, cell_bytes * images.size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+  auto staging = ctx.staging_buffer(cell_bytes * images.size());
   if (!staging) return staging.error();
-  auto* texels = static_cast<uint8_t*>(staging.value().mapped());
+  auto* texels = static_cast<uint8_t*>(staging.value()->mapped());
   std::vector<float> row(size_t(cells.width) * channels);
   std::vector<VkBufferImageCopy> regions;
   for (int i = 0; i < cells.count; ++i) {
@@ -365,7 +376,7 @@ core::Status upload_atlas(Context& ctx, Image2D& target, std::span<const image::
   }
   return ctx.submit_and_wait([&](VkCommandBuffer cmd) {
     transition(cmd, target, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL);
-    vkCmdCopyBufferToImage(cmd, staging.value().handle(), target.handle(),
+    vkCmdCopyBufferToImage(cmd, staging.value()->handle(), target.handle(),
                            VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, uint32_t(regions.size()),
                            regions.data());
     transition(cmd, target, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, final_layout);
@@ -391,8 +402,7 @@ core::Result<std::vector<image::Image>> download_atlas(Context& ctx, const Image
   if (auto s = check_cells(source, cells, "download"); !s) return s.error();
   const size_t texel = texel_bytes(source.format());
   const size_t cell_bytes = size_t(cells.width) * cells.height * texel;
-  auto staging = Buffer::create(ctx, cell_bytes * size_t(cells.count),
-                                VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  auto staging = ctx.staging_buffer(cell_bytes * size_t(cells.count));
   if (!staging) return staging.error();
   std::vector<VkBufferImageCopy> regions;
   for (int i = 0; i < cells.count; ++i) regions.push_back(cell_copy(source, cells, i));
@@ -400,12 +410,12 @@ core::Result<std::vector<image::Image>> download_atlas(Context& ctx, const Image
     if (layout != VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL)
       transition(cmd, source, layout, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
     vkCmdCopyImageToBuffer(cmd, source.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                           staging.value().handle(), uint32_t(regions.size()), regions.data());
+                           staging.value()->handle(), uint32_t(regions.size()), regions.data());
     if (layout != VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL)
       transition(cmd, source, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, layout);
   });
   if (!status) return status.error();
-  const auto* texels = static_cast<const uint8_t*>(staging.value().mapped());
+  const auto* texels = static_cast<const uint8_t*>(staging.value()->mapped());
   std::vector<float> row(size_t(cells.width) * texel_channels);
   std::vector<image::Image> out;
   for (int i = 0; i < cells.count; ++i) {
