@@ -25,7 +25,7 @@ function(mrfs_test name)
     DISCOVERY_TIMEOUT 60)
 endfunction()
 
-mrfs_test(core_tests core/registry_test.cpp core/reflection_test.cpp)
+mrfs_test(core_tests core/registry_test.cpp core/reflection_test.cpp core/memory_test.cpp)
 mrfs_test(optics_tests optics/optics_test.cpp)
 mrfs_test(image_tests image/image_io_test.cpp image/metrics_test.cpp LIBS PkgConfig::STB)
 mrfs_test(gpu_tests gpu/frame_graph_test.cpp gpu/device_test.cpp LIBS mrfs_shaders)

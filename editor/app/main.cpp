@@ -18,6 +18,7 @@
 #include "editor/ui/ui_renderer.h"
 #include "engine/core/file_io.h"
 #include "engine/core/log.h"
+#include "engine/core/memory.h"
 #include "engine/platform/window.h"
 
 namespace {
@@ -231,6 +232,7 @@ int run_window(const Options& o, Document& document) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  mrfs::core::keep_freed_memory();
   Options o;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];

@@ -14,6 +14,7 @@
 
 #include "engine/core/file_io.h"
 #include "engine/core/log.h"
+#include "engine/core/memory.h"
 #include "engine/render/renderer.h"
 #include "engine/scene/gltf_loader.h"
 #include "engine/scene/scene_file.h"
@@ -464,6 +465,7 @@ const std::map<std::string, int (*)(const Args&)>& handlers() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  core::keep_freed_memory();
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
     std::fputs(usage_text().c_str(), argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;
