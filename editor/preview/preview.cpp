@@ -88,7 +88,7 @@ core::Result<const image::Image*> Preview::fitted_background(int width, int heig
   if (background_key_ != key) {
     auto frame = rig::read_capture_frame(*capture_, size_t(frame_));
     if (!frame) return frame.error();
-    background_ = image::to_rgb(image::resize_cover(frame.value(), width, height));
+    background_ = image::resize_cover_rgb(frame.value(), width, height);
     background_key_ = key;
   }
   return &background_;

@@ -52,6 +52,10 @@ void convert_pixels(const float* in, int in_channels, float* out, int out_channe
 // The image with `channels` channels, converted by convert_pixels.
 Image with_channels(const Image& src, int channels);
 
+// resize_cover, then to_rgb, in one step: an image already of that size is not resampled
+// (resampling at scale 1 would give the same pixels).
+Image resize_cover_rgb(const Image& src, int width, int height);
+
 // The image as RGBA: grey is replicated to R, G, B; a missing alpha is 1; channels after the
 // fourth are dropped.
 Image to_rgba(const Image& src);

@@ -136,7 +136,7 @@ core::Result<std::vector<image::Image>> load_sweep(const fs::path& folder, int w
   for (const auto& f : files) {
     auto img = image::read_png(f, image::PngEncoding::srgb);
     if (!img) return img.error();
-    out.push_back(image::to_rgb(image::resize_cover(img.value(), width, height)));
+    out.push_back(image::resize_cover_rgb(img.value(), width, height));
   }
   return out;
 }

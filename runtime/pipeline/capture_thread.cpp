@@ -88,7 +88,7 @@ std::optional<CapturedStack> CaptureThread::capture_stack(const std::atomic<bool
       continue;
     }
     rig::Frame frame = std::move(*f.value());
-    frame.image = image::to_rgb(image::resize_cover(frame.image, width_, height_));
+    frame.image = image::resize_cover_rgb(frame.image, width_, height_);
     if (!frame.depth_m.empty()) frame.depth_m = fit_depth(frame.depth_m, width_, height_);
     spent_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
                     .count();

@@ -102,7 +102,7 @@ core::Result<motion::CompensatedStack> FramePipeline::compensate(Eye& stages,
   for (size_t i : stack.capture_order) {
     const rig::Frame& f = stack.frames[i];
     const image::Image fitted =
-        image::to_rgb(image::resize_cover(f.image, settings_.width_px, settings_.height_px));
+        image::resize_cover_rgb(f.image, settings_.width_px, settings_.height_px);
     auto r = stages.compensator->push(fitted, i, f.focus_D);
     if (!r) return make_error("frame " + std::to_string(f.sequence) + ": " + r.error().message);
     if (r.value()) {

@@ -99,7 +99,7 @@ core::Result<RealDepthMap> real_depth_map(const MixPasses& passes, scene::Scene&
     case scene::RealDepthSource::focus: {
       image::FocalStack fitted;
       for (const image::Image& img : captured.images)
-        fitted.images.push_back(image::to_rgb(image::resize_cover(img, width, height)));
+        fitted.images.push_back(image::resize_cover_rgb(img, width, height));
       fitted.focus_D = captured.focus_D;
       render::DepthFromFocusOptions o;
       o.min_confidence = settings.min_confidence;
@@ -127,7 +127,7 @@ core::Result<MrStack> mix_mr_stack(const MixPasses& passes, scene::Scene& s,
   if (!backgrounds) return make_error("capture: " + backgrounds.error().message);
   image::FocalStack fitted;
   for (const image::Image& img : backgrounds.value().images)
-    fitted.images.push_back(image::to_rgb(image::resize_cover(img, width, height)));
+    fitted.images.push_back(image::resize_cover_rgb(img, width, height));
   fitted.focus_D = focus;
   auto setup = render::focal_stack_setup(s, eye, focus_D, width, height);
   if (!setup) return setup.error();

@@ -26,7 +26,7 @@ core::Result<Renderers> make_renderers(gpu::Context& ctx) {
 image::FocalStack fit_stack(const image::FocalStack& stack, int width, int height) {
   image::FocalStack out;
   for (const image::Image& img : stack.images)
-    out.images.push_back(image::to_rgb(image::resize_cover(img, width, height)));
+    out.images.push_back(image::resize_cover_rgb(img, width, height));
   out.focus_D = stack.focus_D;
   return out;
 }

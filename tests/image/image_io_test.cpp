@@ -281,6 +281,14 @@ TEST(Image, ToRgbaExpandsGreyAndAddsOpaqueAlpha) {
       << "the fourth channel is alpha; the fifth is dropped";
 }
 
+TEST(Image, ResizeCoverRgbIsResizeCoverThenToRgb) {
+  Image rgba(9, 5, 4);
+  for (size_t i = 0; i < rgba.pixels.size(); ++i) rgba.pixels[i] = float(i % 17) / 16.0f;
+  for (auto [w, h] : {std::pair{9, 5}, std::pair{4, 3}, std::pair{16, 7}})
+    EXPECT_EQ(resize_cover_rgb(rgba, w, h).pixels, to_rgb(resize_cover(rgba, w, h)).pixels)
+        << w << "x" << h << ": at the image's own size it is not resampled, to the same pixels";
+}
+
 TEST(Image, WithChannelsKeepsTheFirstChannelsAndPadsWithZero) {
   Image grey_alpha(1, 1, 2), rgba(1, 1, 4);
   grey_alpha.pixels = {0.25f, 0.5f};
