@@ -44,7 +44,8 @@ Image resize_cover(const Image& src, int width, int height) {
 Image resize_cover_rgb(const Image& src, int width, int height) {
   if (src.width == width && src.height == height) return to_rgb(src);
   Image resized = resize_cover(src, width, height);
-  return resized.channels == 3 ? resized : to_rgb(resized);
+  if (resized.channels == 3) return resized;
+  return to_rgb(resized);
 }
 
 void convert_pixels(const float* in, int in_channels, float* out, int out_channels,
