@@ -340,8 +340,9 @@ VkBufferImageCopy cell_copy(const Image2D& atlas, AtlasCells c, int i) {
 
 core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
                     VkImageLayout final_layout) {
-  if (channels_of(target.format()) == 0 || pixels.channels != channels_of(target.format()) ||
-      pixels.width != int(target.width()) || pixels.height != int(target.height()))
+  const int channels = channels_of(target.format());
+  if (channels == 0 || pixels.channels != channels || pixels.width != int(target.width()) ||
+      pixels.height != int(target.height()))
     return make_error("upload: host image shape does not match the GPU image");
   return upload_atlas(ctx, target, {&pixels, 1}, 1, final_layout);
 }

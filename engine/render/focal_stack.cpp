@@ -253,7 +253,6 @@ struct FocalStackRenderer::Frame {
   gpu::Image2D focal_depth;  // R32F atlas like focal: alpha-weighted diopters
   gpu::Image2D real_depth;   // RG32F, r: diopters of the real surface (zero: nothing real)
   bool real_depth_is_zero = false;  // real_depth holds zeros (nothing real) from an earlier call
-  image::Image real_depth_host;     // real_depth's texels on the host, kept for the next call
   bool filtered = false;     // this call ran the MPI filter (which writes focal_depth if kept)
   gpu::Buffer occupancy, taps, blurs;
   // Per plane, the tiles its content reaches: indirect dispatch counts and tile indices.
@@ -525,11 +524,12 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
   // uploaded once for as long as no call gives one.
   if (!setup.real_depth_D.empty() || !f.real_depth_is_zero) {
     const bool zero = setup.real_depth_D.empty();
-    image::Image& depth = f.real_depth_host;  // r: the depth; g: unused (a Frame has one size)
-    if (depth.empty()) depth = image::Image(setup.width_px, setup.height_px, 2);
-    for (size_t i = 0; i < depth.pixels.size() / 2; ++i)
-      depth.pixels[2 * i] = zero ? 0.0f : setup.real_depth_D.pixels[i];
-    if (auto st = gpu::upload(ctx_, f.real_depth, depth, VK_IMAGE_LAYOUT_GENERAL); !st)
+    const image::Image zeros = zero ? image::Image(setup.width_px, setup.height_px, 1)
+                                    : image::Image();
+    // One channel into the RG32F image's r, converted as it is copied (no two-channel host copy).
+    const image::Image& depth = zero ? zeros : setup.real_depth_D;
+    if (auto st = gpu::upload_atlas(ctx_, f.real_depth, {&depth, 1}, 1, VK_IMAGE_LAYOUT_GENERAL);
+        !st)
       return st.error();
     f.real_depth_is_zero = zero;
   }
@@ -984,11 +984,11 @@ core::Result<FocalStackRenderer::ViewImages> FocalStackRenderer::upload_view(siz
     return make_error("view " + std::to_string(slot) +
                       " must be RGBA colour and 1-channel depth of " +
                       std::to_string(setup.width_px) + "x" + std::to_string(setup.height_px));
-  // The depth in r of an RG32F image, as the rasterizer leaves it (renderer.cpp says why).
-  const image::Image depth = image::with_channels(view.depth, 2);
+  // The depth goes into r of an RG32F image, as the rasterizer leaves it (renderer.cpp says
+  // why): upload_atlas converts the channels as it copies.
   for (auto [target, host, format] :
        {std::tuple{&host_color_[slot], &view.color, VK_FORMAT_R32G32B32A32_SFLOAT},
-        std::tuple{&host_depth_[slot], &depth, VK_FORMAT_R32G32_SFLOAT}}) {
+        std::tuple{&host_depth_[slot], &view.depth, VK_FORMAT_R32G32_SFLOAT}}) {
     if (target->width() != uint32_t(host->width) || target->height() != uint32_t(host->height)) {
       auto img = gpu::Image2D::create(ctx_, uint32_t(host->width), uint32_t(host->height), format,
                                       VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
@@ -996,7 +996,8 @@ core::Result<FocalStackRenderer::ViewImages> FocalStackRenderer::upload_view(siz
       *target = std::move(img.value());
       f.view_sets.clear();
     }
-    if (auto s = gpu::upload(ctx_, *target, *host, VK_IMAGE_LAYOUT_GENERAL); !s) return s.error();
+    if (auto s = gpu::upload_atlas(ctx_, *target, {host, 1}, 1, VK_IMAGE_LAYOUT_GENERAL); !s)
+      return s.error();
   }
   return ViewImages{&host_color_[slot], &host_depth_[slot]};
 }

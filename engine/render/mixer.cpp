@@ -172,10 +172,11 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   const bool uses_depth = mix_uses_depth(mode);
   const image::Image none(w, h, 1);
   const std::vector<image::Image> no_depths(size_t(n), none);
-  // The stacks go one image below the other (RGBA: the capture's RGB gets alpha 1).
+  // Each stack one image below the other.
   if (auto s = gpu::upload_atlas(ctx_, rendered_, r.images, 1, VK_IMAGE_LAYOUT_GENERAL); !s)
     return s.error();
-  // The captured stack goes straight into the output: pixels without virtual content keep it.
+  // The captured stack (RGB, alpha 1 on the GPU) goes straight into the output: pixels without
+  // virtual content keep it.
   if (auto s = gpu::upload_atlas(ctx_, mixed_, in.captured->images, 1, VK_IMAGE_LAYOUT_GENERAL);
       !s)
     return s.error();

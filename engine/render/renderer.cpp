@@ -547,9 +547,11 @@ core::Result<RenderedView> Renderer::render(scene::Scene& scene, scene::AssetCac
   auto c = gpu::download(ctx_, t.color, VK_IMAGE_LAYOUT_GENERAL);
   if (!c) return c.error();
   out.color = std::move(c.value());
-  auto d = gpu::download(ctx_, t.linear_depth, VK_IMAGE_LAYOUT_GENERAL);
+  // The depth alone, out of the RG32F image's r.
+  auto d = gpu::download_atlas(ctx_, t.linear_depth, VK_IMAGE_LAYOUT_GENERAL,
+                               {1, 1, camera.width_px, camera.height_px}, 1);
   if (!d) return d.error();
-  out.depth = image::with_channels(d.value(), 1);
+  out.depth = std::move(d.value()[0]);
   return out;
 }
 
