@@ -1,8 +1,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Empties one plane's listed tiles in both MPI atlases. The last filter pass's tile lists cover
-// every tile any pass of that frame wrote, so the next frame starts from empty atlases without
-// clearing all of them.
+// Empties one plane's listed tiles in both MPI atlases: the tiles with colour after the last
+// filter pass (its occupancy), the only ones any pass of that frame wrote colour into, so the
+// next frame starts from empty atlases without clearing all of them.
 #include "mpi_common.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;

@@ -263,8 +263,13 @@ struct FocalStackRenderer::Frame {
   // spills every live register; a storage texel is one inline gather, or a cheaper store loop.
   gpu::BufferView blur_texels, occupancy_texels, tile_texels;
   gpu::Buffer dilate_reach, filter_reach;  // per plane, in tiles (mpi_tile_reach.comp)
-  VkDescriptorSet dilate_reach_set{}, filter_reach_set{}, clear_tiles_set{};
-  // True when the tile lists hold the last filter pass's, which cover every MPI tile written
+  // The tiles with colour after the last filter pass (reach 0 of its final occupancy): the next
+  // frame empties only these. Every pass that writes the MPI marks the tiles it writes colour
+  // into, and writes nothing else but zeros, so both atlases are empty outside them.
+  gpu::Buffer clear_reach, clear_args, clear_list;
+  gpu::BufferView clear_texels;
+  VkDescriptorSet dilate_reach_set{}, filter_reach_set{}, clear_reach_set{}, clear_tiles_set{};
+  // True when the clear lists are the last filter pass's, which cover every MPI tile written
   // since the atlases were last empty (false after a failure, or for new atlases).
   bool lists_cover_written_tiles = false;
   int tap_count = 0;
@@ -449,9 +454,16 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                                             VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
     auto filter_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
                                             VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    auto clear_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
+                                           VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    auto clear_args = gpu::Buffer::create(
+        ctx_, 4 * sizeof(uint32_t) * size_t(s.mpi_planes),
+        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
+    auto clear_list = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, storage_and_texels);
     if (!plane) return plane.error();
     if (!focal) return focal.error();
-    for (auto* b : {&occ, &tile_args, &tile_list, &dilate_reach, &filter_reach})
+    for (auto* b : {&occ, &tile_args, &tile_list, &dilate_reach, &filter_reach, &clear_reach,
+                    &clear_args, &clear_list})
       if (!*b) return b->error();
     f->primary_plane = std::move(plane.value());
     f->focal = std::move(focal.value());
@@ -466,25 +478,38 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     f->tile_texels = std::move(tile_texels.value());
     f->dilate_reach = std::move(dilate_reach.value());
     f->filter_reach = std::move(filter_reach.value());
+    f->clear_reach = std::move(clear_reach.value());
+    std::memset(f->clear_reach.mapped(), 0, f->clear_reach.size());  // the tiles with colour
+    f->clear_args = std::move(clear_args.value());
+    f->clear_list = std::move(clear_list.value());
+    auto clear_texels = gpu::BufferView::create(ctx_, f->clear_list, VK_FORMAT_R32_UINT);
+    if (!clear_texels) return clear_texels.error();
+    f->clear_texels = std::move(clear_texels.value());
     auto clear_set = clear_tiles_.descriptors().allocate();
     if (!clear_set) return clear_set.error();
     f->clear_tiles_set = clear_set.value();
     gpu::DescriptorWriter()
         .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[0].view(), VK_IMAGE_LAYOUT_GENERAL)
         .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, f->mpi[1].view(), VK_IMAGE_LAYOUT_GENERAL)
-        .texel_buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->tile_texels.handle())
+        .texel_buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->clear_texels.handle())
         .update(ctx_, f->clear_tiles_set);
-    for (auto [set, reach] : {std::pair{&f->dilate_reach_set, &f->dilate_reach},
-                              std::pair{&f->filter_reach_set, &f->filter_reach}}) {
+    struct ReachLists {
+      VkDescriptorSet* set;
+      const gpu::Buffer *reach, *args, *list;
+    };
+    for (const ReachLists& r :
+         {ReachLists{&f->dilate_reach_set, &f->dilate_reach, &f->tile_args, &f->tile_list},
+          ReachLists{&f->filter_reach_set, &f->filter_reach, &f->tile_args, &f->tile_list},
+          ReachLists{&f->clear_reach_set, &f->clear_reach, &f->clear_args, &f->clear_list}}) {
       auto allocated = tile_reach_.descriptors().allocate();
       if (!allocated) return allocated.error();
-      *set = allocated.value();
+      *r.set = allocated.value();
       gpu::DescriptorWriter()
           .texel_buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->occupancy_texels.handle())
-          .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, reach->handle())
-          .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_args.handle())
-          .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, f->tile_list.handle())
-          .update(ctx_, *set);
+          .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, r.reach->handle())
+          .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, r.args->handle())
+          .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, r.list->handle())
+          .update(ctx_, *r.set);
     }
     // The spans filter reads the MPI only through its row prefix sums: one set for both.
     auto sp = spans_filter_.descriptors().allocate();
@@ -707,8 +732,8 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
                if (f.setup.keep_depth) clear_image(cmd, f.focal_depth);
              });
   if (by_tiles) {
-    const auto args = g.import_buffer("tile_args", f.tile_args.handle());
-    const auto list = g.import_buffer("tile_list", f.tile_list.handle());
+    const auto args = g.import_buffer("clear_args", f.clear_args.handle());
+    const auto list = g.import_buffer("clear_list", f.clear_list.handle());
     g.add_pass("clear_tiles",
                {{args, Usage::indirect_read},
                 {list, Usage::compute_read},
@@ -718,7 +743,7 @@ core::Status FocalStackRenderer::begin_mpi(Frame& f, ViewImages primary, FocalSt
                  for (int p = 0; p < f.planes(); ++p) {
                    const ClearTilesParams c{f.size, f.tiles, f.mpi_origin(p), p};
                    clear_tiles_.dispatch_indirect(cmd, f.clear_tiles_set, &c, sizeof c,
-                                                  f.tile_args.handle(),
+                                                  f.clear_args.handle(),
                                                   VkDeviceSize(p) * 4 * sizeof(uint32_t));
                  }
                });
@@ -788,10 +813,11 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   // The lists of tiles the content reaches (reach_set: dilation or filter), from the occupancy
   // that the passes writing the MPI marked. The host zeroes the tile counts before the submit.
   auto add_tile_lists = [&](gpu::FrameGraph& g, gpu::ResourceId occupancy, gpu::ResourceId args,
-                            gpu::ResourceId list, VkDescriptorSet reach_set) {
+                            gpu::ResourceId list, VkDescriptorSet reach_set,
+                            gpu::Buffer& args_buffer) {
     std::vector<uint32_t> zero(size_t(s.mpi_planes) * 4, 0);
     for (size_t p = 0; p < zero.size(); p += 4) zero[p + 1] = zero[p + 2] = 1;
-    f.tile_args.write(zero.data(), zero.size() * sizeof(uint32_t));
+    args_buffer.write(zero.data(), zero.size() * sizeof(uint32_t));
     g.add_pass("tile_reach",
                {{occupancy, Usage::compute_read},
                 {args, Usage::compute_read_write},
@@ -813,7 +839,7 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
     const auto occupancy = g.import_buffer("occupancy", f.occupancy.handle());
     const auto args = g.import_buffer("tile_args", f.tile_args.handle());
     const auto list = g.import_buffer("tile_list", f.tile_list.handle());
-    add_tile_lists(g, occupancy, args, list, f.dilate_reach_set);
+    add_tile_lists(g, occupancy, args, list, f.dilate_reach_set, f.tile_args);
     for (int i = 0; i < s.dilation_iterations; ++i) {
       const int from = i % 2;
       // Planes are independent: one pass dispatches them all.
@@ -848,7 +874,13 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   const auto occupancy = k.import_buffer("occupancy", f.occupancy.handle());
   const auto args = k.import_buffer("tile_args", f.tile_args.handle());
   const auto list = k.import_buffer("tile_list", f.tile_list.handle());
-  add_tile_lists(k, occupancy, args, list, f.filter_reach_set);
+  add_tile_lists(k, occupancy, args, list, f.filter_reach_set, f.tile_args);
+  // The tiles with colour, which the next frame empties (begin_mpi).
+  const auto clear_args = k.import_buffer("clear_args", f.clear_args.handle());
+  const auto clear_list = k.import_buffer("clear_list", f.clear_list.handle());
+  add_tile_lists(k, occupancy, clear_args, clear_list, f.clear_reach_set, f.clear_args);
+  k.mark_output(clear_args, Usage::compute_read_write);
+  k.mark_output(clear_list, Usage::compute_write);
   // Sorted and spans: one dispatch per plane covering every focal image (spans after the
   // plane's row prefix sums); naive: one per plane and image.
   std::vector<FilterParams> dispatches;
