@@ -2,6 +2,10 @@
 
 #include <glm/gtc/packing.hpp>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -306,10 +310,23 @@ void encode_texels(VkFormat format, const float* values, size_t count, uint8_t* 
 }
 
 // Reads `count` values from texels of a float or half `format`.
+// Half floats to floats with the CPU's F16C instructions, eight at a time: exact, as the
+// software conversion is, and an order of magnitude faster (a 7-image stack at 1024x602 is
+// 17 M halves).
+#if defined(__x86_64__)
+__attribute__((target("avx,f16c"))) void halves_to_floats_f16c(const uint16_t* halves,
+                                                               size_t count, float* values) {
+  size_t i = 0;
+  for (; i + 8 <= count; i += 8)
+    _mm256_storeu_ps(values + i,
+                     _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(halves + i))));
+  for (; i < count; ++i) values[i] = glm::unpackHalf1x16(halves[i]);
+}
+#endif
+
 void decode_texels(VkFormat format, const uint8_t* texels, size_t count, float* values) {
   if (is_half(format)) {
-    const auto* halves = reinterpret_cast<const uint16_t*>(texels);
-    for (size_t i = 0; i < count; ++i) values[i] = glm::unpackHalf1x16(halves[i]);
+    halves_to_floats(reinterpret_cast<const uint16_t*>(texels), count, values);
   } else {
     std::memcpy(values, texels, count * sizeof(float));
   }
@@ -337,6 +354,15 @@ VkBufferImageCopy cell_copy(const Image2D& atlas, AtlasCells c, int i) {
   return region;
 }
 }  // namespace
+
+void halves_to_floats(const uint16_t* halves, size_t count, float* values) {
+#if defined(__x86_64__)
+  static const bool f16c = __builtin_cpu_supports("f16c");
+  if (f16c) return halves_to_floats_f16c(halves, count, values);
+#endif
+  for (size_t i = 0; i < count; ++i) values[i] = glm::unpackHalf1x16(halves[i]);
+}
+
 
 core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
                     VkImageLayout final_layout) {

@@ -131,6 +131,10 @@ core::Result<std::vector<image::Image>> download_atlas(Context& ctx, const Image
                                                        VkImageLayout layout, AtlasCells cells,
                                                        int channels);
 
+// Half-float texels (as downloads read them) to floats, exactly: with the CPU's F16C
+// instructions where it has them.
+void halves_to_floats(const uint16_t* halves, size_t count, float* values);
+
 // A whole-image layout transition with full memory dependencies, for one-off setup work
 // outside the frame graph.
 void transition(VkCommandBuffer cmd, const Image2D& image, VkImageLayout from, VkImageLayout to);

@@ -54,6 +54,20 @@ void convert_pixels(const float* in, int in_channels, float* out, int out_channe
     std::copy(in, in + count * size_t(in_channels), out);
     return;
   }
+  // The GPU's RGBA to RGB and back, a loop the compiler vectorizes (the general one below, with
+  // its per-channel choices, runs at a quarter of the speed on a frame's stacks).
+  if (in_channels == 4 && out_channels == 3) {
+    for (size_t i = 0; i < count; ++i)
+      for (int c = 0; c < 3; ++c) out[3 * i + c] = in[4 * i + c];
+    return;
+  }
+  if (in_channels == 3 && out_channels == 4) {
+    for (size_t i = 0; i < count; ++i) {
+      for (int c = 0; c < 3; ++c) out[4 * i + c] = in[3 * i + c];
+      out[4 * i + 3] = 1.0f;
+    }
+    return;
+  }
   const bool grey_to_colour = in_channels < 3 && out_channels >= 3;
   for (size_t i = 0; i < count; ++i, in += in_channels, out += out_channels)
     for (int c = 0; c < out_channels; ++c) {

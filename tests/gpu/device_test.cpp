@@ -3,9 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstring>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <glm/gtc/packing.hpp>
 
 #include "engine/gpu/frame_graph.h"
 #include "engine/gpu/pipeline.h"
@@ -42,6 +46,23 @@ TEST(Device, UploadAndDownloadRoundTrip) {
 
 // Three RGB images into a 2-column RGBA atlas (a cell left empty), and back as RGB and RGBA, in
 // float and half texels: each lands in its own cell, gets alpha 1, and comes back as it was.
+// Every half float, in runs that are not a multiple of the eight the fast path takes at once,
+// decodes to the value the software conversion gives (NaNs to a NaN).
+TEST(Device, HalfTexelsDecodeExactly) {
+  std::vector<uint16_t> halves(65536 + 3);
+  for (size_t i = 0; i < halves.size(); ++i) halves[i] = uint16_t(i);
+  std::vector<float> values(halves.size());
+  halves_to_floats(halves.data(), halves.size(), values.data());
+  for (size_t i = 0; i < halves.size(); ++i) {
+    const float expected = glm::unpackHalf1x16(halves[i]);
+    if (std::isnan(expected))
+      EXPECT_TRUE(std::isnan(values[i])) << i;
+    else
+      ASSERT_EQ(std::memcmp(&values[i], &expected, sizeof(float)), 0)
+          << "half " << i << ": " << values[i] << " for " << expected;
+  }
+}
+
 TEST(Device, AtlasUploadAndDownloadPlaceEachImageInItsCell) {
   Context& ctx = test::gpu_context();
   const int w = 12, h = 7;
