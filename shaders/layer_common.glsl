@@ -13,9 +13,10 @@ layout(std430, set = 0, binding = 2) readonly buffer Table { KernelEntry table[]
 // The weights in rows of 4096 (weight_row_length in decomposer.cpp): weight i at (i % 4096, i / 4096).
 layout(set = 0, binding = 3, r32f) uniform readonly image2D weights;
 
-// Image `image` of `source` convolved with the kernel of table[entry], at pixel p.
-vec4 blurred(int image, int entry, ivec2 p, ivec2 size) {
-  KernelEntry k = table[entry];
+// Image `image` of `source` convolved with the weights of table[entry] (not yet scaled), at
+// pixel p.
+vec4 kernel_sum(int image, int entry, ivec2 p, ivec2 size) {
+  const KernelEntry k = table[entry];
   int base = image * size.y;
   int width = 2 * k.radius + 1;
   vec4 sum = vec4(0.0);
@@ -30,5 +31,10 @@ vec4 blurred(int image, int entry, ivec2 p, ivec2 size) {
       sum += w * imageLoad(source, ivec2(x, y));
     }
   }
-  return k.scale * sum;
+  return sum;
+}
+
+// Image `image` of `source` convolved with the kernel of table[entry], at pixel p.
+vec4 blurred(int image, int entry, ivec2 p, ivec2 size) {
+  return table[entry].scale * kernel_sum(image, entry, p, size);
 }

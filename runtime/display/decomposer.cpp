@@ -26,6 +26,7 @@ struct TargetParams {
   int32_t width, height;
   int32_t panel;
   int32_t focal_images;
+  int32_t plain;  // also the plain target
 };
 struct SartParams {
   int32_t width, height;
@@ -68,8 +69,9 @@ Decomposer::~Decomposer() {
 core::Status Decomposer::init() {
   weighted_ = make_layer_kernels(layout_, true);
   plain_ = make_layer_kernels(layout_, false);
-  const gpu::DescriptorBinding target_bindings[4] = {gpu::storage_image(), gpu::storage_buffer(),
-                                                     gpu::storage_buffer(), gpu::storage_image()};
+  const gpu::DescriptorBinding target_bindings[5] = {gpu::storage_image(), gpu::storage_buffer(),
+                                                     gpu::storage_buffer(), gpu::storage_image(),
+                                                     gpu::storage_buffer()};
   const gpu::DescriptorBinding sart_bindings[5] = {gpu::storage_image(), gpu::storage_image(),
                                                    gpu::storage_buffer(), gpu::storage_image(),
                                                    gpu::storage_buffer()};
@@ -149,7 +151,8 @@ core::Status Decomposer::init() {
   for (auto [buffer, bytes, usage] :
        {std::tuple{&stack_, stack_bytes, staging},
         {&panels_, panel_bytes, staging},
-        {&target_, panel_bytes, storage},
+        {&target_, panel_bytes, storage | VK_BUFFER_USAGE_TRANSFER_DST_BIT},
+        {&plain_target_, panel_bytes, storage | VK_BUFFER_USAGE_TRANSFER_SRC_BIT},
         {&table_, VkDeviceSize(entries * sizeof(KernelEntry)), storage},
         {&weights_, VkDeviceSize(weight_rows * weight_row_length * sizeof(float)), staging}})
     if (auto s = make(*buffer, bytes, usage); !s) return s;
@@ -162,6 +165,7 @@ core::Status Decomposer::init() {
       .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, target_.handle())
       .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, table_.handle())
       .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, weight_image_.view(), VK_IMAGE_LAYOUT_GENERAL)
+      .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, plain_target_.handle())
       .update(ctx_, target_set_);
   for (int i = 0; i < 2; ++i) {
     auto s = sart_pass_.descriptors().allocate();
@@ -254,7 +258,7 @@ core::Result<double> Decomposer::upload_inputs() {
   return gpu::run_graph_timed(ctx_, g, timestamps_);
 }
 
-core::Result<double> Decomposer::precompute() {
+core::Result<double> Decomposer::precompute(Target t) {
   gpu::FrameGraph g;
   const auto stack = g.import_image("stack", stack_image_.handle(), stack_image_.aspect(),
                                     VK_IMAGE_LAYOUT_GENERAL);
@@ -269,18 +273,29 @@ core::Result<double> Decomposer::precompute() {
                vkCmdCopyBufferToImage(cmd, weights_.handle(), weight_image_.handle(),
                                       VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
              });
-  const int w = layout_.processing_width_px, h = layout_.processing_height_px;
-  for (int j = 0; j < layout_.panels; ++j) {
-    const TargetParams p{w, h, j, active_->focal_images};
-    g.add_pass("display_target",
-               {{stack, Usage::compute_read},
-                {table, Usage::compute_read},
-                {weights, Usage::compute_read},
-                {target, Usage::compute_write}},
-               [this, p](VkCommandBuffer cmd) {
-                 target_pass_.dispatch(cmd, target_set_, &p, sizeof p, uint32_t(p.width),
-                                       uint32_t(p.height), 8, 8);
+  const auto plain_target = g.import_buffer("plain_target", plain_target_.handle());
+  if (t == Target::copy_plain) {
+    g.add_pass("display_plain_target",
+               {{plain_target, Usage::transfer_src}, {target, Usage::transfer_dst}},
+               [this](VkCommandBuffer cmd) {
+                 const VkBufferCopy all{0, 0, target_.size()};
+                 vkCmdCopyBuffer(cmd, plain_target_.handle(), target_.handle(), 1, &all);
                });
+  } else {
+    const int w = layout_.processing_width_px, h = layout_.processing_height_px;
+    const bool plain = t == Target::convolve_with_plain;
+    std::vector<gpu::Access> access = {{stack, Usage::compute_read},
+                                       {table, Usage::compute_read},
+                                       {weights, Usage::compute_read},
+                                       {target, Usage::compute_write}};
+    if (plain) access.push_back({plain_target, Usage::compute_write});
+    for (int j = 0; j < layout_.panels; ++j) {
+      const TargetParams p{w, h, j, active_->focal_images, plain ? 1 : 0};
+      g.add_pass("display_target", access, [this, p](VkCommandBuffer cmd) {
+        target_pass_.dispatch(cmd, target_set_, &p, sizeof p, uint32_t(p.width),
+                              uint32_t(p.height), 8, 8);
+      });
+    }
   }
   g.mark_output(target, Usage::compute_read);
   g.mark_output(weights, Usage::compute_read);
@@ -380,7 +395,12 @@ core::Result<PanelImages> Decomposer::run_sart(const image::FocalStack& target, 
        {std::pair{&weighted_, weighted}, {&plain_, iterations - weighted}}) {
     if (count == 0) continue;
     if (auto s = upload_kernels(*kernels); !s) return s.error();
-    auto pre = precompute();
+    // The plain target comes from the weighted phase's convolutions where there was one.
+    const bool plain_follows = kernels == &weighted_ && iterations > weighted;
+    const Target made = kernels == &plain_ && weighted > 0 ? Target::copy_plain
+                        : plain_follows                    ? Target::convolve_with_plain
+                                                           : Target::convolve;
+    auto pre = precompute(made);
     if (!pre) return pre.error();
     t.precompute_ms += pre.value();
     // With a callback, one iteration per submit so that each iterate can be read back.

@@ -75,7 +75,11 @@ class Decomposer {
   core::Status upload_kernels(const LayerKernels& kernels);
   // Copies the stack and the starting panels from their staging buffers into the images.
   core::Result<double> upload_inputs();
-  core::Result<double> precompute();
+  // How precompute() makes equation 4's target for the active kernels: by convolving the stack
+  // (and beside it plain SART's, every weight 1, for plain iterations after the weighted ones),
+  // or, for the plain kernels, by copying the plain target that the weighted phase made.
+  enum class Target { convolve, convolve_with_plain, copy_plain };
+  core::Result<double> precompute(Target target);
   core::Result<double> iterate(int count, int& current);
   // The panels the last iterate() left (read back into panels_).
   PanelImages read_panels() const;
@@ -96,7 +100,7 @@ class Decomposer {
   // The kernel weights likewise. stack_, panels_ (the starting panels in, the result out) and
   // weights_ are their host-visible staging copies.
   gpu::Image2D stack_image_, panel_images_[2], weight_image_;
-  gpu::Buffer stack_, target_, panels_, table_, weights_;
+  gpu::Buffer stack_, target_, plain_target_, panels_, table_, weights_;
   VkDescriptorSet target_set_ = VK_NULL_HANDLE, sart_sets_[2] = {};
 };
 
