@@ -26,7 +26,6 @@ struct TargetParams {
   int32_t width, height;
   int32_t panel;
   int32_t focal_images;
-  int32_t plain;  // also the plain target
 };
 struct SartParams {
   int32_t width, height;
@@ -79,6 +78,11 @@ core::Status Decomposer::init() {
                                          sizeof(TargetParams), 4);
   if (!tp) return tp.error();
   target_pass_ = std::move(tp.value());
+  const int32_t with_plain[1] = {1};  // layer_target.comp's `plain`
+  auto tpp = gpu::ComputePipeline::create(ctx_, shaders::layer_target_comp, target_bindings,
+                                          sizeof(TargetParams), 4, with_plain);
+  if (!tpp) return tpp.error();
+  target_with_plain_pass_ = std::move(tpp.value());
   auto sp = gpu::ComputePipeline::create(ctx_, shaders::layer_sart_comp, sart_bindings,
                                          sizeof(SartParams), 4);
   if (!sp) return sp.error();
@@ -157,6 +161,7 @@ core::Status Decomposer::init() {
         {&weights_, VkDeviceSize(weight_rows * weight_row_length * sizeof(float)), staging}})
     if (auto s = make(*buffer, bytes, usage); !s) return s;
 
+  // Both target pipelines have the same bindings: one set serves them.
   auto set = target_pass_.descriptors().allocate();
   if (!set) return set.error();
   target_set_ = set.value();
@@ -289,11 +294,12 @@ core::Result<double> Decomposer::precompute(Target t) {
                                        {weights, Usage::compute_read},
                                        {target, Usage::compute_write}};
     if (plain) access.push_back({plain_target, Usage::compute_write});
+    gpu::ComputePipeline& pass = plain ? target_with_plain_pass_ : target_pass_;
     for (int j = 0; j < layout_.panels; ++j) {
-      const TargetParams p{w, h, j, active_->focal_images, plain ? 1 : 0};
-      g.add_pass("display_target", access, [this, p](VkCommandBuffer cmd) {
-        target_pass_.dispatch(cmd, target_set_, &p, sizeof p, uint32_t(p.width),
-                              uint32_t(p.height), 8, 8);
+      const TargetParams p{w, h, j, active_->focal_images};
+      g.add_pass("display_target", access, [this, p, &pass](VkCommandBuffer cmd) {
+        pass.dispatch(cmd, target_set_, &p, sizeof p, uint32_t(p.width), uint32_t(p.height), 8,
+                      8);
       });
     }
   }

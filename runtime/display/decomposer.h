@@ -93,7 +93,7 @@ class Decomposer {
   FourierPlanPtr fourier_plan_;  // built on first use
   LayerKernels weighted_, plain_;
   const LayerKernels* active_ = nullptr;  // whose kernels are in table_ / weights_
-  gpu::ComputePipeline target_pass_, sart_pass_;
+  gpu::ComputePipeline target_pass_, target_with_plain_pass_, sart_pass_;
   gpu::TimestampQueries timestamps_;
   // The passes read the stack and the panels from images (the images of each stacked
   // vertically): llvmpipe loads an image texel with one gather, a buffer element lane by lane.
