@@ -16,8 +16,10 @@ layout(set = 0, binding = 1, r32f) uniform readonly image2D virtual_depth;
 layout(set = 0, binding = 2, r32f) uniform readonly image2D real_depth;
 // Holds the captured stack; mixed in place where there is virtual content.
 layout(set = 0, binding = 3, rgba32f) uniform image2D mixed;
-// 1 / (sum of the disk weights) of radius 0.5 + k / 16 px (mixer.cpp: psf_normalizers).
-layout(std430, set = 0, binding = 4) readonly buffer Norms { float inv_norm[]; };
+// 1 / (sum of the disk weights) of radius 0.5 + k / 16 px (mixer.cpp: psf_normalizers). A
+// storage texel buffer: lavapipe loads a storage-buffer element lane by lane, with a branch per
+// lane, and a texel with one gather.
+layout(set = 0, binding = 4, r32f) uniform readonly imageBuffer inv_norms;
 // The nearest real depth within the widest reach of any focal image (mix_reach.comp).
 layout(set = 0, binding = 5, r32f) uniform readonly image2D nearest_real;
 layout(push_constant) uniform Params {
@@ -56,7 +58,7 @@ void main() {
           k = min(k, (pc.reach - 1) * 16);  // radius <= reach - 0.5: the disk fits the loop
           float r = 0.5 + float(k) / 16.0;
           float w = clamp(r + 0.5 - length(vec2(dx, dy)), 0.0, 1.0);
-          beta += w * inv_norm[k];
+          beta += w * imageLoad(inv_norms, k).r;
         }
     }
     v *= 1.0 - min(beta, 1.0);

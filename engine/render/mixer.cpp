@@ -116,8 +116,7 @@ Mixer::~Mixer() {
 
 core::Status Mixer::init() {
   const gpu::DescriptorBinding img{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
-  const gpu::DescriptorBinding buf{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
-  const gpu::DescriptorBinding bindings[6] = {img, img, img, img, buf, img};
+  const gpu::DescriptorBinding bindings[6] = {img, img, img, img, gpu::storage_texel_buffer(), img};
   auto p = gpu::ComputePipeline::create(ctx_, shaders::mix_comp, bindings, sizeof(MixParams), 4);
   if (!p) return p.error();
   mix_ = std::move(p.value());
@@ -208,10 +207,13 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   const std::vector<float> norms = psf_normalizers(widest_reach - 0.5);
   vkDeviceWaitIdle(ctx_.device());
   auto buffer = gpu::Buffer::create(ctx_, norms.size() * sizeof(float),
-                                    VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+                                    VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
   if (!buffer) return buffer.error();
   norms_ = std::move(buffer.value());
   norms_.write(norms.data(), norms.size() * sizeof(float));
+  auto norm_texels = gpu::BufferView::create(ctx_, norms_, VK_FORMAT_R32_SFLOAT);
+  if (!norm_texels) return norm_texels.error();
+  norm_texels_ = std::move(norm_texels.value());
   mix_.descriptors().reset();
   reach_.descriptors().reset();
   auto set = mix_.descriptors().allocate();
@@ -231,7 +233,7 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
       .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, virtual_depth_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, real_depth_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, mixed_.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, norms_.handle())
+      .texel_buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, norm_texels_.handle())
       .image(5, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nearest_.view(), VK_IMAGE_LAYOUT_GENERAL)
       .update(ctx_, set.value());
 

@@ -65,6 +65,7 @@ class Mixer {
   gpu::Image2D mixed_;  // holds the captured stack until the passes mix into it
   gpu::Image2D nearest_rows_, nearest_;  // the nearest real depth within reach (mix_reach.comp)
   gpu::Buffer norms_;
+  gpu::BufferView norm_texels_;  // norms_ as R32F texels (mix.comp)
 };
 
 const char* mix_mode_name(scene::MixMode mode);
