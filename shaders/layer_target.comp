@@ -2,8 +2,9 @@
 #extension GL_GOOGLE_include_directive : require
 // Weighted SART, per frame: the weighted, convolved focal stack of equation 4,
 // target_j = sum_i w_ij (J_i * c_ij), for one panel j. Entries j * F + i of the table hold c_ij.
-// With `plain` (a second pipeline), also plain SART's (every w_ij = 1) from the same convolutions, for the plain
-// iterations that follow the weighted ones: each J_i * c_ij is computed once a frame.
+// With `plain` (a second pipeline), also plain SART's (every w_ij = 1) from the same
+// convolutions, for the plain iterations that follow the weighted ones: each J_i * c_ij is
+// computed once a frame.
 #include "layer_common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;

@@ -309,7 +309,6 @@ void encode_texels(VkFormat format, const float* values, size_t count, uint8_t* 
   }
 }
 
-// Reads `count` values from texels of a float or half `format`.
 // Half floats to floats with the CPU's F16C instructions, eight at a time: exact, as the
 // software conversion is, and an order of magnitude faster (a 7-image stack at 1024x602 is
 // 17 M halves).
@@ -317,13 +316,15 @@ void encode_texels(VkFormat format, const float* values, size_t count, uint8_t* 
 __attribute__((target("avx,f16c"))) void halves_to_floats_f16c(const uint16_t* halves,
                                                                size_t count, float* values) {
   size_t i = 0;
-  for (; i + 8 <= count; i += 8)
-    _mm256_storeu_ps(values + i,
-                     _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(halves + i))));
+  for (; i + 8 <= count; i += 8) {
+    const __m128i eight = _mm_loadu_si128(reinterpret_cast<const __m128i*>(halves + i));
+    _mm256_storeu_ps(values + i, _mm256_cvtph_ps(eight));
+  }
   for (; i < count; ++i) values[i] = glm::unpackHalf1x16(halves[i]);
 }
 #endif
 
+// Reads `count` values from texels of a float or half `format`.
 void decode_texels(VkFormat format, const uint8_t* texels, size_t count, float* values) {
   if (is_half(format)) {
     halves_to_floats(reinterpret_cast<const uint16_t*>(texels), count, values);
@@ -362,7 +363,6 @@ void halves_to_floats(const uint16_t* halves, size_t count, float* values) {
 #endif
   for (size_t i = 0; i < count; ++i) values[i] = glm::unpackHalf1x16(halves[i]);
 }
-
 
 core::Status upload(Context& ctx, Image2D& target, const image::Image& pixels,
                     VkImageLayout final_layout) {

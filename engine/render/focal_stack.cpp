@@ -459,7 +459,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto clear_args = gpu::Buffer::create(
         ctx_, 4 * sizeof(uint32_t) * size_t(s.mpi_planes),
         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
-    auto clear_list = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, storage_and_texels);
+    auto clear_list =
+        gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, storage_and_texels);
     if (!plane) return plane.error();
     if (!focal) return focal.error();
     for (auto* b : {&occ, &tile_args, &tile_list, &dilate_reach, &filter_reach, &clear_reach,

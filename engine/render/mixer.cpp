@@ -116,7 +116,8 @@ Mixer::~Mixer() {
 
 core::Status Mixer::init() {
   const gpu::DescriptorBinding img{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_SHADER_STAGE_COMPUTE_BIT};
-  const gpu::DescriptorBinding bindings[6] = {img, img, img, img, gpu::storage_texel_buffer(), img};
+  const gpu::DescriptorBinding norms = gpu::storage_texel_buffer();
+  const gpu::DescriptorBinding bindings[6] = {img, img, img, img, norms, img};
   auto p = gpu::ComputePipeline::create(ctx_, shaders::mix_comp, bindings, sizeof(MixParams), 4);
   if (!p) return p.error();
   mix_ = std::move(p.value());
@@ -209,6 +210,7 @@ core::Result<MixedStack> Mixer::mix(const MixInputs& in, scene::MixMode mode) {
   auto buffer = gpu::Buffer::create(ctx_, norms.size() * sizeof(float),
                                     VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
   if (!buffer) return buffer.error();
+  norm_texels_ = gpu::BufferView();  // before the buffer it views
   norms_ = std::move(buffer.value());
   norms_.write(norms.data(), norms.size() * sizeof(float));
   auto norm_texels = gpu::BufferView::create(ctx_, norms_, VK_FORMAT_R32_SFLOAT);
