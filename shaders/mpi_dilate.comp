@@ -2,10 +2,14 @@
 #extension GL_GOOGLE_include_directive : require
 // Edge dilation, one iteration over one plane: every empty, occluded plane pixel takes the
 // average colour and alpha of the non-empty pixels of its plane within a size x size window;
-// all other pixels with anything in them are copied. Runs only over the tiles that content can
-// reach in all iterations (mpi_tile_reach.comp, from the occupancy before dilation); the others
-// are empty in both atlases, which are cleared when the MPI is begun. Marks the tiles it fills,
-// so that the occupancy is the dilated MPI's when the filter lists its tiles.
+// all other pixels with anything in them are copied. The first iteration runs over the tiles
+// that content can reach in all iterations (mpi_tile_reach.comp, from the occupancy before
+// dilation); the others are empty in both atlases, which are cleared when the MPI is begun.
+// Marks the tiles it fills in the occupancy, so that it is the dilated MPI's when the filter
+// lists its tiles, and in `changed`: a later iteration runs only over the tiles next to one the
+// iteration before it changed. Elsewhere that iteration would change nothing, and its
+// destination holds the result already: the iteration before the last left it equal to the
+// source there.
 #include "mpi_common.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;
@@ -14,6 +18,7 @@ layout(set = 0, binding = 1, rgba16f) uniform writeonly image2D destination;
 layout(set = 0, binding = 2, rg32f) uniform readonly image2D primary_plane;  // in r
 layout(set = 0, binding = 3, r32ui) uniform readonly uimageBuffer tile_list;
 layout(set = 0, binding = 4, r32ui) uniform writeonly uimageBuffer occupied;
+layout(set = 0, binding = 5, r32ui) uniform writeonly uimageBuffer changed;  // as occupied
 layout(push_constant) uniform Params {
   ivec2 size;
   ivec2 tiles;
@@ -44,7 +49,9 @@ void main() {
       }
     if (count > 0.0) {
       v = sum / count;
-      imageStore(occupied, occupancy_index(pc.plane, p, pc.size), uvec4(1u));
+      const int tile = occupancy_index(pc.plane, p, pc.size);
+      imageStore(occupied, tile, uvec4(1u));
+      imageStore(changed, tile, uvec4(1u));
     }
   }
   // An empty pixel that stays empty was so in every earlier iteration, and both atlases are

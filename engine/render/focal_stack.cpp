@@ -268,7 +268,12 @@ struct FocalStackRenderer::Frame {
   // into, and writes nothing else but zeros, so both atlases are empty outside them.
   gpu::Buffer clear_reach, clear_args, clear_list;
   gpu::BufferView clear_texels;
+  // Per tile of each plane, 1 where a dilation iteration filled a pixel (changed[i % 2] for
+  // iteration i); the next iteration runs over the tiles within change_reach (1) of those.
+  gpu::Buffer changed[2], change_reach;
+  gpu::BufferView changed_texels[2];
   VkDescriptorSet dilate_reach_set{}, filter_reach_set{}, clear_reach_set{}, clear_tiles_set{};
+  VkDescriptorSet change_reach_sets[2]{};
   // True when the clear lists are the last filter pass's, which cover every MPI tile written
   // since the atlases were last empty (false after a failure, or for new atlases).
   bool lists_cover_written_tiles = false;
@@ -317,7 +322,7 @@ core::Status FocalStackRenderer::init() {
   const auto buf = gpu::storage_buffer();
   const auto texels = gpu::storage_texel_buffer();
   const gpu::DescriptorBinding mpi_generation[5] = {img, img, img, img, texels};
-  const gpu::DescriptorBinding dilate[5] = {img, img, img, texels, texels};
+  const gpu::DescriptorBinding dilate[6] = {img, img, img, texels, texels, texels};
   const gpu::DescriptorBinding filter[7] = {img, img, buf, buf, texels, img, img};
   const gpu::DescriptorBinding row_prefix[5] = {img, img, texels, img, img};
   const gpu::DescriptorBinding spans_filter[8] = {img, texels, texels, img, img, img, img, img};
@@ -448,7 +453,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto occ = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, storage_and_texels);
     auto tile_args = gpu::Buffer::create(
         ctx_, 4 * sizeof(uint32_t) * size_t(s.mpi_planes),  // x, y, z, pad
-        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
+        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT |
+            VK_BUFFER_USAGE_TRANSFER_DST_BIT);
     auto tile_list = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, storage_and_texels);
     auto dilate_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
                                             VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
@@ -461,10 +467,15 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
     auto clear_list =
         gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, storage_and_texels);
+    constexpr VkBufferUsageFlags marks = storage_and_texels | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+    auto changed_a = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, marks);
+    auto changed_b = gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, marks);
+    auto change_reach = gpu::Buffer::create(ctx_, sizeof(int32_t) * size_t(s.mpi_planes),
+                                            VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
     if (!plane) return plane.error();
     if (!focal) return focal.error();
     for (auto* b : {&occ, &tile_args, &tile_list, &dilate_reach, &filter_reach, &clear_reach,
-                    &clear_args, &clear_list})
+                    &clear_args, &clear_list, &changed_a, &changed_b, &change_reach})
       if (!*b) return b->error();
     f->primary_plane = std::move(plane.value());
     f->focal = std::move(focal.value());
@@ -486,6 +497,16 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
     auto clear_texels = gpu::BufferView::create(ctx_, f->clear_list, VK_FORMAT_R32_UINT);
     if (!clear_texels) return clear_texels.error();
     f->clear_texels = std::move(clear_texels.value());
+    f->changed[0] = std::move(changed_a.value());
+    f->changed[1] = std::move(changed_b.value());
+    for (int i = 0; i < 2; ++i) {
+      auto view = gpu::BufferView::create(ctx_, f->changed[i], VK_FORMAT_R32_UINT);
+      if (!view) return view.error();
+      f->changed_texels[i] = std::move(view.value());
+    }
+    f->change_reach = std::move(change_reach.value());
+    const std::vector<int32_t> one_tile(size_t(s.mpi_planes), 1);  // the window < a tile
+    f->change_reach.write(one_tile.data(), one_tile.size() * sizeof(int32_t));
     auto clear_set = clear_tiles_.descriptors().allocate();
     if (!clear_set) return clear_set.error();
     f->clear_tiles_set = clear_set.value();
@@ -496,17 +517,26 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
         .update(ctx_, f->clear_tiles_set);
     struct ReachLists {
       VkDescriptorSet* set;
+      const gpu::BufferView* marks;
       const gpu::Buffer *reach, *args, *list;
     };
+    const gpu::BufferView* occupancy = &f->occupancy_texels;
     for (const ReachLists& r :
-         {ReachLists{&f->dilate_reach_set, &f->dilate_reach, &f->tile_args, &f->tile_list},
-          ReachLists{&f->filter_reach_set, &f->filter_reach, &f->tile_args, &f->tile_list},
-          ReachLists{&f->clear_reach_set, &f->clear_reach, &f->clear_args, &f->clear_list}}) {
+         {ReachLists{&f->dilate_reach_set, occupancy, &f->dilate_reach, &f->tile_args,
+                     &f->tile_list},
+          ReachLists{&f->filter_reach_set, occupancy, &f->filter_reach, &f->tile_args,
+                     &f->tile_list},
+          ReachLists{&f->clear_reach_set, occupancy, &f->clear_reach, &f->clear_args,
+                     &f->clear_list},
+          ReachLists{&f->change_reach_sets[0], &f->changed_texels[0], &f->change_reach,
+                     &f->tile_args, &f->tile_list},
+          ReachLists{&f->change_reach_sets[1], &f->changed_texels[1], &f->change_reach,
+                     &f->tile_args, &f->tile_list}}) {
       auto allocated = tile_reach_.descriptors().allocate();
       if (!allocated) return allocated.error();
       *r.set = allocated.value();
       gpu::DescriptorWriter()
-          .texel_buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->occupancy_texels.handle())
+          .texel_buffer(0, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, r.marks->handle())
           .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, r.reach->handle())
           .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, r.args->handle())
           .buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, r.list->handle())
@@ -539,6 +569,7 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                  VK_IMAGE_LAYOUT_GENERAL)
           .texel_buffer(3, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->tile_texels.handle())
           .texel_buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->occupancy_texels.handle())
+          .texel_buffer(5, VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, f->changed_texels[i].handle())
           .update(ctx_, f->dilate_sets[i]);
     }
     frame_ = std::move(f);
@@ -813,12 +844,12 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   const uint32_t plane_tiles = uint32_t(f.tiles.x * f.tiles.y * s.mpi_planes);
   // The lists of tiles the content reaches (reach_set: dilation or filter), from the occupancy
   // that the passes writing the MPI marked. The host zeroes the tile counts before the submit.
+  std::vector<uint32_t> no_tiles(size_t(s.mpi_planes) * 4, 0);  // per plane x = 0, y = z = 1
+  for (size_t p = 0; p < no_tiles.size(); p += 4) no_tiles[p + 1] = no_tiles[p + 2] = 1;
   auto add_tile_lists = [&](gpu::FrameGraph& g, gpu::ResourceId occupancy, gpu::ResourceId args,
                             gpu::ResourceId list, VkDescriptorSet reach_set,
                             gpu::Buffer& args_buffer) {
-    std::vector<uint32_t> zero(size_t(s.mpi_planes) * 4, 0);
-    for (size_t p = 0; p < zero.size(); p += 4) zero[p + 1] = zero[p + 2] = 1;
-    args_buffer.write(zero.data(), zero.size() * sizeof(uint32_t));
+    args_buffer.write(no_tiles.data(), no_tiles.size() * sizeof(uint32_t));
     g.add_pass("tile_reach",
                {{occupancy, Usage::compute_read},
                 {args, Usage::compute_read_write},
@@ -841,8 +872,28 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
     const auto args = g.import_buffer("tile_args", f.tile_args.handle());
     const auto list = g.import_buffer("tile_list", f.tile_list.handle());
     add_tile_lists(g, occupancy, args, list, f.dilate_reach_set, f.tile_args);
+    const gpu::ResourceId changed[2] = {g.import_buffer("changed_a", f.changed[0].handle()),
+                                        g.import_buffer("changed_b", f.changed[1].handle())};
     for (int i = 0; i < s.dilation_iterations; ++i) {
       const int from = i % 2;
+      g.add_pass("dilate_unchanged", {{changed[from], Usage::transfer_dst}},
+                 [&, from](VkCommandBuffer cmd) {
+                   vkCmdFillBuffer(cmd, f.changed[from].handle(), 0, VK_WHOLE_SIZE, 0);
+                 });
+      if (i > 0) {  // the tiles next to those the iteration before changed
+        g.add_pass("dilate_no_tiles", {{args, Usage::transfer_dst}}, [&](VkCommandBuffer cmd) {
+          vkCmdUpdateBuffer(cmd, f.tile_args.handle(), 0, no_tiles.size() * sizeof(uint32_t),
+                            no_tiles.data());
+        });
+        g.add_pass("tile_reach",
+                   {{changed[1 - from], Usage::compute_read},
+                    {args, Usage::compute_read_write},
+                    {list, Usage::compute_write}},
+                   [&, from](VkCommandBuffer cmd) {
+                     tile_reach_.dispatch(cmd, f.change_reach_sets[1 - from], &reach, sizeof reach,
+                                          plane_tiles, 1, 64, 1);
+                   });
+      }
       // Planes are independent: one pass dispatches them all.
       g.add_pass("dilate",
                  {{mpi[from], Usage::compute_read},
@@ -850,7 +901,8 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                   {args, Usage::indirect_read},
                   {list, Usage::compute_read},
                   {mpi[1 - from], Usage::compute_write},
-                  {occupancy, Usage::compute_read_write}},
+                  {occupancy, Usage::compute_read_write},
+                  {changed[from], Usage::compute_write}},
                  [&, from](VkCommandBuffer cmd) {
                    for (int p = 0; p < s.mpi_planes; ++p) {
                      const DilateParams d{f.size, f.tiles, f.mpi_origin(p), p, s.dilation_size / 2};

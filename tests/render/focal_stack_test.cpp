@@ -180,6 +180,35 @@ TEST(FocalStack, EdgeDilationMatchesTheCpuReference) {
   test::expect_no_validation_errors();
 }
 
+// Dilation carried across a tile border from one iteration to the next: a far surface ends two
+// pixels before the border at x = 32 and a near one hides the far plane beyond, so the first
+// iteration fills x = 30, 31 and only the second reaches the next tile. Later iterations run
+// only next to the tiles the one before changed: that tile, unchanged by the first, is one.
+TEST(FocalStack, EdgeDilationCrossesTilesFromIterationToIteration) {
+  FocalStackSetup setup = small_setup();
+  setup.keep_mpi = true;
+  ASSERT_EQ(setup.settings.dilation_iterations, 3);
+  ASSERT_EQ(setup.settings.dilation_size, 5);
+  HostView view{image::Image(setup.width_px, setup.height_px, 4),
+                image::Image(setup.width_px, setup.height_px, 1), glm::vec2(0)};
+  for (int y = 0; y < setup.height_px; ++y)
+    for (int x = 0; x < setup.width_px; ++x) {
+      const float colour[4] = {0.2f + 0.005f * float(x), 0.4f, 0.6f - 0.004f * float(y), 1.0f};
+      for (int c = 0; c < 4; ++c) view.color.at(x, y, c) = colour[c];
+      view.depth.at(x, y, 0) = x < 30 ? 1.0f : 1.0f / 3.5f;  // planes 1 (1 D) and 6 (3.5 D)
+    }
+  const std::vector<HostView> views = {view};
+  auto gpu = focal_renderer().render_views(views, setup);
+  ASSERT_TRUE(gpu) << gpu.error().message;
+  test::ReferenceMpi cpu = test::reference_mpi(views, setup);
+  test::reference_dilate(cpu, setup);
+  EXPECT_GT(cpu.planes[1].at(35, 10, 3), 0.0f) << "three iterations of 2 px reach x = 35";
+  EXPECT_EQ(cpu.planes[1].at(36, 10, 3), 0.0f);
+  for (size_t k = 0; k < cpu.planes.size(); ++k)
+    EXPECT_LE(max_difference(gpu.value().mpi[k], cpu.planes[k]), half_step) << "plane " << k;
+  test::expect_no_validation_errors();
+}
+
 // The passes that write the MPI (primary, warps, dilation) mark the tiles they fill, and the
 // tile lists and row prefix sums trust those marks: every tile with colour must be marked, and
 // only those.
