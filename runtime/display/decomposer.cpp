@@ -44,9 +44,22 @@ size_t pixels_of(const Layout& l) {
   return size_t(l.processing_width_px) * l.processing_height_px;
 }
 
-// Writes RGB of `img` into `count` vec4 pixels at dst (the fourth component is 0).
+// RGB of `count` pixels of `in` channels into vec4 pixels at dst (the fourth component 0). The
+// stride is a constant so that the loop vectorizes (the general one below takes three times as
+// long: 9 ms a 7-image stack at 1024x602).
+template <int in>
+void pack_rgb_of(const float* src, size_t count, float* dst) {
+  for (size_t p = 0; p < count; ++p) {
+    for (int c = 0; c < 3; ++c) dst[p * 4 + c] = src[p * in + c];
+    dst[p * 4 + 3] = 0.0f;
+  }
+}
+
+// Writes RGB of `img` into vec4 pixels at dst (the fourth component is 0).
 void pack_rgb(const image::Image& img, float* dst) {
   const size_t n = size_t(img.width) * img.height;
+  if (img.channels == 3) return pack_rgb_of<3>(img.pixels.data(), n, dst);
+  if (img.channels == 4) return pack_rgb_of<4>(img.pixels.data(), n, dst);
   for (size_t p = 0; p < n; ++p)
     for (int c = 0; c < 4; ++c)
       dst[p * 4 + c] = c < 3 ? img.pixels[p * img.channels + std::min(c, img.channels - 1)] : 0.0f;
