@@ -464,7 +464,8 @@ core::Result<FocalStackRenderer::Frame*> FocalStackRenderer::frame_for(
                                            VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
     auto clear_args = gpu::Buffer::create(
         ctx_, 4 * sizeof(uint32_t) * size_t(s.mpi_planes),
-        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT);
+        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT |
+            VK_BUFFER_USAGE_TRANSFER_DST_BIT);
     auto clear_list =
         gpu::Buffer::create(ctx_, sizeof(uint32_t) * plane_tiles, storage_and_texels);
     constexpr VkBufferUsageFlags marks = storage_and_texels | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
@@ -842,16 +843,22 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
   const auto& s = f.setup.settings;
   const TileReachParams reach{f.tiles, s.mpi_planes};
   const uint32_t plane_tiles = uint32_t(f.tiles.x * f.tiles.y * s.mpi_planes);
-  // The lists of tiles the content reaches (reach_set: dilation or filter), from the occupancy
-  // that the passes writing the MPI marked. The host zeroes the tile counts before the submit.
+  // The lists of the tiles within each plane's reach (reach_set: dilation, filter, clear or a
+  // dilation iteration's changes) of the tiles `marks` holds (the occupancy that the passes
+  // writing the MPI marked, or the tiles a dilation iteration changed). The tile counts are
+  // reset in the graph, so that a graph can build one list after another into the same buffers.
   std::vector<uint32_t> no_tiles(size_t(s.mpi_planes) * 4, 0);  // per plane x = 0, y = z = 1
   for (size_t p = 0; p < no_tiles.size(); p += 4) no_tiles[p + 1] = no_tiles[p + 2] = 1;
-  auto add_tile_lists = [&](gpu::FrameGraph& g, gpu::ResourceId occupancy, gpu::ResourceId args,
+  auto add_tile_lists = [&](gpu::FrameGraph& g, gpu::ResourceId marks, gpu::ResourceId args,
                             gpu::ResourceId list, VkDescriptorSet reach_set,
-                            gpu::Buffer& args_buffer) {
-    args_buffer.write(no_tiles.data(), no_tiles.size() * sizeof(uint32_t));
+                            const gpu::Buffer& args_buffer) {
+    g.add_pass("tile_counts", {{args, Usage::transfer_dst}},
+               [&, counts = args_buffer.handle()](VkCommandBuffer cmd) {
+                 vkCmdUpdateBuffer(cmd, counts, 0, no_tiles.size() * sizeof(uint32_t),
+                                   no_tiles.data());
+               });
     g.add_pass("tile_reach",
-               {{occupancy, Usage::compute_read},
+               {{marks, Usage::compute_read},
                 {args, Usage::compute_read_write},
                 {list, Usage::compute_write}},
                [&, reach_set](VkCommandBuffer cmd) {
@@ -880,20 +887,9 @@ core::Status FocalStackRenderer::dilate_and_filter(Frame& f, FocalStackTimings& 
                  [&, from](VkCommandBuffer cmd) {
                    vkCmdFillBuffer(cmd, f.changed[from].handle(), 0, VK_WHOLE_SIZE, 0);
                  });
-      if (i > 0) {  // the tiles next to those the iteration before changed
-        g.add_pass("dilate_no_tiles", {{args, Usage::transfer_dst}}, [&](VkCommandBuffer cmd) {
-          vkCmdUpdateBuffer(cmd, f.tile_args.handle(), 0, no_tiles.size() * sizeof(uint32_t),
-                            no_tiles.data());
-        });
-        g.add_pass("tile_reach",
-                   {{changed[1 - from], Usage::compute_read},
-                    {args, Usage::compute_read_write},
-                    {list, Usage::compute_write}},
-                   [&, from](VkCommandBuffer cmd) {
-                     tile_reach_.dispatch(cmd, f.change_reach_sets[1 - from], &reach, sizeof reach,
-                                          plane_tiles, 1, 64, 1);
-                   });
-      }
+      if (i > 0)  // the tiles next to those the iteration before changed
+        add_tile_lists(g, changed[1 - from], args, list, f.change_reach_sets[1 - from],
+                       f.tile_args);
       // Planes are independent: one pass dispatches them all.
       g.add_pass("dilate",
                  {{mpi[from], Usage::compute_read},
