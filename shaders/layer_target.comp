@@ -1,40 +1,66 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Weighted SART, per frame: the weighted, convolved focal stack of equation 4,
-// target_j = sum_i w_ij (J_i * c_ij), for one panel j. Entries j * F + i of the table hold c_ij.
-// With `plain` (a second pipeline), also plain SART's (every w_ij = 1) from the same
-// convolutions, for the plain iterations that follow the weighted ones: each J_i * c_ij is
-// computed once a frame.
-#include "layer_common.glsl"
+// target_j = sum_i w_ij (J_i * c_ij), for one panel j, over up to 8 terms (focal images i) per
+// pipeline: a stack with more takes several passes, each adding to what the one before left.
+// With `plain`, also plain SART's (every w_ij = 1) from the same convolutions, for the plain
+// iterations that follow the weighted ones: each J_i * c_ij is computed once a frame.
+//
+// The kernel floats (layer_kernels.glsl): per term (8 of them) 4, of which the first is its
+// focal image and the second w_ij, then each term's kernel c_ij in order.
+#include "layer_kernels.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(std430, set = 0, binding = 1) writeonly buffer Target { vec4 target[]; };
-layout(std430, set = 0, binding = 4) writeonly buffer PlainTarget { vec4 plain_target[]; };
-// Whether to write plain_target too: a constant, so that the pipeline without it has none of
-// its code (lavapipe runs both sides of a branch, masked: 10 % of the pass).
-layout(constant_id = 0) const bool plain = false;
+layout(std430, set = 0, binding = 1) buffer Target { vec4 target[]; };
+layout(std430, set = 0, binding = 2) buffer PlainTarget { vec4 plain_target[]; };
+layout(constant_id = 1) const bool plain = false;       // also write plain_target
+layout(constant_id = 2) const bool accumulate = false;  // add to the targets instead
+layout(constant_id = 3) const int term_count = 1;
+layout(constant_id = 4) const int radius_0 = 0;
+layout(constant_id = 5) const int radius_1 = 0;
+layout(constant_id = 6) const int radius_2 = 0;
+layout(constant_id = 7) const int radius_3 = 0;
+layout(constant_id = 8) const int radius_4 = 0;
+layout(constant_id = 9) const int radius_5 = 0;
+layout(constant_id = 10) const int radius_6 = 0;
+layout(constant_id = 11) const int radius_7 = 0;
 layout(push_constant) uniform Params {
   ivec2 size;
   int panel;
-  int focal_images;
 } pc;
+
+const int term_floats = 8 * 4;
+vec4 sum = vec4(0.0), plain_sum = vec4(0.0);
+
+// Adds term t, whose kernel has radius r and starts at kernel_float(first), at pixel p;
+// returns where the next term's kernel starts.
+int add_term(int t, int r, int first, ivec2 p) {
+  if (t >= term_count) return first;
+  const vec4 c = convolved(int(kernel_float(4 * t)), r, first, p, pc.size);
+  sum += kernel_float(4 * t + 1) * c;
+  if (plain) plain_sum += c;
+  return first + (2 * r + 1) * (2 * r + 1);
+}
 
 void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   if (p.x >= pc.size.x || p.y >= pc.size.y) return;
-  vec4 sum = vec4(0.0), plain_sum = vec4(0.0);
-  for (int i = 0; i < pc.focal_images; ++i) {
-    const int entry = pc.panel * pc.focal_images + i;
-    const float scale = table[entry].scale;
-    if (plain) {
-      const vec4 convolved = kernel_sum(i, entry, p, pc.size);
-      if (scale != 0.0) sum += scale * convolved;
-      plain_sum += convolved;
-    } else if (scale != 0.0) {
-      sum += blurred(i, entry, p, pc.size);
-    }
-  }
+  // Written out, not a loop over the terms: each radius must be a constant where it bounds a
+  // loop.
+  int first = add_term(0, radius_0, term_floats, p);
+  first = add_term(1, radius_1, first, p);
+  first = add_term(2, radius_2, first, p);
+  first = add_term(3, radius_3, first, p);
+  first = add_term(4, radius_4, first, p);
+  first = add_term(5, radius_5, first, p);
+  first = add_term(6, radius_6, first, p);
+  add_term(7, radius_7, first, p);
   const int index = (pc.panel * pc.size.y + p.y) * pc.size.x + p.x;
-  target[index] = sum;
-  if (plain) plain_target[index] = plain_sum;
+  if (accumulate) {
+    target[index] += sum;
+    if (plain) plain_target[index] += plain_sum;
+  } else {
+    target[index] = sum;
+    if (plain) plain_target[index] = plain_sum;
+  }
 }

@@ -27,6 +27,9 @@ inline DescriptorBinding storage_image() {
 inline DescriptorBinding storage_buffer() {
   return {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
 }
+inline DescriptorBinding uniform_buffer() {
+  return {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
+}
 inline DescriptorBinding texel_buffer() {
   return {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_SHADER_STAGE_COMPUTE_BIT};
 }

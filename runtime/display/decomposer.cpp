@@ -16,29 +16,23 @@ using core::make_error;
 using gpu::Usage;
 
 namespace {
-struct KernelEntry {
-  int32_t offset;
-  int32_t radius;
-  float scale;
-  float unused;
-};
 struct TargetParams {
   int32_t width, height;
   int32_t panel;
-  int32_t focal_images;
 };
 struct SartParams {
   int32_t width, height;
   int32_t panel;
-  int32_t panels;
-  int32_t kernel_base;
   float inv_beta;
   float max_value;
 };
 
 constexpr VkBufferUsageFlags storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-// Kernel weights lie in an R32F image in rows of this many (layer_common.glsl).
-constexpr uint32_t weight_row_length = 4096;
+// layer_kernels.glsl: the uniform block of a pass's kernels; wider ones are read as a storage
+// buffer.
+constexpr VkDeviceSize kernel_uniform_bytes = 65536;
+constexpr int sart_max_panels = 3;
+constexpr int target_terms_per_pass = 8;
 
 size_t pixels_of(const Layout& l) {
   return size_t(l.processing_width_px) * l.processing_height_px;
@@ -81,25 +75,6 @@ Decomposer::~Decomposer() {
 core::Status Decomposer::init() {
   weighted_ = make_layer_kernels(layout_, true);
   plain_ = make_layer_kernels(layout_, false);
-  const gpu::DescriptorBinding target_bindings[5] = {gpu::storage_image(), gpu::storage_buffer(),
-                                                     gpu::storage_buffer(), gpu::storage_image(),
-                                                     gpu::storage_buffer()};
-  const gpu::DescriptorBinding sart_bindings[5] = {gpu::storage_image(), gpu::storage_image(),
-                                                   gpu::storage_buffer(), gpu::storage_image(),
-                                                   gpu::storage_buffer()};
-  auto tp = gpu::ComputePipeline::create(ctx_, shaders::layer_target_comp, target_bindings,
-                                         sizeof(TargetParams), 4);
-  if (!tp) return tp.error();
-  target_pass_ = std::move(tp.value());
-  const int32_t with_plain[1] = {1};  // layer_target.comp's `plain`
-  auto tpp = gpu::ComputePipeline::create(ctx_, shaders::layer_target_comp, target_bindings,
-                                          sizeof(TargetParams), 4, with_plain);
-  if (!tpp) return tpp.error();
-  target_with_plain_pass_ = std::move(tpp.value());
-  auto sp = gpu::ComputePipeline::create(ctx_, shaders::layer_sart_comp, sart_bindings,
-                                         sizeof(SartParams), 4);
-  if (!sp) return sp.error();
-  sart_pass_ = std::move(sp.value());
   auto ts = gpu::TimestampQueries::create(ctx_, 2);
   if (!ts) return ts.error();
   timestamps_ = std::move(ts.value());
@@ -146,80 +121,134 @@ core::Status Decomposer::init() {
     b = std::move(r.value());
     return core::ok_status();
   };
-  // The table holds F * N target entries, then N * N panel kernels; the weights buffer fits
-  // the PSFs plus the larger of the two solvers' panel kernels.
-  size_t psf_weights = 0, panel_weights = 0;
-  for (const auto& k : weighted_.stack_psfs) psf_weights += k.weights.size();
-  for (const LayerKernels* set : {&weighted_, &plain_}) {
-    size_t n = 0;
-    for (const auto& k : set->panel_kernels) n += k.weights.size();
-    panel_weights = std::max(panel_weights, n);
-  }
-  const size_t entries =
-      size_t(focal_images) * layout_.panels + size_t(layout_.panels) * layout_.panels;
-  const uint32_t weight_rows =
-      uint32_t((psf_weights + panel_weights + weight_row_length - 1) / weight_row_length);
-  auto wi = gpu::Image2D::create(ctx_, weight_row_length, std::max(weight_rows, 1u),
-                                 VK_FORMAT_R32_SFLOAT, image_usage);
-  if (!wi) return wi.error();
-  weight_image_ = std::move(wi.value());
   constexpr VkBufferUsageFlags staging =
       VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
   for (auto [buffer, bytes, usage] :
        {std::tuple{&stack_, stack_bytes, staging},
         {&panels_, panel_bytes, staging},
         {&target_, panel_bytes, storage | VK_BUFFER_USAGE_TRANSFER_DST_BIT},
-        {&plain_target_, panel_bytes, storage | VK_BUFFER_USAGE_TRANSFER_SRC_BIT},
-        {&table_, VkDeviceSize(entries * sizeof(KernelEntry)), storage},
-        {&weights_, VkDeviceSize(weight_rows * weight_row_length * sizeof(float)), staging}})
+        {&plain_target_, panel_bytes, storage | VK_BUFFER_USAGE_TRANSFER_SRC_BIT}})
     if (auto s = make(*buffer, bytes, usage); !s) return s;
-
-  // Both target pipelines have the same bindings: one set serves them.
-  auto set = target_pass_.descriptors().allocate();
-  if (!set) return set.error();
-  target_set_ = set.value();
-  gpu::DescriptorWriter()
-      .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, stack_image_.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, target_.handle())
-      .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, table_.handle())
-      .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, weight_image_.view(), VK_IMAGE_LAYOUT_GENERAL)
-      .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, plain_target_.handle())
-      .update(ctx_, target_set_);
-  for (int i = 0; i < 2; ++i) {
-    auto s = sart_pass_.descriptors().allocate();
-    if (!s) return s.error();
-    sart_sets_[i] = s.value();  // reads panel_images_[i], writes panel_images_[1 - i]
-    gpu::DescriptorWriter()
-        .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, panel_images_[i].view(),
-               VK_IMAGE_LAYOUT_GENERAL)
-        .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, panel_images_[1 - i].view(),
-               VK_IMAGE_LAYOUT_GENERAL)
-        .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, table_.handle())
-        .image(3, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, weight_image_.view(), VK_IMAGE_LAYOUT_GENERAL)
-        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, target_.handle())
-        .update(ctx_, sart_sets_[i]);
-  }
   return core::ok_status();
 }
 
-core::Status Decomposer::upload_kernels(const LayerKernels& k) {
-  if (active_ == &k) return core::ok_status();
-  std::vector<KernelEntry> entries;
-  std::vector<float> weights;
-  auto add = [&](const optics::Kernel& kernel, float scale) {
-    entries.push_back({int32_t(weights.size()), kernel.radius, scale, 0.0f});
-    weights.insert(weights.end(), kernel.weights.begin(), kernel.weights.end());
-  };
-  for (int j = 0; j < k.panels; ++j)  // target entries: j * F + i holds c_ij scaled by w_ij
-    for (int i = 0; i < k.focal_images; ++i) add(k.psf(i, j), k.weight(i, j));
-  for (int kk = 0; kk < k.panels; ++kk)
-    for (int j = 0; j < k.panels; ++j) add(k.panel_kernel(kk, j), 1.0f);
-  if (weights.size() * sizeof(float) > weights_.size())
-    return make_error("display: kernel buffer too small (internal)");
-  table_.write(entries.data(), entries.size() * sizeof(KernelEntry));
-  weights_.write(weights.data(), weights.size() * sizeof(float));
-  active_ = &k;
-  return core::ok_status();
+core::Result<Decomposer::KernelPass> Decomposer::make_kernel_pass(
+    std::span<const uint32_t> spirv, std::span<const gpu::DescriptorBinding> bindings,
+    size_t push_bytes, std::span<const int32_t> spec, const std::vector<float>& floats, int panel) {
+  VkPhysicalDeviceProperties props;
+  vkGetPhysicalDeviceProperties(ctx_.physical_device(), &props);
+  const VkDeviceSize uniform_range =
+      std::min<VkDeviceSize>(kernel_uniform_bytes, props.limits.maxUniformBufferRange);
+  const VkDeviceSize bytes = VkDeviceSize(floats.size() * sizeof(float) + 15) / 16 * 16;
+  // layer_kernels.glsl's kernels_in_storage, then the pass's own constants.
+  std::vector<int32_t> constants = {bytes > uniform_range};
+  constants.insert(constants.end(), spec.begin(), spec.end());
+  auto pipeline = gpu::ComputePipeline::create(ctx_, spirv, bindings, push_bytes, 2, constants);
+  if (!pipeline) return pipeline.error();
+  auto buffer =
+      gpu::Buffer::create(ctx_, std::max<VkDeviceSize>(bytes, 16),
+                          VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  if (!buffer) return buffer.error();
+  KernelPass pass{panel, std::move(pipeline.value()), std::move(buffer.value())};
+  pass.kernels.write(floats.data(), floats.size() * sizeof(float));
+  for (VkDescriptorSet& set : pass.sets) {
+    auto s = pass.pipeline.descriptors().allocate();
+    if (!s) return s.error();
+    set = s.value();
+    gpu::DescriptorWriter()  // the same floats both ways; the pass reads one
+        .buffer(3, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, pass.kernels.handle(),
+                std::min(pass.kernels.size(), uniform_range))
+        .buffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, pass.kernels.handle())
+        .update(ctx_, set);
+  }
+  return pass;
+}
+
+core::Result<std::vector<Decomposer::KernelPass>*> Decomposer::sart_passes(const LayerKernels& k) {
+  auto [it, made] = sart_passes_.try_emplace(&k);
+  std::vector<KernelPass>& passes = it->second;
+  if (!made) return &passes;
+  const gpu::DescriptorBinding bindings[5] = {gpu::storage_image(), gpu::storage_image(),
+                                              gpu::storage_buffer(), gpu::uniform_buffer(),
+                                              gpu::storage_buffer()};
+  for (int j = 0; j < k.panels; ++j) {
+    std::vector<int32_t> spec = {k.panels};  // layer_sart.comp's: panels, radii
+    std::vector<float> weights;              // c~_kj, k = 0 .. N - 1
+    for (int kk = 0; kk < sart_max_panels; ++kk) {
+      if (kk >= k.panels) {
+        spec.push_back(0);
+        continue;
+      }
+      const optics::Kernel& c = k.panel_kernel(kk, j);
+      spec.push_back(c.radius);
+      weights.insert(weights.end(), c.weights.begin(), c.weights.end());
+    }
+    auto pass =
+        make_kernel_pass(shaders::layer_sart_comp, bindings, sizeof(SartParams), spec, weights, j);
+    if (!pass) {
+      sart_passes_.erase(it);
+      return pass.error();
+    }
+    for (int i = 0; i < 2; ++i)
+      gpu::DescriptorWriter()
+          .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, panel_images_[i].view(),
+                 VK_IMAGE_LAYOUT_GENERAL)
+          .image(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, panel_images_[1 - i].view(),
+                 VK_IMAGE_LAYOUT_GENERAL)
+          .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, target_.handle())
+          .update(ctx_, pass.value().sets[i]);
+    passes.push_back(std::move(pass.value()));
+  }
+  return &passes;
+}
+
+core::Result<std::vector<Decomposer::KernelPass>*> Decomposer::target_passes(const LayerKernels& k,
+                                                                             bool plain) {
+  auto [it, made] = target_passes_.try_emplace({&k, plain});
+  std::vector<KernelPass>& passes = it->second;
+  if (!made) return &passes;
+  const gpu::DescriptorBinding bindings[5] = {gpu::storage_image(), gpu::storage_buffer(),
+                                              gpu::storage_buffer(), gpu::uniform_buffer(),
+                                              gpu::storage_buffer()};
+  for (int j = 0; j < k.panels; ++j) {
+    // The focal images that count (all of them where the plain target is made beside it).
+    std::vector<int> images;
+    for (int i = 0; i < k.focal_images; ++i)
+      if (plain || k.weight(i, j) != 0.0f) images.push_back(i);
+    // A panel that no focal image weighs still gets its (zero) target from one pass.
+    for (size_t first = 0; first == 0 || first < images.size(); first += target_terms_per_pass) {
+      const size_t count = std::min(images.size() - first, size_t(target_terms_per_pass));
+      // layer_target.comp's constants: plain, accumulate, term count, radii; its floats: per
+      // term the focal image and its weight, then the kernels.
+      std::vector<int32_t> spec = {plain, first > 0, int32_t(count)};
+      std::vector<float> floats(size_t(target_terms_per_pass) * 4, 0.0f);
+      for (size_t t = 0; t < size_t(target_terms_per_pass); ++t) {
+        if (t >= count) {
+          spec.push_back(0);
+          continue;
+        }
+        const int i = images[first + t];
+        const optics::Kernel& c = k.psf(i, j);
+        spec.push_back(c.radius);
+        floats[t * 4] = float(i);
+        floats[t * 4 + 1] = k.weight(i, j);
+        floats.insert(floats.end(), c.weights.begin(), c.weights.end());
+      }
+      auto pass = make_kernel_pass(shaders::layer_target_comp, bindings, sizeof(TargetParams), spec,
+                                   floats, j);
+      if (!pass) {
+        target_passes_.erase(it);
+        return pass.error();
+      }
+      gpu::DescriptorWriter()
+          .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, stack_image_.view(), VK_IMAGE_LAYOUT_GENERAL)
+          .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, target_.handle())
+          .buffer(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, plain_target_.handle())
+          .update(ctx_, pass.value().sets[0]);
+      passes.push_back(std::move(pass.value()));
+    }
+  }
+  return &passes;
 }
 
 core::Status Decomposer::check_target(const image::FocalStack& target) const {
@@ -278,19 +307,7 @@ core::Result<double> Decomposer::upload_inputs() {
 
 core::Result<double> Decomposer::precompute(Target t) {
   gpu::FrameGraph g;
-  const auto stack = g.import_image("stack", stack_image_.handle(), stack_image_.aspect(),
-                                    VK_IMAGE_LAYOUT_GENERAL);
   const auto target = g.import_buffer("target", target_.handle());
-  const auto table = g.import_buffer("table", table_.handle());
-  // The active kernels' weights, from their staging buffer (replaced by upload_kernels).
-  const auto weights_staging = g.import_buffer("weights_staging", weights_.handle());
-  const auto weights = g.import_image("weights", weight_image_.handle(), weight_image_.aspect());
-  g.add_pass("display_weights", {{weights_staging, Usage::transfer_src}, {weights, Usage::transfer_dst}},
-             [this](VkCommandBuffer cmd) {
-               const VkBufferImageCopy region = gpu::whole_image_copy(weight_image_);
-               vkCmdCopyBufferToImage(cmd, weights_.handle(), weight_image_.handle(),
-                                      VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
-             });
   const auto plain_target = g.import_buffer("plain_target", plain_target_.handle());
   if (t == Target::copy_plain) {
     g.add_pass("display_plain_target",
@@ -300,28 +317,34 @@ core::Result<double> Decomposer::precompute(Target t) {
                  vkCmdCopyBuffer(cmd, plain_target_.handle(), target_.handle(), 1, &all);
                });
   } else {
-    const int w = layout_.processing_width_px, h = layout_.processing_height_px;
     const bool plain = t == Target::convolve_with_plain;
-    std::vector<gpu::Access> access = {{stack, Usage::compute_read},
-                                       {table, Usage::compute_read},
-                                       {weights, Usage::compute_read},
-                                       {target, Usage::compute_write}};
-    if (plain) access.push_back({plain_target, Usage::compute_write});
-    gpu::ComputePipeline& pass = plain ? target_with_plain_pass_ : target_pass_;
-    for (int j = 0; j < layout_.panels; ++j) {
-      const TargetParams p{w, h, j, active_->focal_images};
-      g.add_pass("display_target", access, [this, p, &pass](VkCommandBuffer cmd) {
-        pass.dispatch(cmd, target_set_, &p, sizeof p, uint32_t(p.width), uint32_t(p.height), 8,
-                      8);
+    auto passes = target_passes(*active_, plain);
+    if (!passes) return passes.error();
+    const auto stack = g.import_image("stack", stack_image_.handle(), stack_image_.aspect(),
+                                      VK_IMAGE_LAYOUT_GENERAL);
+    // A panel's passes after its first add to the targets.
+    int last_panel = -1;
+    for (KernelPass& pass : *passes.value()) {
+      const Usage written =
+          pass.panel == last_panel ? Usage::compute_read_write : Usage::compute_write;
+      last_panel = pass.panel;
+      std::vector<gpu::Access> access = {{stack, Usage::compute_read}, {target, written}};
+      if (plain) access.push_back({plain_target, written});
+      const TargetParams p{layout_.processing_width_px, layout_.processing_height_px, pass.panel};
+      g.add_pass("display_target", access, [p, &pass](VkCommandBuffer cmd) {
+        pass.pipeline.dispatch(cmd, pass.sets[0], &p, sizeof p, uint32_t(p.width),
+                               uint32_t(p.height), 8, 8);
       });
     }
+    if (plain) g.mark_output(plain_target, Usage::compute_read);
   }
   g.mark_output(target, Usage::compute_read);
-  g.mark_output(weights, Usage::compute_read);
   return gpu::run_graph_timed(ctx_, g, timestamps_);
 }
 
 core::Result<double> Decomposer::iterate(int count, int& current) {
+  auto passes = sart_passes(*active_);
+  if (!passes) return passes.error();
   gpu::FrameGraph g;
   const gpu::ResourceId panels[2] = {
       g.import_image("panels_a", panel_images_[0].handle(), panel_images_[0].aspect(),
@@ -330,26 +353,18 @@ core::Result<double> Decomposer::iterate(int count, int& current) {
                      VK_IMAGE_LAYOUT_GENERAL)};
   const auto staging = g.import_buffer("panels_staging", panels_.handle());
   const auto target = g.import_buffer("target", target_.handle());
-  const auto table = g.import_buffer("table", table_.handle());
-  const auto weights = g.import_image("weights", weight_image_.handle(), weight_image_.aspect(),
-                                      VK_IMAGE_LAYOUT_GENERAL);
-  const int n = layout_.panels;
-  const int kernel_base = active_->focal_images * n;
   for (int it = 0; it < count; ++it) {
     const int from = (current + it) % 2;
-    for (int j = 0; j < n; ++j) {
-      const SartParams p{
-          layout_.processing_width_px,  layout_.processing_height_px, j, n, kernel_base,
-          active_->inv_beta[size_t(j)], float(layout_.max_value)};
+    for (KernelPass& pass : *passes.value()) {
+      const SartParams p{layout_.processing_width_px, layout_.processing_height_px, pass.panel,
+                         active_->inv_beta[size_t(pass.panel)], float(layout_.max_value)};
       g.add_pass("display_sart",
                  {{panels[from], Usage::compute_read},
                   {target, Usage::compute_read},
-                  {table, Usage::compute_read},
-                  {weights, Usage::compute_read},
                   {panels[1 - from], Usage::compute_write}},
-                 [this, p, from](VkCommandBuffer cmd) {
-                   sart_pass_.dispatch(cmd, sart_sets_[from], &p, sizeof p, uint32_t(p.width),
-                                       uint32_t(p.height), 8, 8);
+                 [p, from, &pass](VkCommandBuffer cmd) {
+                   pass.pipeline.dispatch(cmd, pass.sets[from], &p, sizeof p, uint32_t(p.width),
+                                          uint32_t(p.height), 8, 8);
                  });
     }
   }
@@ -413,7 +428,7 @@ core::Result<PanelImages> Decomposer::run_sart(const image::FocalStack& target, 
   for (auto [kernels, count] :
        {std::pair{&weighted_, weighted}, {&plain_, iterations - weighted}}) {
     if (count == 0) continue;
-    if (auto s = upload_kernels(*kernels); !s) return s.error();
+    active_ = kernels;
     // The plain target comes from the weighted phase's convolutions where there was one.
     const bool plain_follows = kernels == &weighted_ && iterations > weighted;
     const Target made = kernels == &plain_ && weighted > 0 ? Target::copy_plain

@@ -4,7 +4,10 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <memory>
+#include <span>
+#include <utility>
 #include <vector>
 
 #include "engine/core/result.h"
@@ -72,7 +75,23 @@ class Decomposer {
   Decomposer(gpu::Context& ctx, const Layout& layout) : ctx_(ctx), layout_(layout) {}
   core::Status init();
   core::Status check_target(const image::FocalStack& target) const;
-  core::Status upload_kernels(const LayerKernels& kernels);
+  // A pass with its kernels built in (layer_kernels.glsl): their radii as specialization
+  // constants, their weights in a buffer of its own. SART's iteration for one panel
+  // (layer_sart.comp) or up to 8 focal images of one panel's target (layer_target.comp).
+  struct KernelPass {
+    int panel = 0;
+    gpu::ComputePipeline pipeline;
+    gpu::Buffer kernels;
+    VkDescriptorSet sets[2] = {};  // SART: sets[i] reads panel_images_[i]; target: sets[0]
+  };
+  core::Result<KernelPass> make_kernel_pass(std::span<const uint32_t> spirv,
+                                            std::span<const gpu::DescriptorBinding> bindings,
+                                            size_t push_bytes, std::span<const int32_t> spec,
+                                            const std::vector<float>& floats, int panel);
+  // Built when first needed, and kept: SART's passes for `kernels`, one per panel.
+  core::Result<std::vector<KernelPass>*> sart_passes(const LayerKernels& kernels);
+  // The passes that make the target of `kernels`, with plain SART's beside it if `plain`.
+  core::Result<std::vector<KernelPass>*> target_passes(const LayerKernels& kernels, bool plain);
   // Copies the stack and the starting panels from their staging buffers into the images.
   core::Result<double> upload_inputs();
   // How precompute() makes equation 4's target for the active kernels: by convolving the stack
@@ -92,16 +111,16 @@ class Decomposer {
   Layout layout_;
   FourierPlanPtr fourier_plan_;  // built on first use
   LayerKernels weighted_, plain_;
-  const LayerKernels* active_ = nullptr;  // whose kernels are in table_ / weights_
-  gpu::ComputePipeline target_pass_, target_with_plain_pass_, sart_pass_;
+  const LayerKernels* active_ = nullptr;  // the phase's kernels
+  std::map<const LayerKernels*, std::vector<KernelPass>> sart_passes_;
+  std::map<std::pair<const LayerKernels*, bool>, std::vector<KernelPass>> target_passes_;
   gpu::TimestampQueries timestamps_;
   // The passes read the stack and the panels from images (the images of each stacked
   // vertically): llvmpipe loads an image texel with one gather, a buffer element lane by lane.
-  // The kernel weights likewise. stack_, panels_ (the starting panels in, the result out) and
-  // weights_ are their host-visible staging copies.
-  gpu::Image2D stack_image_, panel_images_[2], weight_image_;
-  gpu::Buffer stack_, target_, plain_target_, panels_, table_, weights_;
-  VkDescriptorSet target_set_ = VK_NULL_HANDLE, sart_sets_[2] = {};
+  // stack_ and panels_ (the starting panels in, the result out) are their host-visible staging
+  // copies.
+  gpu::Image2D stack_image_, panel_images_[2];
+  gpu::Buffer stack_, target_, plain_target_, panels_;
 };
 
 // What an eye focused at eye_focus_D sees on the panels (the forward model of equation 1): RGB.

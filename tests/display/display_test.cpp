@@ -262,6 +262,37 @@ TEST(Decomposer, WeightedThenPlainScheduleMatchesTheCpuReference) {
   test::expect_no_validation_errors();
 }
 
+// Kernels too wide for the passes' uniform buffer (64 KiB) are read from a storage buffer: the
+// result is the same.
+TEST(Decomposer, KernelsTooWideForAUniformBufferMatchTheCpuReference) {
+  Layout l = test_layout(2, 0.6);
+  l.processing_width_px = 40;
+  l.processing_height_px = 24;
+  l.fov_x_deg = 0.2;  // with a wide pupil: blur across the whole image
+  l.fov_y_deg = 0.12;
+  l.pupil_mm = 10;
+  l.iterations = 2;
+  l.weighted_iterations = 1;
+  const LayerKernels w = make_layer_kernels(l, true), p = make_layer_kernels(l, false);
+  size_t floats = 0;  // the premise: panel 0's plain SART kernels
+  for (int k = 0; k < 2; ++k) floats += p.panel_kernel(k, 0).weights.size();
+  ASSERT_GT(floats * sizeof(float), 65536u);
+  const image::FocalStack target = textured_target(l);
+  auto d = Decomposer::create(test::gpu_context(), l);
+  ASSERT_TRUE(d) << d.error().message;
+  auto gpu = d.value()->decompose(target);
+  ASSERT_TRUE(gpu) << gpu.error().message;
+  std::vector<image::Image> x(2, image::Image(40, 24, 3));
+  for (const LayerKernels* k : {&w, &p}) {
+    x = test::reference_precomputed_step(test::reference_weighted_target(target, *k), *k, x);
+    for (auto& panel : x)
+      for (float& v : panel.pixels) v = std::clamp(v, 0.0f, float(l.max_value));
+  }
+  for (int j = 0; j < 2; ++j)
+    EXPECT_LT(max_difference(gpu.value().images[size_t(j)], x[size_t(j)]), 2e-5) << j;
+  test::expect_no_validation_errors();
+}
+
 TEST(Decomposer, IterationCallbackSeesEveryIterateAndTheLastIsTheResult) {
   Layout l = test_layout(2, 0.6);
   l.iterations = 4;
