@@ -21,15 +21,19 @@ float kernel_float(int i) {
 }
 
 // Image `image` of `stacked` convolved with the kernel of radius r (a constant where it is
-// called) whose (2r + 1)^2 weights, row-major, start at kernel_float(first), at pixel p.
-vec4 convolved(int image, int r, int first, ivec2 p, ivec2 size) {
-  vec4 sum = vec4(0.0);
+// called) whose (2r + 1)^2 weights, row-major, start at kernel_float(first), at pixels p and
+// p + (1, 0), added to `left` and `right`. Two neighbours at once share all but one texel of
+// each row of the kernel: 30 % less time for SART at 1024x602 (four at once were faster still
+// for radii up to 2, and far slower for wider ones, whose loops are not unrolled).
+void convolved_pair(int image, int r, int first, ivec2 p, ivec2 size, inout vec4 left,
+                    inout vec4 right) {
   for (int dy = -r; dy <= r; ++dy) {
     const int y = image * size.y + clamp(p.y + dy, 0, size.y - 1);
-    for (int dx = -r; dx <= r; ++dx) {
-      const float w = kernel_float(first + (dy + r) * (2 * r + 1) + dx + r);
-      sum += w * imageLoad(stacked, ivec2(clamp(p.x + dx, 0, size.x - 1), y));
+    const int row = first + (dy + r) * (2 * r + 1) + r;  // the weight of dx = 0
+    for (int dx = -r; dx <= r + 1; ++dx) {
+      const vec4 texel = imageLoad(stacked, ivec2(clamp(p.x + dx, 0, size.x - 1), y));
+      if (dx <= r) left += kernel_float(row + dx) * texel;
+      if (dx > -r) right += kernel_float(row + dx - 1) * texel;
     }
   }
-  return sum;
 }

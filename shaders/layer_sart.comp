@@ -3,7 +3,8 @@
 // One (weighted) SART iteration for panel j, equation 4:
 // x_j <- clamp(x_j + (target_j - sum_k x_k * c~_kj) / beta_j, 0, max_value), reading all panels
 // of the previous iterate from `stacked`. A pipeline serves one panel of one kernel set: the
-// kernels c~_kj, k = 0 .. panels - 1, in order (layer_kernels.glsl).
+// kernels c~_kj, k = 0 .. panels - 1, in order (layer_kernels.glsl). An invocation updates two
+// neighbouring pixels of a row.
 #include "layer_kernels.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
@@ -21,16 +22,21 @@ layout(push_constant) uniform Params {
 } pc;
 
 void main() {
-  ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+  const ivec2 p = ivec2(gl_GlobalInvocationID.xy) * ivec2(2, 1);  // and p + (1, 0)
   if (p.x >= pc.size.x || p.y >= pc.size.y) return;
   // Written out, not a loop over k: each radius must be a constant where it bounds a loop.
   const int first_1 = (2 * radius_0 + 1) * (2 * radius_0 + 1);
   const int first_2 = first_1 + (2 * radius_1 + 1) * (2 * radius_1 + 1);
-  vec4 forward = convolved(0, radius_0, 0, p, pc.size);
-  if (panels > 1) forward += convolved(1, radius_1, first_1, p, pc.size);
-  if (panels > 2) forward += convolved(2, radius_2, first_2, p, pc.size);
-  int index = (pc.panel * pc.size.y + p.y) * pc.size.x + p.x;
-  ivec2 texel = ivec2(p.x, pc.panel * pc.size.y + p.y);
-  vec4 x = imageLoad(stacked, texel) + pc.inv_beta * (target[index] - forward);
-  imageStore(next, texel, clamp(x, vec4(0.0), vec4(pc.max_value)));
+  vec4 forward[2] = vec4[](vec4(0.0), vec4(0.0));
+  convolved_pair(0, radius_0, 0, p, pc.size, forward[0], forward[1]);
+  if (panels > 1) convolved_pair(1, radius_1, first_1, p, pc.size, forward[0], forward[1]);
+  if (panels > 2) convolved_pair(2, radius_2, first_2, p, pc.size, forward[0], forward[1]);
+  for (int i = 0; i < 2; ++i) {
+    const ivec2 q = p + ivec2(i, 0);
+    if (q.x >= pc.size.x) break;
+    const int index = (pc.panel * pc.size.y + q.y) * pc.size.x + q.x;
+    const ivec2 texel = ivec2(q.x, pc.panel * pc.size.y + q.y);
+    const vec4 x = imageLoad(stacked, texel) + pc.inv_beta * (target[index] - forward[i]);
+    imageStore(next, texel, clamp(x, vec4(0.0), vec4(pc.max_value)));
+  }
 }

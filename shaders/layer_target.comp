@@ -7,7 +7,8 @@
 // iterations that follow the weighted ones: each J_i * c_ij is computed once a frame.
 //
 // The kernel floats (layer_kernels.glsl): per term (8 of them) 4, of which the first is its
-// focal image and the second w_ij, then each term's kernel c_ij in order.
+// focal image and the second w_ij, then each term's kernel c_ij in order. An invocation makes
+// two neighbouring pixels of a row.
 #include "layer_kernels.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
@@ -30,20 +31,24 @@ layout(push_constant) uniform Params {
 } pc;
 
 const int term_floats = 8 * 4;
-vec4 sum = vec4(0.0), plain_sum = vec4(0.0);
+vec4 sums[2] = vec4[](vec4(0.0), vec4(0.0)), plain_sums[2] = vec4[](vec4(0.0), vec4(0.0));
 
-// Adds term t, whose kernel has radius r and starts at kernel_float(first), at pixel p;
-// returns where the next term's kernel starts.
+// Adds term t, whose kernel has radius r and starts at kernel_float(first), at pixels p and
+// p + (1, 0); returns where the next term's kernel starts.
 int add_term(int t, int r, int first, ivec2 p) {
   if (t >= term_count) return first;
-  const vec4 c = convolved(int(kernel_float(4 * t)), r, first, p, pc.size);
-  sum += kernel_float(4 * t + 1) * c;
-  if (plain) plain_sum += c;
+  vec4 c[2] = vec4[](vec4(0.0), vec4(0.0));
+  convolved_pair(int(kernel_float(4 * t)), r, first, p, pc.size, c[0], c[1]);
+  const float w = kernel_float(4 * t + 1);
+  for (int i = 0; i < 2; ++i) {
+    sums[i] += w * c[i];
+    if (plain) plain_sums[i] += c[i];
+  }
   return first + (2 * r + 1) * (2 * r + 1);
 }
 
 void main() {
-  ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+  const ivec2 p = ivec2(gl_GlobalInvocationID.xy) * ivec2(2, 1);  // and p + (1, 0)
   if (p.x >= pc.size.x || p.y >= pc.size.y) return;
   // Written out, not a loop over the terms: each radius must be a constant where it bounds a
   // loop.
@@ -55,12 +60,15 @@ void main() {
   first = add_term(5, radius_5, first, p);
   first = add_term(6, radius_6, first, p);
   add_term(7, radius_7, first, p);
-  const int index = (pc.panel * pc.size.y + p.y) * pc.size.x + p.x;
-  if (accumulate) {
-    target[index] += sum;
-    if (plain) plain_target[index] += plain_sum;
-  } else {
-    target[index] = sum;
-    if (plain) plain_target[index] = plain_sum;
+  for (int i = 0; i < 2; ++i) {
+    if (p.x + i >= pc.size.x) break;
+    const int index = (pc.panel * pc.size.y + p.y) * pc.size.x + p.x + i;
+    if (accumulate) {
+      target[index] += sums[i];
+      if (plain) plain_target[index] += plain_sums[i];
+    } else {
+      target[index] = sums[i];
+      if (plain) plain_target[index] = plain_sums[i];
+    }
   }
 }

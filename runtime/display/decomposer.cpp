@@ -332,7 +332,7 @@ core::Result<double> Decomposer::precompute(Target t) {
       if (plain) access.push_back({plain_target, written});
       const TargetParams p{layout_.processing_width_px, layout_.processing_height_px, pass.panel};
       g.add_pass("display_target", access, [p, &pass](VkCommandBuffer cmd) {
-        pass.pipeline.dispatch(cmd, pass.sets[0], &p, sizeof p, uint32_t(p.width),
+        pass.pipeline.dispatch(cmd, pass.sets[0], &p, sizeof p, uint32_t(p.width + 1) / 2,
                                uint32_t(p.height), 8, 8);
       });
     }
@@ -363,8 +363,8 @@ core::Result<double> Decomposer::iterate(int count, int& current) {
                   {target, Usage::compute_read},
                   {panels[1 - from], Usage::compute_write}},
                  [p, from, &pass](VkCommandBuffer cmd) {
-                   pass.pipeline.dispatch(cmd, pass.sets[from], &p, sizeof p, uint32_t(p.width),
-                                          uint32_t(p.height), 8, 8);
+                   pass.pipeline.dispatch(cmd, pass.sets[from], &p, sizeof p,
+                                          uint32_t(p.width + 1) / 2, uint32_t(p.height), 8, 8);
                  });
     }
   }

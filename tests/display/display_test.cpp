@@ -266,7 +266,7 @@ TEST(Decomposer, WeightedThenPlainScheduleMatchesTheCpuReference) {
 // result is the same.
 TEST(Decomposer, KernelsTooWideForAUniformBufferMatchTheCpuReference) {
   Layout l = test_layout(2, 0.6);
-  l.processing_width_px = 40;
+  l.processing_width_px = 41;  // odd: the passes take pixels in pairs
   l.processing_height_px = 24;
   l.fov_x_deg = 0.2;  // with a wide pupil: blur across the whole image
   l.fov_y_deg = 0.12;
@@ -282,7 +282,7 @@ TEST(Decomposer, KernelsTooWideForAUniformBufferMatchTheCpuReference) {
   ASSERT_TRUE(d) << d.error().message;
   auto gpu = d.value()->decompose(target);
   ASSERT_TRUE(gpu) << gpu.error().message;
-  std::vector<image::Image> x(2, image::Image(40, 24, 3));
+  std::vector<image::Image> x(2, image::Image(41, 24, 3));
   for (const LayerKernels* k : {&w, &p}) {
     x = test::reference_precomputed_step(test::reference_weighted_target(target, *k), *k, x);
     for (auto& panel : x)
