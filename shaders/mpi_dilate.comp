@@ -12,7 +12,12 @@
 // source there.
 #include "mpi_common.glsl"
 
-layout(local_size_x = 16, local_size_y = 16) in;
+// An invocation dilates a column of `strip` pixels of its tile. Their windows are made of the
+// same rows (each row's sum is added to the pixels whose window holds it), so that it loads
+// size x (strip + size - 1) texels instead of size^2 per pixel: dilation 25 -> 15 ms on
+// content/eval's perforated scene at 1024x602 (4 pixels: 17 ms, 16: 16 ms).
+const int strip = 8;
+layout(local_size_x = 16, local_size_y = 16 / strip) in;
 layout(set = 0, binding = 0, rgba16f) uniform readonly image2D source;
 layout(set = 0, binding = 1, rgba16f) uniform writeonly image2D destination;
 layout(set = 0, binding = 2, rg32f) uniform readonly image2D primary_plane;  // in r
@@ -30,31 +35,57 @@ layout(push_constant) uniform Params {
 void main() {
   int per_plane = pc.tiles.x * pc.tiles.y;
   const uint tile = imageLoad(tile_list, pc.plane * per_plane + int(gl_WorkGroupID.x)).r;
-  ivec2 p = unpack_tile(tile) * 16 + ivec2(gl_LocalInvocationID.xy);
-  if (!inside(p, pc.size)) return;
-  ivec2 origin = pc.plane_origin;
-  vec4 v = imageLoad(source, origin + p);
-  if (v.a == 0.0 && int(imageLoad(primary_plane, p).r) > pc.plane) {
-    // The window clipped to the image, and each tap selected rather than branched on (lavapipe
+  const ivec2 top =
+      unpack_tile(tile) * 16 + ivec2(gl_LocalInvocationID.x, gl_LocalInvocationID.y * strip);
+  if (top.x >= pc.size.x || top.y >= pc.size.y) return;
+  const ivec2 origin = pc.plane_origin;
+  vec4 v[strip];
+  bool fill[strip];
+  bool any_fill = false;
+  for (int i = 0; i < strip; ++i) {
+    const ivec2 p = top + ivec2(0, i);
+    const bool in_image = p.y < pc.size.y;
+    v[i] = in_image ? imageLoad(source, origin + p) : vec4(0.0);
+    fill[i] = in_image && v[i].a == 0.0 && int(imageLoad(primary_plane, p).r) > pc.plane;
+    any_fill = any_fill || fill[i];
+  }
+  if (any_fill) {
+    // The windows clipped to the image, and each tap selected rather than branched on (lavapipe
     // runs both sides of a branch).
-    const ivec2 lo = max(p - pc.radius, ivec2(0)), hi = min(p + pc.radius, pc.size - 1);
-    vec4 sum = vec4(0.0);
-    float count = 0.0;
-    for (int y = lo.y; y <= hi.y; ++y)
-      for (int x = lo.x; x <= hi.x; ++x) {
+    vec4 sum[strip];
+    float count[strip];
+    for (int i = 0; i < strip; ++i) {
+      sum[i] = vec4(0.0);
+      count[i] = 0.0;
+    }
+    const int lo_x = max(top.x - pc.radius, 0), hi_x = min(top.x + pc.radius, pc.size.x - 1);
+    const int lo_y = max(top.y - pc.radius, 0);
+    const int hi_y = min(top.y + strip - 1 + pc.radius, pc.size.y - 1);
+    for (int y = lo_y; y <= hi_y; ++y) {
+      vec4 row_sum = vec4(0.0);
+      float row_count = 0.0;
+      for (int x = lo_x; x <= hi_x; ++x) {
         const vec4 s = imageLoad(source, origin + ivec2(x, y));
         const bool coloured = s.a > 0.0;
-        sum += mix(vec4(0.0), s, bvec4(coloured));
-        count += coloured ? 1.0 : 0.0;
+        row_sum += mix(vec4(0.0), s, bvec4(coloured));
+        row_count += coloured ? 1.0 : 0.0;
       }
-    if (count > 0.0) {
-      v = sum / count;
-      const int tile = occupancy_index(pc.plane, p, pc.size);
-      imageStore(occupied, tile, uvec4(1u));
-      imageStore(changed, tile, uvec4(1u));
+      for (int i = 0; i < strip; ++i) {  // the pixels whose windows hold row y
+        const bool covers = abs(y - (top.y + i)) <= pc.radius;
+        sum[i] += covers ? row_sum : vec4(0.0);
+        count[i] += covers ? row_count : 0.0;
+      }
     }
+    for (int i = 0; i < strip; ++i)
+      if (fill[i] && count[i] > 0.0) {
+        v[i] = sum[i] / count[i];
+        const int tile_index = occupancy_index(pc.plane, top + ivec2(0, i), pc.size);
+        imageStore(occupied, tile_index, uvec4(1u));
+        imageStore(changed, tile_index, uvec4(1u));
+      }
   }
   // An empty pixel that stays empty was so in every earlier iteration, and both atlases are
   // cleared when the MPI is begun: the destination holds its zero already.
-  if (v != vec4(0.0)) imageStore(destination, origin + p, v);
+  for (int i = 0; i < strip; ++i)
+    if (v[i] != vec4(0.0)) imageStore(destination, origin + top + ivec2(0, i), v[i]);
 }
