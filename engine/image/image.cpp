@@ -1,6 +1,8 @@
 #include "engine/image/image.h"
 
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cmath>
 
 namespace mrfs::image {
@@ -142,6 +144,54 @@ float srgb_to_linear(float v) {
 float linear_to_srgb(float v) {
   v = std::clamp(v, 0.0f, 1.0f);
   return v <= 0.0031308f ? v * 12.92f : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+}
+
+namespace {
+uint8_t srgb8_by_formula(float linear) {
+  return uint8_t(std::lround(linear_to_srgb(linear) * 255.0f));
+}
+
+// For linear_to_srgb8: the code of each 1/4096 step of [0, 1], and the least linear value of
+// each code, found by bisection over the floats with the formula itself (non-negative floats
+// order as their bits), so that the table gives the formula's codes exactly.
+struct Srgb8Table {
+  static constexpr int steps = 4096;
+  std::array<uint8_t, steps + 1> step_code;
+  std::array<float, 257> least;  // least[c]: the least value of code c; least[256] = above 1
+};
+
+const Srgb8Table& srgb8_table() {
+  static const Srgb8Table table = [] {
+    Srgb8Table t{};
+    for (int k = 0; k <= Srgb8Table::steps; ++k)
+      t.step_code[size_t(k)] = srgb8_by_formula(float(k) / Srgb8Table::steps);
+    for (int c = 0; c < 256; ++c) {
+      uint32_t lo = 0, hi = std::bit_cast<uint32_t>(1.0f);  // code(hi) = 255 >= c
+      while (lo < hi) {
+        const uint32_t mid = lo + (hi - lo) / 2;
+        if (srgb8_by_formula(std::bit_cast<float>(mid)) >= c)
+          hi = mid;
+        else
+          lo = mid + 1;
+      }
+      t.least[size_t(c)] = std::bit_cast<float>(lo);
+    }
+    t.least[256] = 2.0f;
+    return t;
+  }();
+  return table;
+}
+}  // namespace
+
+uint8_t linear_to_srgb8(float linear) {
+  const Srgb8Table& t = srgb8_table();
+  if (!(linear > 0.0f)) return 0;  // and NaN
+  const float v = std::min(linear, 1.0f);
+  // The step's code is at most v's; a step spans less than one code, so this moves up at most
+  // once or twice.
+  int code = t.step_code[size_t(v * Srgb8Table::steps)];
+  while (v >= t.least[size_t(code) + 1]) ++code;
+  return uint8_t(code);
 }
 
 }  // namespace mrfs::image

@@ -89,9 +89,10 @@ core::Status write_png(const fs::path& path, const Image& image, PngEncoding enc
   std::vector<uint8_t> pixels(image.pixels.size());
   for (size_t i = 0; i < pixels.size(); ++i) {
     const bool is_alpha = c == 4 && i % 4 == 3;
-    float v = std::clamp(image.pixels[i], 0.0f, 1.0f);
-    if (encoding == PngEncoding::srgb && !is_alpha) v = linear_to_srgb(v);
-    pixels[i] = static_cast<uint8_t>(std::lround(v * 255.0f));
+    const float v = image.pixels[i];
+    pixels[i] = encoding == PngEncoding::srgb && !is_alpha
+                    ? linear_to_srgb8(v)
+                    : static_cast<uint8_t>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
   }
   std::vector<uint8_t> bytes;
   // stb's deflate is slow; level 4 (of its default 8) halves the time for slightly larger files.

@@ -14,11 +14,7 @@ namespace {
 cv::Mat gray8(const image::Image& img) {
   const std::vector<float> y = luma(img);
   cv::Mat out(img.height, img.width, CV_8UC1);
-  for (size_t i = 0; i < y.size(); ++i) {
-    const float v = std::clamp(y[i], 0.0f, 1.0f);
-    const float s = v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
-    out.data[i] = uint8_t(std::lround(s * 255.0f));
-  }
+  for (size_t i = 0; i < y.size(); ++i) out.data[i] = image::linear_to_srgb8(y[i]);
   return out;
 }
 

@@ -6,6 +6,7 @@
 #include <stb_image.h>
 
 #include "engine/image/exr_io.h"
+#include "engine/image/image.h"
 #include "engine/image/plot.h"
 #include "engine/image/png_io.h"
 #include "engine/image/samples.h"
@@ -35,6 +36,24 @@ TEST(Png, RoundTripsRawAndSrgb) {
       EXPECT_NEAR(back.value().pixels[i], img.pixels[i],
                   enc == PngEncoding::raw ? 0.5 / 255 : 0.01);
   }
+}
+
+// The table gives exactly the formula's codes: on a fine grid of [0, 1], at and beside every
+// code's least value (where a table that is off by one would show), and outside [0, 1].
+TEST(Srgb, EightBitCodesFromTheTableEqualTheFormula) {
+  auto formula = [](float v) { return uint8_t(std::lround(linear_to_srgb(v) * 255.0f)); };
+  std::vector<float> values = {-1.0f, -0.0f, 1.0f, 1.5f, std::numeric_limits<float>::infinity()};
+  for (int k = 0; k <= (1 << 20); ++k) values.push_back(float(k) / float(1 << 20));
+  for (int c = 1; c < 256; ++c) {
+    float lo = 0.0f, hi = 1.0f;  // about the least value with code c, by bisection
+    for (float mid = 0.5f; mid != lo && mid != hi; mid = 0.5f * (lo + hi))
+      (formula(mid) >= c ? hi : lo) = mid;
+    float v = hi;
+    for (int ulp = 0; ulp < 4; ++ulp) v = std::nextafter(v, 0.0f);
+    for (int ulp = 0; ulp < 8; ++ulp, v = std::nextafter(v, 2.0f)) values.push_back(v);
+  }
+  for (float v : values) ASSERT_EQ(linear_to_srgb8(v), formula(v)) << v;
+  EXPECT_EQ(linear_to_srgb8(std::numeric_limits<float>::quiet_NaN()), 0);
 }
 
 TEST(Png, SixteenBitDepthMapReadsBack) {
