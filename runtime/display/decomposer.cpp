@@ -34,6 +34,12 @@ constexpr VkDeviceSize kernel_uniform_bytes = 65536;
 constexpr int sart_max_panels = 3;
 constexpr int target_terms_per_pass = 8;
 
+// The kernel passes' invocations across a row: each takes two neighbouring pixels
+// (layer_kernels.glsl's convolved_pair).
+uint32_t pixel_pairs(int width) {
+  return uint32_t(width + 1) / 2;
+}
+
 size_t pixels_of(const Layout& l) {
   return size_t(l.processing_width_px) * l.processing_height_px;
 }
@@ -164,10 +170,19 @@ core::Result<Decomposer::KernelPass> Decomposer::make_kernel_pass(
   return pass;
 }
 
-core::Result<std::vector<Decomposer::KernelPass>*> Decomposer::sart_passes(const LayerKernels& k) {
-  auto [it, made] = sart_passes_.try_emplace(&k);
-  std::vector<KernelPass>& passes = it->second;
-  if (!made) return &passes;
+core::Result<std::vector<Decomposer::KernelPass>*> Decomposer::kernel_passes(const LayerKernels& k,
+                                                                             PassSet set) {
+  const auto key = std::pair{&k, set};
+  if (auto it = kernel_passes_.find(key); it != kernel_passes_.end()) return &it->second;
+  auto made = set == PassSet::sart ? make_sart_passes(k)
+                                   : make_target_passes(k, set == PassSet::target_with_plain);
+  if (!made) return made.error();
+  return &kernel_passes_.emplace(key, std::move(made.value())).first->second;
+}
+
+core::Result<std::vector<Decomposer::KernelPass>> Decomposer::make_sart_passes(
+    const LayerKernels& k) {
+  std::vector<KernelPass> passes;
   const gpu::DescriptorBinding bindings[5] = {gpu::storage_image(), gpu::storage_image(),
                                               gpu::storage_buffer(), gpu::uniform_buffer(),
                                               gpu::storage_buffer()};
@@ -185,10 +200,7 @@ core::Result<std::vector<Decomposer::KernelPass>*> Decomposer::sart_passes(const
     }
     auto pass =
         make_kernel_pass(shaders::layer_sart_comp, bindings, sizeof(SartParams), spec, weights, j);
-    if (!pass) {
-      sart_passes_.erase(it);
-      return pass.error();
-    }
+    if (!pass) return pass.error();
     for (int i = 0; i < 2; ++i)
       gpu::DescriptorWriter()
           .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, panel_images_[i].view(),
@@ -199,14 +211,12 @@ core::Result<std::vector<Decomposer::KernelPass>*> Decomposer::sart_passes(const
           .update(ctx_, pass.value().sets[i]);
     passes.push_back(std::move(pass.value()));
   }
-  return &passes;
+  return passes;
 }
 
-core::Result<std::vector<Decomposer::KernelPass>*> Decomposer::target_passes(const LayerKernels& k,
-                                                                             bool plain) {
-  auto [it, made] = target_passes_.try_emplace({&k, plain});
-  std::vector<KernelPass>& passes = it->second;
-  if (!made) return &passes;
+core::Result<std::vector<Decomposer::KernelPass>> Decomposer::make_target_passes(
+    const LayerKernels& k, bool plain) {
+  std::vector<KernelPass> passes;
   const gpu::DescriptorBinding bindings[5] = {gpu::storage_image(), gpu::storage_buffer(),
                                               gpu::storage_buffer(), gpu::uniform_buffer(),
                                               gpu::storage_buffer()};
@@ -236,10 +246,7 @@ core::Result<std::vector<Decomposer::KernelPass>*> Decomposer::target_passes(con
       }
       auto pass = make_kernel_pass(shaders::layer_target_comp, bindings, sizeof(TargetParams), spec,
                                    floats, j);
-      if (!pass) {
-        target_passes_.erase(it);
-        return pass.error();
-      }
+      if (!pass) return pass.error();
       gpu::DescriptorWriter()
           .image(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, stack_image_.view(), VK_IMAGE_LAYOUT_GENERAL)
           .buffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, target_.handle())
@@ -248,7 +255,7 @@ core::Result<std::vector<Decomposer::KernelPass>*> Decomposer::target_passes(con
       passes.push_back(std::move(pass.value()));
     }
   }
-  return &passes;
+  return passes;
 }
 
 core::Status Decomposer::check_target(const image::FocalStack& target) const {
@@ -318,7 +325,7 @@ core::Result<double> Decomposer::precompute(Target t) {
                });
   } else {
     const bool plain = t == Target::convolve_with_plain;
-    auto passes = target_passes(*active_, plain);
+    auto passes = kernel_passes(*active_, plain ? PassSet::target_with_plain : PassSet::target);
     if (!passes) return passes.error();
     const auto stack = g.import_image("stack", stack_image_.handle(), stack_image_.aspect(),
                                       VK_IMAGE_LAYOUT_GENERAL);
@@ -332,7 +339,7 @@ core::Result<double> Decomposer::precompute(Target t) {
       if (plain) access.push_back({plain_target, written});
       const TargetParams p{layout_.processing_width_px, layout_.processing_height_px, pass.panel};
       g.add_pass("display_target", access, [p, &pass](VkCommandBuffer cmd) {
-        pass.pipeline.dispatch(cmd, pass.sets[0], &p, sizeof p, uint32_t(p.width + 1) / 2,
+        pass.pipeline.dispatch(cmd, pass.sets[0], &p, sizeof p, pixel_pairs(p.width),
                                uint32_t(p.height), 8, 8);
       });
     }
@@ -343,7 +350,7 @@ core::Result<double> Decomposer::precompute(Target t) {
 }
 
 core::Result<double> Decomposer::iterate(int count, int& current) {
-  auto passes = sart_passes(*active_);
+  auto passes = kernel_passes(*active_, PassSet::sart);
   if (!passes) return passes.error();
   gpu::FrameGraph g;
   const gpu::ResourceId panels[2] = {
@@ -363,8 +370,8 @@ core::Result<double> Decomposer::iterate(int count, int& current) {
                   {target, Usage::compute_read},
                   {panels[1 - from], Usage::compute_write}},
                  [p, from, &pass](VkCommandBuffer cmd) {
-                   pass.pipeline.dispatch(cmd, pass.sets[from], &p, sizeof p,
-                                          uint32_t(p.width + 1) / 2, uint32_t(p.height), 8, 8);
+                   pass.pipeline.dispatch(cmd, pass.sets[from], &p, sizeof p, pixel_pairs(p.width),
+                                          uint32_t(p.height), 8, 8);
                  });
     }
   }

@@ -88,10 +88,12 @@ class Decomposer {
                                             std::span<const gpu::DescriptorBinding> bindings,
                                             size_t push_bytes, std::span<const int32_t> spec,
                                             const std::vector<float>& floats, int panel);
-  // Built when first needed, and kept: SART's passes for `kernels`, one per panel.
-  core::Result<std::vector<KernelPass>*> sart_passes(const LayerKernels& kernels);
-  // The passes that make the target of `kernels`, with plain SART's beside it if `plain`.
-  core::Result<std::vector<KernelPass>*> target_passes(const LayerKernels& kernels, bool plain);
+  // SART's passes (one per panel), the target's, or the target's with plain SART's beside it.
+  enum class PassSet { sart, target, target_with_plain };
+  // The passes of a set for `kernels`, built when first needed and kept.
+  core::Result<std::vector<KernelPass>*> kernel_passes(const LayerKernels& kernels, PassSet set);
+  core::Result<std::vector<KernelPass>> make_sart_passes(const LayerKernels& kernels);
+  core::Result<std::vector<KernelPass>> make_target_passes(const LayerKernels& kernels, bool plain);
   // Copies the stack and the starting panels from their staging buffers into the images.
   core::Result<double> upload_inputs();
   // How precompute() makes equation 4's target for the active kernels: by convolving the stack
@@ -112,8 +114,7 @@ class Decomposer {
   FourierPlanPtr fourier_plan_;  // built on first use
   LayerKernels weighted_, plain_;
   const LayerKernels* active_ = nullptr;  // the phase's kernels
-  std::map<const LayerKernels*, std::vector<KernelPass>> sart_passes_;
-  std::map<std::pair<const LayerKernels*, bool>, std::vector<KernelPass>> target_passes_;
+  std::map<std::pair<const LayerKernels*, PassSet>, std::vector<KernelPass>> kernel_passes_;
   gpu::TimestampQueries timestamps_;
   // The passes read the stack and the panels from images (the images of each stacked
   // vertically): llvmpipe loads an image texel with one gather, a buffer element lane by lane.
