@@ -19,7 +19,12 @@
 // Real-world occlusion and the alpha-weighted diopters are as in coc_filter.comp.
 #include "mpi_common.glsl"
 
-layout(local_size_x = 16, local_size_y = 16) in;
+// An invocation filters `pixels` neighbouring pixels of a row: their spans in a row start and
+// end one pixel apart, so 2 * pixels + 2 prefix sums give all their whole and straddling-ring
+// spans (four for one pixel), and they share the rest of the row's work.
+// Four were slower: 65 -> 101 ms for content/eval's slats scene at 1024x602 (one: 81 ms).
+const int pixels = 2;
+layout(local_size_x = 16 / pixels, local_size_y = 16) in;
 layout(set = 0, binding = 0, rgba16f) uniform image2D focal;
 // The blur table is a storage texel buffer: lavapipe loads a storage-buffer element lane by
 // lane, with a branch per lane, and a uniform texel buffer's in a function call that spills
@@ -85,33 +90,44 @@ ivec2 row_range(int y) {
   return ivec2(packed & 0xffffu, packed >> 16);
 }
 
-// The sum of the plane's pixels x - w .. x + w of row y (a row of the image, whose prefix sums
-// cover `range`), 0 for w = -1: the prefix sums before x + w + 1 and before x - w, each clamped
-// into the row's range, with no branch.
-vec4 span(ivec2 range, int y, int x, int w) {
-  const int end = x + w + 1, begin = min(x - w, end);
-  return imageLoad(prefix, ivec2(clamp(end, range.x, range.y), y)) -
-         imageLoad(prefix, ivec2(clamp(begin, range.x, range.y), y));
-}
-
 // How far a disk of squared radius d2 reaches along a row dy from its centre, given
 // d2 - dy^2: -1 where the row is outside the disk.
 int half_width(int v) {
   return v < 0 ? -1 : isqrt(max(v, 0));
 }
 
-// Row y of a disk around column x: the span of the whole rings, half width whole_w, plus
-// ring_weight times what the span out to the straddling ring (ring_w) adds, which is that
-// ring's taps in this row.
-vec4 row_sum(int x, int y, int whole_w, int ring_w, float ring_weight) {
-  const ivec2 range = row_range(y);
-  const vec4 whole = span(range, y, x, whole_w);
-  return whole + ring_weight * (span(range, y, x, ring_w) - whole);
+// The prefix sum before x of row y (prefix sums covering `range`; beyond it, the sum is constant).
+vec4 prefix_at(ivec2 range, int y, int x) {
+  return imageLoad(prefix, ivec2(clamp(x, range.x, range.y), y));
 }
 
-// The distance from p to the nearest colour of its row, y (far_away or more where it has none).
-float distance_along_row(ivec2 p, int y) {
+// Row y of the disks around columns x .. x + pixels - 1: for each, the span of the whole rings
+// (half width whole_w) plus ring_weight times what the span out to the straddling ring (ring_w)
+// adds, which is that ring's taps in this row.
+void add_row_sums(int x, int y, int whole_w, int ring_w, float ring_weight,
+                  inout vec4 sum[pixels]) {
   const ivec2 range = row_range(y);
+  // Pixel x's spans are [begin, end) and [ring_begin, ring_end), each later pixel's one further;
+  // ring_begin is begin - 1 or begin, ring_end is end or end + 1.
+  const int end = x + whole_w + 1, begin = min(x - whole_w, end);
+  const int ring_end = x + ring_w + 1, ring_begin = min(x - ring_w, ring_end);
+  vec4 before_begin[pixels + 1], from_end[pixels + 1];  // prefix sums at begin - 1 + i, end + i
+  for (int i = 0; i <= pixels; ++i) {
+    before_begin[i] = prefix_at(range, y, begin - 1 + i);
+    from_end[i] = prefix_at(range, y, end + i);
+  }
+  const int ring_left = begin - ring_begin, ring_right = ring_end - end;
+  for (int k = 0; k < pixels; ++k) {
+    const vec4 whole = from_end[k] - before_begin[k + 1];
+    const vec4 ring = (ring_right == 1 ? from_end[k + 1] : from_end[k]) -
+                      (ring_left == 1 ? before_begin[k] : before_begin[k + 1]);
+    sum[k] += whole + ring_weight * (ring - whole);
+  }
+}
+
+// The distance from p to the nearest colour of its row, y (far_away or more where it has none),
+// for the row's range of prefix sums and distances.
+float distance_along_row(ivec2 range, ivec2 p, int y) {
   // beyond the range: from its end
   const int x = clamp(p.x, range.x, max(range.x, range.y - 1));
   const float along = float(abs(p.x - x)) + imageLoad(row_distance, ivec2(x, y)).r;
@@ -119,64 +135,95 @@ float distance_along_row(ivec2 p, int y) {
   return range.x < range.y ? along : far_away;
 }
 
-// The squared distance from p to the nearest colour of the plane if that is at most `reach`
-// pixels, else more: the nearest over the rows within reach, each from its distance along the
-// row (whole pixels, so the result is exact). No colour further up or down than the nearest
-// of p's own row can be nearer than that one, so the search stops there: at once for a pixel
-// with colour.
-float distance2_to_colour(ivec2 p, int reach) {
-  const float own = distance_along_row(p, p.y);
-  const int rows = min(reach, int(own));
-  float d2 = own * own;
-  for (int dy = max(-rows, -p.y); dy <= min(rows, pc.size.y - 1 - p.y); ++dy) {
-    const float along = distance_along_row(p, p.y + dy);
-    d2 = min(d2, along * along + float(dy * dy));
+// The squared distances from pixels x .. x + pixels - 1 of row y to the nearest colour of the
+// plane where that is at most `reach` pixels, else more: the nearest over the rows within reach,
+// each from its distance along the row (whole pixels, so the result is exact). No colour further
+// up or down than the nearest of a pixel's own row can be nearer than that one, so the search
+// stops there: at once for pixels with colour.
+void distances2_to_colour(ivec2 p, int reach, out float d2[pixels]) {
+  const ivec2 own_range = row_range(p.y);
+  float furthest = 0.0;
+  for (int k = 0; k < pixels; ++k) {
+    const float own = distance_along_row(own_range, p + ivec2(k, 0), p.y);
+    d2[k] = own * own;
+    furthest = max(furthest, own);
   }
-  return d2;
+  const int rows = min(reach, int(furthest));
+  for (int dy = max(-rows, -p.y); dy <= min(rows, pc.size.y - 1 - p.y); ++dy) {
+    const int y = p.y + dy;
+    const ivec2 range = row_range(y);
+    for (int k = 0; k < pixels; ++k) {
+      const float along = distance_along_row(range, p + ivec2(k, 0), y);
+      d2[k] = min(d2[k], along * along + float(dy * dy));
+    }
+  }
 }
+
+// The squared distance to colour of a pixel that gets nothing: beyond every disk's reach.
+const float unreached = 4.0 * far_away * far_away;
 
 void main() {
   int per_plane = pc.tiles.x * pc.tiles.y;
   const uint tile = imageLoad(tile_list, pc.plane * per_plane + int(gl_WorkGroupID.x)).r;
-  ivec2 p = unpack_tile(tile) * 16 + ivec2(gl_LocalInvocationID.xy);
+  const ivec2 p =
+      unpack_tile(tile) * 16 + ivec2(pixels * gl_LocalInvocationID.x, gl_LocalInvocationID.y);
   if (!inside(p, pc.size)) return;
-  if (imageLoad(real_depth, p).r > pc.hidden_above_D) return;
   // A plane's blurs come by ascending radius, so the last reaches furthest.
   const int widest = pc.first_blur + pc.blur_count - 1;
   const float widest_reach2 = reach2_of(floatBitsToInt(imageLoad(blurs, 3 * widest).z));
-  const float colour_distance2 = distance2_to_colour(p, int(sqrt(widest_reach2)));
-  if (colour_distance2 > widest_reach2) return;
-  // Widest first: the disks that reach the pixel are the first ones, so the loop ends for a
+  float colour_distance2[pixels];
+  distances2_to_colour(p, int(sqrt(widest_reach2)), colour_distance2);
+  float nearest2 = unreached;
+  for (int k = 0; k < pixels; ++k) {
+    const ivec2 pk = p + ivec2(k, 0);
+    // outside an image of a width that is no multiple of `pixels`, or hidden by the real surface
+    if (pk.x >= pc.size.x || imageLoad(real_depth, min(pk, pc.size - 1)).r > pc.hidden_above_D)
+      colour_distance2[k] = unreached;
+    nearest2 = min(nearest2, colour_distance2[k]);
+  }
+  if (nearest2 > widest_reach2) return;
+  // Widest first: the disks that reach the pixels are the first ones, so the loop ends for a
   // vector once none of its pixels is reached (lavapipe runs the body of a loop, or of an if,
   // whatever lanes are active: only a loop whose lanes have all left stops costing).
-  for (int b = pc.first_blur + pc.blur_count - 1; b >= pc.first_blur; --b) {
+  for (int b = widest; b >= pc.first_blur; --b) {
     const Blur blur = blur_at(b);
-    if (colour_distance2 > reach2_of(blur.ring_d2)) break;
+    const float reach2 = reach2_of(blur.ring_d2);
+    if (nearest2 > reach2) break;
     // Planes come front to back: what the nearer ones left lets this much through.
-    const ivec2 q = blur.focal_origin + p;
-    const vec4 front = imageLoad(focal, q);
-    const float transmitted = 1.0 - front.a;
-    if (transmitted < opaque_below) continue;
-    // Row by row, the span of the whole rings (every tap out to whole_d2) and the span out to
+    vec4 front[pixels];
+    bool open[pixels];
+    bool any_open = false;
+    for (int k = 0; k < pixels; ++k) {
+      front[k] = imageLoad(focal, blur.focal_origin + min(p + ivec2(k, 0), pc.size - 1));
+      open[k] = colour_distance2[k] <= reach2 && 1.0 - front[k].a >= opaque_below;
+      any_open = any_open || open[k];
+    }
+    if (!any_open) continue;
+    // Row by row, the spans of the whole rings (every tap out to whole_d2) and the spans out to
     // the straddling ring, whose taps are where the second is wider and weigh ring_weight. One
-    // loop and one sum for both: lavapipe runs every loop's body at least once, whether any
-    // lane needs it or not, and blends every value a loop carries by the lanes still in it.
+    // loop for both: lavapipe runs every loop's body at least once, whether any lane needs it
+    // or not, and blends every value a loop carries by the lanes still in it.
     const int rows = isqrt(blur.ring_d2);
-    vec4 sum = vec4(0.0);
+    vec4 sum[pixels];
+    for (int k = 0; k < pixels; ++k) sum[k] = vec4(0.0);
     for (int dy = max(-rows, -p.y); dy <= min(rows, pc.size.y - 1 - p.y); ++dy) {
       const int whole_w = half_width(blur.whole_d2 - dy * dy);
       // No lattice distance lies between whole_d2 and ring_d2, so the ring reaches at most one
       // pixel further along the row: a test instead of a second square root.
       const int next = whole_w + 1;
       const int ring_w = next * next + dy * dy <= blur.ring_d2 ? next : whole_w;
-      sum += row_sum(p.x, p.y + dy, whole_w, ring_w, blur.ring_weight);
+      add_row_sums(p.x, p.y + dy, whole_w, ring_w, blur.ring_weight, sum);
     }
-    const vec4 layer = sum * blur.inv_area;
-    if (layer.a <= 0.0) continue;  // premultiplied: nothing to composite
-    imageStore(focal, q, front + transmitted * layer);
-    if (write_depth) {
-      float depth = imageLoad(focal_depth, q).r;
-      imageStore(focal_depth, q, vec4(depth + transmitted * layer.a * pc.plane_D));
+    for (int k = 0; k < pixels; ++k) {
+      const vec4 layer = sum[k] * blur.inv_area;
+      if (!open[k] || layer.a <= 0.0) continue;  // premultiplied: nothing to composite
+      const ivec2 q = blur.focal_origin + p + ivec2(k, 0);
+      const float transmitted = 1.0 - front[k].a;
+      imageStore(focal, q, front[k] + transmitted * layer);
+      if (write_depth) {
+        float depth = imageLoad(focal_depth, q).r;
+        imageStore(focal_depth, q, vec4(depth + transmitted * layer.a * pc.plane_D));
+      }
     }
   }
 }

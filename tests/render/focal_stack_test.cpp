@@ -285,15 +285,26 @@ TEST(FocalStack, SpansFilteringMatchesTheCpuReference) {
   FocalStackSetup setup = small_setup();
   setup.keep_mpi = true;
   setup.settings.filter = scene::CocFilter::spans;
-  for (const auto& focus : {std::vector<double>{0.7, 1.5, 2.5, 3.6}, {0.5, 2.0, 4.0}}) {
-    setup.focus_D = focus;
-    // The second run with wide disks (up to 9 px radius): many rows, rows that begin and end
-    // inside the content's range.
-    if (focus.size() == 3) setup.lens.aperture_m = 0.05;
+  struct Case {
+    std::vector<double> focus_D;
+    double aperture_m;
+    int width_px;
+  };
+  // The second run with wide disks (up to 9 px radius): many rows, rows that begin and end
+  // inside the content's range. The third at an odd width, where the last invocation of each
+  // row (two pixels) has one pixel in the image, and four focal images, which the atlas holds
+  // two by two: a pixel past a focal image's right edge is in the next one.
+  const Case cases[] = {{{0.7, 1.5, 2.5, 3.6}, 0.02, test_width},
+                        {{0.5, 2.0, 4.0}, 0.05, test_width},
+                        {{0.5, 1.5, 2.5, 4.0}, 0.05, test_width - 1}};
+  for (const Case& c : cases) {
+    setup.focus_D = c.focus_D;
+    setup.lens.aperture_m = c.aperture_m;
+    setup.width_px = c.width_px;
     auto spans = focal_renderer().render_views(five_views(setup), setup);
     ASSERT_TRUE(spans) << spans.error().message;
     const image::FocalStack cpu = test::reference_filter(spans.value().mpi, setup);
-    ASSERT_EQ(spans.value().stack.size(), focus.size());
+    ASSERT_EQ(spans.value().stack.size(), c.focus_D.size());
     for (size_t i = 0; i < cpu.size(); ++i) {
       EXPECT_LT(max_difference(spans.value().stack.images[i], cpu.images[i]), focal_tolerance) << i;
       EXPECT_GT(nonempty(spans.value().stack.images[i]), size_t(100)) << i;
