@@ -33,20 +33,23 @@ layout(push_constant) uniform Params {
 } pc;
 
 void main() {
+  // Push constants are read here, before any invocation returns: lavapipe loads one read after
+  // that lane by lane, for the lanes still running.
+  const ivec2 size = pc.size, origin = pc.plane_origin;
+  const int plane = pc.plane, radius = pc.radius;
   int per_plane = pc.tiles.x * pc.tiles.y;
-  const uint tile = imageLoad(tile_list, pc.plane * per_plane + int(gl_WorkGroupID.x)).r;
+  const uint tile = imageLoad(tile_list, plane * per_plane + int(gl_WorkGroupID.x)).r;
   const ivec2 top =
       unpack_tile(tile) * 16 + ivec2(gl_LocalInvocationID.x, gl_LocalInvocationID.y * strip);
-  if (top.x >= pc.size.x || top.y >= pc.size.y) return;
-  const ivec2 origin = pc.plane_origin;
+  if (top.x >= size.x || top.y >= size.y) return;
   vec4 v[strip];
   bool fill[strip];
   bool any_fill = false;
   for (int i = 0; i < strip; ++i) {
     const ivec2 p = top + ivec2(0, i);
-    const bool in_image = p.y < pc.size.y;
+    const bool in_image = p.y < size.y;
     v[i] = in_image ? imageLoad(source, origin + p) : vec4(0.0);
-    fill[i] = in_image && v[i].a == 0.0 && int(imageLoad(primary_plane, p).r) > pc.plane;
+    fill[i] = in_image && v[i].a == 0.0 && int(imageLoad(primary_plane, p).r) > plane;
     any_fill = any_fill || fill[i];
   }
   if (any_fill) {
@@ -58,9 +61,9 @@ void main() {
       sum[i] = vec4(0.0);
       count[i] = 0.0;
     }
-    const int lo_x = max(top.x - pc.radius, 0), hi_x = min(top.x + pc.radius, pc.size.x - 1);
-    const int lo_y = max(top.y - pc.radius, 0);
-    const int hi_y = min(top.y + strip - 1 + pc.radius, pc.size.y - 1);
+    const int lo_x = max(top.x - radius, 0), hi_x = min(top.x + radius, size.x - 1);
+    const int lo_y = max(top.y - radius, 0);
+    const int hi_y = min(top.y + strip - 1 + radius, size.y - 1);
     for (int y = lo_y; y <= hi_y; ++y) {
       vec4 row_sum = vec4(0.0);
       float row_count = 0.0;
@@ -71,7 +74,7 @@ void main() {
         row_count += coloured ? 1.0 : 0.0;
       }
       for (int i = 0; i < strip; ++i) {  // the pixels whose windows hold row y
-        const bool covers = abs(y - (top.y + i)) <= pc.radius;
+        const bool covers = abs(y - (top.y + i)) <= radius;
         sum[i] += covers ? row_sum : vec4(0.0);
         count[i] += covers ? row_count : 0.0;
       }
@@ -79,7 +82,7 @@ void main() {
     for (int i = 0; i < strip; ++i)
       if (fill[i] && count[i] > 0.0) {
         v[i] = sum[i] / count[i];
-        const int tile_index = occupancy_index(pc.plane, top + ivec2(0, i), pc.size);
+        const int tile_index = occupancy_index(plane, top + ivec2(0, i), size);
         imageStore(occupied, tile_index, uvec4(1u));
         imageStore(changed, tile_index, uvec4(1u));
       }

@@ -22,15 +22,20 @@ layout(push_constant) uniform Params {
 } pc;
 
 void main() {
+  // Push constants are read here, before any invocation returns: lavapipe loads one read after
+  // that lane by lane, for the lanes still running.
+  const ivec2 size = pc.size;
+  const int columns = pc.columns, planes = pc.planes;
+  const float far_D = pc.far_D, step_D = pc.step_D;
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-  if (!inside(p, pc.size)) return;
+  if (!inside(p, size)) return;
   vec4 c = imageLoad(view_color, p);
   float z = imageLoad(view_depth, p).r;
   int plane = -1;
   if (c.a > 0.0 && !isinf(z)) {
-    plane = plane_of(z, pc.far_D, pc.step_D, pc.planes);
-    imageStore(mpi, atlas_origin(plane, pc.columns, pc.size) + p, c);
-    imageStore(occupied, occupancy_index(plane, p, pc.size), uvec4(1u));
+    plane = plane_of(z, far_D, step_D, planes);
+    imageStore(mpi, atlas_origin(plane, columns, size) + p, c);
+    imageStore(occupied, occupancy_index(plane, p, size), uvec4(1u));
   }
   imageStore(primary_plane, p, vec4(float(plane)));
 }

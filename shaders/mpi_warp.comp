@@ -25,18 +25,24 @@ layout(push_constant) uniform Params {
 } pc;
 
 void main() {
+  // Push constants are read here, before any invocation returns: lavapipe loads one read after
+  // that lane by lane, for the lanes still running.
+  const ivec2 size = pc.size;
+  const int columns = pc.columns, planes = pc.planes;
+  const float far_D = pc.far_D, step_D = pc.step_D;
+  const vec2 shift = pc.shift_px_per_D;
   ivec2 q = ivec2(gl_GlobalInvocationID.xy);
-  if (!inside(q, pc.size)) return;
+  if (!inside(q, size)) return;
   vec4 c = imageLoad(view_color, q);
   float z = imageLoad(view_depth, q).r;
   if (c.a <= 0.0 || isinf(z)) return;
-  int plane = plane_of(z, pc.far_D, pc.step_D, pc.planes);
-  float plane_D = pc.far_D + float(plane) * pc.step_D;
-  ivec2 p = ivec2(floor(vec2(q) + 0.5 - pc.shift_px_per_D * plane_D));
-  if (!inside(p, pc.size) || int(imageLoad(primary_plane, p).r) <= plane) return;
-  ivec2 target = atlas_origin(plane, pc.columns, pc.size) + p;
+  int plane = plane_of(z, far_D, step_D, planes);
+  float plane_D = far_D + float(plane) * step_D;
+  ivec2 p = ivec2(floor(vec2(q) + 0.5 - shift * plane_D));
+  if (!inside(p, size) || int(imageLoad(primary_plane, p).r) <= plane) return;
+  ivec2 target = atlas_origin(plane, columns, size) + p;
   if (imageLoad(mpi, target).a == 0.0) {
     imageStore(mpi, target, c);
-    imageStore(occupied, occupancy_index(plane, p, pc.size), uvec4(1u));
+    imageStore(occupied, occupancy_index(plane, p, size), uvec4(1u));
   }
 }
