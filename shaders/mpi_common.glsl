@@ -1,5 +1,9 @@
 // Shared by the focal-stack passes. An atlas holds the planes (or focal images) of a stack side
 // by side in one 2D image: image i sits at column i % columns, row i / columns.
+//
+// The passes that write the MPI copy their push constants into locals before any invocation
+// returns: lavapipe loads a push constant read after a divergent return lane by lane, for the
+// lanes still running (eight scalar loads a vector).
 
 // Where image image_index (below 2^20) starts in the atlas, once per invocation. Without an
 // integer division, which CPU implementations such as lavapipe run lane by lane (eight

@@ -33,8 +33,7 @@ layout(push_constant) uniform Params {
 } pc;
 
 void main() {
-  // Push constants are read here, before any invocation returns: lavapipe loads one read after
-  // that lane by lane, for the lanes still running.
+  // Push constants first (see mpi_common.glsl).
   const ivec2 size = pc.size, origin = pc.plane_origin;
   const int plane = pc.plane, radius = pc.radius;
   int per_plane = pc.tiles.x * pc.tiles.y;

@@ -25,8 +25,7 @@ layout(push_constant) uniform Params {
 } pc;
 
 void main() {
-  // Push constants are read here, before any invocation returns: lavapipe loads one read after
-  // that lane by lane, for the lanes still running.
+  // Push constants first (see mpi_common.glsl).
   const ivec2 size = pc.size;
   const int columns = pc.columns, planes = pc.planes;
   const float far_D = pc.far_D, step_D = pc.step_D;
